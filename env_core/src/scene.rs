@@ -1,0 +1,202 @@
+//! The physical scene: a table, two Pandas side by side at one long edge, and
+//! the task objects. Owns the Rapier world and advances it one fixed step at a
+//! time, applying the motor targets and the grasp rules.
+//!
+//! World frame: origin on the table top, midway between the two arm bases;
+//! x points from the robots across the table, y to the robots' left, z up.
+
+use nalgebra::{Isometry3, Vector3};
+use rapier3d::pipeline::PhysicsWorld;
+use rapier3d::prelude::{ColliderBuilder, ColliderHandle, RigidBodyBuilder, RigidBodyHandle};
+
+use crate::arm::{Arm, Side, FINGERS};
+use crate::convert::{to_pose, to_vector};
+use crate::error::Result;
+use crate::kinematics::JointVector;
+
+/// Physics step (s). 240 Hz keeps the 4500 Nm/rad motors and the 15 g fingers stable.
+pub const DT: f64 = 1.0 / 240.0;
+/// Distance between the two arm bases (m).
+pub const ARM_SEPARATION: f64 = 0.65;
+/// Table extent in the world frame: x and y ranges; its top is z = 0.
+pub const TABLE_X: [f64; 2] = [-0.25, 1.05];
+pub const TABLE_Y: [f64; 2] = [-0.8, 0.8];
+pub const TABLE_THICKNESS: f64 = 0.05;
+/// The region of the table both hands reach (x, y ranges), used to place objects.
+pub const SHARED_WORKSPACE_X: [f64; 2] = [0.2, 0.6];
+pub const SHARED_WORKSPACE_Y: [f64; 2] = [-0.3, 0.3];
+/// Bounds accepted for TCP targets (world frame, m): the table plus headroom.
+pub const WORKSPACE_MIN: [f64; 3] = [-0.25, -0.8, -0.02];
+pub const WORKSPACE_MAX: [f64; 3] = [1.05, 0.8, 1.2];
+
+/// World pose of an arm's base: on the table at x = 0, facing +x.
+pub fn base_pose(side: Side) -> Isometry3<f64> {
+    let y = match side {
+        Side::Left => ARM_SEPARATION / 2.0,
+        Side::Right => -ARM_SEPARATION / 2.0,
+    };
+    Isometry3::translation(0.0, y, 0.0)
+}
+
+/// A named rigid object of the scene.
+#[derive(Debug, Clone)]
+pub struct SceneObject {
+    pub name: String,
+    pub body: RigidBodyHandle,
+    pub colliders: Vec<ColliderHandle>,
+    /// Whether closing a gripper on it attaches it to the hand.
+    pub graspable: bool,
+    pub color: [f32; 3],
+}
+
+/// The simulated scene.
+pub struct Scene {
+    pub world: PhysicsWorld,
+    pub arms: [Arm; 2],
+    pub objects: Vec<SceneObject>,
+    pub table: ColliderHandle,
+    /// Simulated time (s) and physics steps since reset.
+    pub time: f64,
+    pub steps: u64,
+}
+
+impl Scene {
+    /// An empty table with both arms at `q_left` / `q_right`, grippers open.
+    pub fn new(q_left: &JointVector, q_right: &JointVector) -> Result<Self> {
+        let mut world = PhysicsWorld::new();
+        world.gravity = to_vector(&Vector3::new(0.0, 0.0, -9.81));
+        world.integration_parameters.dt = DT as f32;
+        let half = Vector3::new(
+            (TABLE_X[1] - TABLE_X[0]) / 2.0,
+            (TABLE_Y[1] - TABLE_Y[0]) / 2.0,
+            TABLE_THICKNESS / 2.0,
+        );
+        let centre = Vector3::new(
+            (TABLE_X[0] + TABLE_X[1]) / 2.0,
+            (TABLE_Y[0] + TABLE_Y[1]) / 2.0,
+            -TABLE_THICKNESS / 2.0,
+        );
+        let table = ColliderBuilder::cuboid(half.x as f32, half.y as f32, half.z as f32)
+            .translation(to_vector(&centre))
+            .friction(0.8)
+            .build();
+        let table = world.colliders.insert(table);
+        let left = Arm::spawn(&mut world, Side::Left, base_pose(Side::Left), q_left)?;
+        let right = Arm::spawn(&mut world, Side::Right, base_pose(Side::Right), q_right)?;
+        let mut scene = Self { world, arms: [left, right], objects: Vec::new(), table, time: 0.0, steps: 0 };
+        scene.refresh_queries();
+        Ok(scene)
+    }
+
+    /// Brings the broad phase (used by collision checks and ray casts) up to
+    /// date with bodies added or moved since the last step, without advancing time.
+    pub fn refresh_queries(&mut self) {
+        self.world.bodies.propagate_modified_body_positions_to_colliders(&mut self.world.colliders);
+        self.world.detect_collisions(&(), &());
+    }
+
+    pub fn arm(&self, side: Side) -> &Arm {
+        &self.arms[side.index()]
+    }
+
+    pub fn arm_mut(&mut self, side: Side) -> &mut Arm {
+        &mut self.arms[side.index()]
+    }
+
+    /// Adds a dynamic box (half extents in m, density in kg/m^3).
+    pub fn add_box(
+        &mut self,
+        name: &str,
+        half_extents: [f64; 3],
+        pose: &Isometry3<f64>,
+        density: f64,
+        color: [f32; 3],
+        graspable: bool,
+    ) -> usize {
+        let body = RigidBodyBuilder::dynamic().pose(to_pose(pose)).build();
+        let body = self.world.bodies.insert(body);
+        let [x, y, z] = half_extents;
+        let collider = ColliderBuilder::cuboid(x as f32, y as f32, z as f32)
+            .density(density as f32)
+            .friction(1.0)
+            .build();
+        let c = self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies);
+        self.objects.push(SceneObject { name: name.to_string(), body, colliders: vec![c], graspable, color });
+        self.objects.len() - 1
+    }
+
+    pub fn object_by_name(&self, name: &str) -> Option<&SceneObject> {
+        self.objects.iter().find(|o| o.name == name)
+    }
+
+    pub fn object_of_body(&self, body: RigidBodyHandle) -> Option<&SceneObject> {
+        self.objects.iter().find(|o| o.body == body)
+    }
+
+    /// Name of the object the hand of `side` holds, if any.
+    pub fn held_object(&self, side: Side) -> Option<&str> {
+        let body = self.arm(side).holds()?;
+        self.object_of_body(body).map(|o| o.name.as_str())
+    }
+
+    /// Mass (kg) carried by the hand of `side`.
+    fn payload(&self, side: Side) -> f64 {
+        self.arm(side)
+            .holds()
+            .map(|b| self.world.bodies[b].mass() as f64)
+            .unwrap_or(0.0)
+    }
+
+    fn touches(&self, a: ColliderHandle, b: ColliderHandle) -> bool {
+        self.world
+            .narrow_phase
+            .contact_pair(a, b)
+            .is_some_and(|p| p.has_any_active_contact())
+    }
+
+    /// The graspable object that touches both fingers of `side`, if any.
+    pub fn object_between_fingers(&self, side: Side) -> Option<RigidBodyHandle> {
+        let arm = self.arm(side);
+        let finger_colliders: Vec<Vec<ColliderHandle>> = FINGERS
+            .iter()
+            .map(|&f| arm.colliders.iter().filter(|c| c.link == f).map(|c| c.handle).collect())
+            .collect();
+        self.objects.iter().filter(|o| o.graspable).find_map(|o| {
+            let touches_finger = |fc: &Vec<ColliderHandle>| {
+                fc.iter().any(|&f| o.colliders.iter().any(|&c| self.touches(f, c)))
+            };
+            (touches_finger(&finger_colliders[0]) && touches_finger(&finger_colliders[1])).then_some(o.body)
+        })
+    }
+
+    /// Advances the world by one physics step.
+    pub fn step(&mut self) {
+        for side in Side::BOTH {
+            let payload = self.payload(side);
+            let arm = &self.arms[side.index()];
+            arm.apply_motor_targets(&mut self.world, payload);
+        }
+        self.world.step();
+        self.time += DT;
+        self.steps += 1;
+        self.update_grasps();
+    }
+
+    /// RLBench's grasp rule: a closing gripper whose fingers both touch a
+    /// graspable object attaches it; an opening gripper releases it.
+    fn update_grasps(&mut self) {
+        for side in Side::BOTH {
+            let arm = &self.arms[side.index()];
+            if arm.gripper_open {
+                if arm.grasp.is_some() {
+                    self.arms[side.index()].release(&mut self.world);
+                }
+            } else if arm.grasp.is_none() {
+                // An object the other hand holds may be held by both (hand-over).
+                if let Some(body) = self.object_between_fingers(side) {
+                    self.arms[side.index()].attach(&mut self.world, body);
+                }
+            }
+        }
+    }
+}

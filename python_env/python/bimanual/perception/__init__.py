@@ -1,0 +1,1 @@
+"""Perception: DINOv2 attention featurisation for the voxel observation."""
