@@ -7,7 +7,9 @@
 use nalgebra::Isometry3;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rapier3d::prelude::{ColliderHandle, QueryFilter, SharedShape};
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
+use rapier3d::parry::query;
+use rapier3d::prelude::{ColliderHandle, SharedShape};
 use rapier3d::math::Pose;
 
 use crate::arm::{Side, HAND};
@@ -105,7 +107,7 @@ pub struct CollisionChecker<'a> {
     shapes: Vec<(usize, SharedShape, Pose)>,
     /// Shapes of a held object, in the hand frame.
     held: Vec<(SharedShape, Pose)>,
-    excluded: Vec<ColliderHandle>,
+    obstacles: Vec<(ColliderHandle, Pose, SharedShape, Aabb)>,
     finger: f64,
 }
 
@@ -136,24 +138,20 @@ impl<'a> CollisionChecker<'a> {
             }
         }
         let finger = arm.fingers(world).iter().sum::<f64>() / 2.0;
-        Self { scene, side, shapes, held, excluded, finger }
+        // Everything else is frozen while this arm plans: snapshot it once.
+        let obstacles = world
+            .colliders
+            .iter()
+            .filter(|(h, _)| !excluded.contains(h))
+            .map(|(h, co)| (h, *co.position(), co.shared_shape().clone(), co.compute_aabb()))
+            .collect();
+        Self { scene, side, shapes, held, obstacles, finger }
     }
 
     /// Name of what the arm would hit at `q`, if anything.
     pub fn collision_at(&self, q: &JointVector) -> Option<String> {
-        let scene = self.scene;
-        let world = &scene.world;
-        let arm = scene.arm(self.side);
+        let arm = self.scene.arm(self.side);
         let poses = arm.link_poses_at(q, self.finger);
-        let excluded = &self.excluded;
-        let predicate = |h: ColliderHandle, _: &rapier3d::prelude::Collider| !excluded.contains(&h);
-        let filter = QueryFilter::default().predicate(&predicate);
-        let query = world.broad_phase.as_query_pipeline(
-            world.narrow_phase.query_dispatcher(),
-            &world.bodies,
-            &world.colliders,
-            filter,
-        );
         let hand = to_pose(&poses[HAND]);
         let shapes = self
             .shapes
@@ -161,8 +159,15 @@ impl<'a> CollisionChecker<'a> {
             .map(|(link, shape, local)| (to_pose(&poses[*link]) * *local, shape))
             .chain(self.held.iter().map(|(shape, local)| (hand * *local, shape)));
         for (pose, shape) in shapes {
-            if let Some((h, _)) = query.intersect_shape(pose, shape.as_ref()).next() {
-                return Some(self.describe(h));
+            let aabb = shape.compute_aabb(&pose);
+            for (h, obstacle_pose, obstacle, obstacle_aabb) in &self.obstacles {
+                if !aabb.intersects(obstacle_aabb) {
+                    continue;
+                }
+                let hit = query::intersection_test(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref());
+                if hit.is_ok_and(|h| h.intersecting) {
+                    return Some(self.describe(*h));
+                }
             }
         }
         None
@@ -413,6 +418,9 @@ pub fn actuate_gripper(scene: &mut Scene, side: Side, open: bool, cfg: &MotionCo
     for _ in 0..max_steps {
         {
             let arm = scene.arm_mut(side);
+            if !open && arm.grasp.is_some() {
+                break;
+            }
             let t = arm.finger_target;
             arm.finger_target = if open { (t + step).min(goal) } else { (t - step).max(goal) };
         }

@@ -29,6 +29,9 @@ pub const SHARED_WORKSPACE_Y: [f64; 2] = [-0.3, 0.3];
 pub const WORKSPACE_MIN: [f64; 3] = [-0.25, -0.8, -0.02];
 pub const WORKSPACE_MAX: [f64; 3] = [1.05, 0.8, 1.2];
 
+/// Two colliders closer than this (m) touch, for the grasp rule.
+pub const TOUCH_DISTANCE: f32 = 0.002;
+
 /// World pose of an arm's base: on the table at x = 0, facing +x.
 pub fn base_pose(side: Side) -> Isometry3<f64> {
     let y = match side {
@@ -66,6 +69,10 @@ impl Scene {
         let mut world = PhysicsWorld::new();
         world.gravity = to_vector(&Vector3::new(0.0, 0.0, -9.81));
         world.integration_parameters.dt = DT as f32;
+        // Recycled contact manifolds keep their distances frozen between full
+        // updates; fingers closing on an object then pass through it. Always
+        // recompute contacts.
+        world.integration_parameters.contact_recycling = false;
         let half = Vector3::new(
             (TABLE_X[1] - TABLE_X[0]) / 2.0,
             (TABLE_Y[1] - TABLE_Y[0]) / 2.0,
@@ -83,16 +90,7 @@ impl Scene {
         let table = world.colliders.insert(table);
         let left = Arm::spawn(&mut world, Side::Left, base_pose(Side::Left), q_left)?;
         let right = Arm::spawn(&mut world, Side::Right, base_pose(Side::Right), q_right)?;
-        let mut scene = Self { world, arms: [left, right], objects: Vec::new(), table, time: 0.0, steps: 0 };
-        scene.refresh_queries();
-        Ok(scene)
-    }
-
-    /// Brings the broad phase (used by collision checks and ray casts) up to
-    /// date with bodies added or moved since the last step, without advancing time.
-    pub fn refresh_queries(&mut self) {
-        self.world.bodies.propagate_modified_body_positions_to_colliders(&mut self.world.colliders);
-        self.world.detect_collisions(&(), &());
+        Ok(Self { world, arms: [left, right], objects: Vec::new(), table, time: 0.0, steps: 0 })
     }
 
     pub fn arm(&self, side: Side) -> &Arm {
@@ -113,7 +111,7 @@ impl Scene {
         color: [f32; 3],
         graspable: bool,
     ) -> usize {
-        let body = RigidBodyBuilder::dynamic().pose(to_pose(pose)).build();
+        let body = RigidBodyBuilder::dynamic().pose(to_pose(pose)).can_sleep(false).build();
         let body = self.world.bodies.insert(body);
         let [x, y, z] = half_extents;
         let collider = ColliderBuilder::cuboid(x as f32, y as f32, z as f32)
@@ -151,7 +149,8 @@ impl Scene {
         self.world
             .narrow_phase
             .contact_pair(a, b)
-            .is_some_and(|p| p.has_any_active_contact())
+            // Rapier keeps speculative contacts up to 2 cm apart: count real touches only.
+            .is_some_and(|p| p.manifolds().iter().any(|m| m.points.iter().any(|c| c.dist < TOUCH_DISTANCE)))
     }
 
     /// The graspable object that touches both fingers of `side`, if any.
@@ -194,7 +193,11 @@ impl Scene {
             } else if arm.grasp.is_none() {
                 // An object the other hand holds may be held by both (hand-over).
                 if let Some(body) = self.object_between_fingers(side) {
-                    self.arms[side.index()].attach(&mut self.world, body);
+                    let arm = &mut self.arms[side.index()];
+                    arm.attach(&mut self.world, body);
+                    // Hold the fingers where they met the object instead of crushing it.
+                    let f = arm.fingers(&self.world);
+                    arm.finger_target = (f[0] + f[1]) / 2.0;
                 }
             }
         }

@@ -640,10 +640,8 @@ fn scatter<const NF: usize>(
         rec[0] = c[0];
         rec[1] = c[1];
         rec[2] = c[2];
-        let att = &attention[i * k..(i + 1) * k];
-        for j in 0..k {
-            rec[3 + j] = att[j];
-        }
+        // Constant length for specialised NF, so this is inlined, not a memcpy call.
+        rec[3..3 + k].copy_from_slice(&attention[i * k..(i + 1) * k]);
         rec[3 + k] = p[0];
         rec[4 + k] = p[1];
         rec[5 + k] = p[2];
@@ -658,6 +656,7 @@ fn scatter<const NF: usize>(
 /// [`scatter`]. Driving the loop by the occupied list (not by testing every voxel)
 /// avoids a badly predicted branch per voxel.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)] // private hot loop; a context struct adds nothing
 fn sweep_rows<const NF: usize>(
     spec: &VoxelGridSpec,
     k: usize,

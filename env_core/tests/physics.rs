@@ -46,3 +46,76 @@ fn keyframe_move_reaches_its_target() {
         assert!(dp < 0.005 && dr < 2.0);
     }
 }
+
+fn cube_scene() -> (Scene, usize) {
+    let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
+    let cube = scene.add_box("cube", [0.025; 3], &Isometry3::translation(0.45, -0.1, 0.025), 500.0, [0.8, 0.1, 0.1], true);
+    (scene, cube)
+}
+
+#[test]
+fn grasp_attaches_and_release_detaches_a_cube() {
+    let (mut scene, cube) = cube_scene();
+    let cfg = MotionConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let side = Side::Right;
+    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.12), false, &cfg, &mut rng), MoveOutcome::Reached);
+    // The last approach enters the cube's neighbourhood: collisions ignored, as PerAct's grasp keyframes.
+    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.025), true, &cfg, &mut rng), MoveOutcome::Reached);
+    motion::actuate_gripper(&mut scene, side, false, &cfg);
+    assert_eq!(scene.held_object(side), Some("cube"));
+    let fingers = scene.arm(side).fingers(&scene.world);
+    assert!(fingers[0] > 0.02 && fingers[0] < 0.03, "fingers stop on the cube: {fingers:?}");
+    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.3), false, &cfg, &mut rng), MoveOutcome::Reached);
+    let z = scene.world.bodies[scene.objects[cube].body].translation().z;
+    assert!(z > 0.25, "cube lifted with the hand: z = {z}");
+    motion::actuate_gripper(&mut scene, side, true, &cfg);
+    assert_eq!(scene.held_object(side), None);
+    for _ in 0..240 {
+        scene.step();
+    }
+    let z = scene.world.bodies[scene.objects[cube].body].translation().z;
+    assert!(z < 0.03, "released cube falls back to the table: z = {z}");
+}
+
+#[test]
+fn closing_on_nothing_grasps_nothing() {
+    let (mut scene, _) = cube_scene();
+    motion::actuate_gripper(&mut scene, Side::Left, false, &MotionConfig::default());
+    assert_eq!(scene.held_object(Side::Left), None);
+    let f = scene.arm(Side::Left).fingers(&scene.world);
+    assert!(f[0] < 0.002 && f[1] < 0.002, "fully closed: {f:?}");
+}
+
+fn state_bits(scene: &Scene) -> Vec<u32> {
+    let mut bits = Vec::new();
+    for (_, b) in scene.world.bodies.iter() {
+        let p = b.position();
+        for v in [p.translation.x, p.translation.y, p.translation.z, p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w] {
+            bits.push(v.to_bits());
+        }
+        let v = b.linvel();
+        bits.extend([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]);
+    }
+    bits
+}
+
+#[test]
+fn same_inputs_give_bit_identical_state_after_500_steps() {
+    let run = || {
+        let (mut scene, _) = cube_scene();
+        // Drop the cube from a height and swing both arms so that contacts and motors matter.
+        let body = scene.objects[0].body;
+        scene.world.bodies[body].set_translation(rapier3d::math::Vector::new(0.45, -0.1, 0.3), true);
+        for k in 0..500 {
+            let s = (k as f64 * DT * 3.0).sin();
+            scene.arm_mut(Side::Left).q_target[0] = 0.5 * s;
+            scene.arm_mut(Side::Right).q_target[1] = 0.3 * s;
+            scene.step();
+        }
+        state_bits(&scene)
+    };
+    let (a, b) = (run(), run());
+    assert_eq!(a.len(), b.len());
+    assert!(a == b, "states differ");
+}
