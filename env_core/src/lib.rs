@@ -12,6 +12,8 @@ pub mod kinematics;
 pub mod motion;
 pub mod robot;
 pub mod scene;
+pub mod sim;
+pub mod tasks;
 pub mod voxel;
 
 pub use error::{Result, SimError};

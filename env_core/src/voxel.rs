@@ -50,6 +50,7 @@
 //! convenience. 49,152 points into 50³ with k = 1 takes about 1.2-1.5 ms on a 2-core
 //! machine (`cargo bench -p env_core --bench voxel`).
 
+use rayon::prelude::*;
 use thiserror::Error;
 
 /// Largest accepted grid side. 512³ voxels is already 134 M voxels (5.9 GB at 11
@@ -360,44 +361,55 @@ macro_rules! with_nf {
     };
 }
 
-/// Marks a dropped point in the per-point voxel-index scratch.
-const DROPPED: u32 = u32::MAX;
-
 /// Reusable voxeliser for one spec and one `k`: owns the output grid and the scratch,
 /// so repeated calls (every environment step) allocate nothing.
 ///
-/// Algorithm (a counting sort by voxel, then one ordered sweep):
-/// 1. one pass over the points: flat voxel index per point + a per-voxel histogram;
-/// 2. exclusive prefix sum of the histogram (also listing the occupied voxels in
-///    order), then scatter each point's `[rgb, attention, xyz]` record into voxel
-///    order;
-/// 3. sweep the grid in memory order in blocks of whole `(ix, iy)` rows: average each
+/// Algorithm: a counting sort by voxel, then one ordered sweep. The grid is cut into
+/// `T` contiguous slabs of whole `(ix, iy)` rows (`T` = rayon threads for large grids,
+/// else 1) and the points into `T` chunks:
+/// 1. per point chunk (in parallel): flat voxel index of each inside point, appended
+///    as a `(voxel, point)` pair to the bucket of the slab it falls in;
+/// 2. per slab (in parallel): histogram of its pairs, exclusive prefix sum (also
+///    listing the occupied voxels in order), then scatter each point's
+///    `[rgb, attention, xyz]` record into voxel order;
+/// 3. same task: sweep the slab in memory order in blocks of rows: average each
 ///    occupied voxel's (now contiguous) records in `f64`, build the block for all
 ///    channels in a small zeroed buffer, and copy it into every channel plane.
 ///
 /// Why: a first design scattered sums straight into the grid; its random loads and
 /// stores across 11 planes of 500 KB cost ~5 ms. Here every output element is written
 /// exactly once, sequentially per plane (no separate zeroing pass), the only random
-/// accesses are into the 500 KB histogram and the scatter's stores, and the sweep is
-/// driven by the occupied-voxel list rather than a hard-to-predict "is this voxel
-/// empty?" branch per voxel. Blocks are independent, so for large grids the sweep is
-/// split across the rayon pool.
+/// accesses are the histogram's and the scatter's (into per-slab arrays of a few
+/// hundred KB), and the sweep is driven by the occupied-voxel list rather than a
+/// hard-to-predict "is this voxel empty?" branch per voxel. Slabs share nothing, so
+/// the tasks need no synchronisation beyond the one join between steps 1 and 2.
 #[derive(Debug, Clone)]
 pub struct Voxelizer {
     grid: VoxelGrid,
-    /// Flat voxel index per point, `DROPPED` for dropped points.
-    idx: Vec<u32>,
-    /// Histogram -> voxel start offsets -> (after the scatter) voxel end offsets; `size³`.
+    /// Step-1 output, one per point chunk.
+    chunks: Vec<ChunkScratch>,
+    /// Histogram -> voxel start offsets -> (after the scatter) voxel end offsets;
+    /// `size³`, each slab using its own range.
     off: Vec<u32>,
-    /// Occupied voxels in increasing flat index (first `voxels_occupied` entries).
-    occ_v: Vec<u32>,
-    /// Per-point features `[rgb(3), attention(k), xyz(3)]`, sorted by voxel.
-    sorted: Vec<f32>,
+    /// Occupied voxels (slab-local index), in order, at the start of each slab's range.
+    occ: Vec<u32>,
+    /// Per slab: features `[rgb(3), attention(k), xyz(3)]` sorted by voxel.
+    sorted: Vec<Vec<f32>>,
 }
 
-/// Below this many voxels the sweep runs on the calling thread (rayon's fork/join
-/// costs tens of microseconds, more than a small grid's whole sweep).
+/// Step-1 output of one point chunk: `(flat voxel, point index)` pairs per slab.
+#[derive(Debug, Clone, Default)]
+struct ChunkScratch {
+    /// One buffer per slab, at least as long as the chunk (only grows, so the
+    /// branch-free append below never reallocates); the first `len[t]` are valid.
+    pairs: Vec<Vec<[u32; 2]>>,
+    len: Vec<usize>,
+}
+
+/// Below this many voxels, or points, everything runs on the calling thread (a rayon
+/// fork/join costs tens of microseconds, more than a small grid's whole job).
 const PARALLEL_MIN_VOXELS: usize = 32 * 32 * 32;
+const PARALLEL_MIN_POINTS: usize = 4096;
 
 impl Voxelizer {
     /// Validate `spec`, allocate the (zeroed) grid and scratch for `k` attention heads.
@@ -425,9 +437,9 @@ impl Voxelizer {
                 points_dropped: 0,
                 voxels_occupied: 0,
             },
-            idx: Vec::new(),
+            chunks: Vec::new(),
             off: Vec::new(),
-            occ_v: Vec::new(),
+            occ: Vec::new(),
             sorted: Vec::new(),
         })
     }
@@ -507,172 +519,237 @@ impl Voxelizer {
         out: &mut [f32],
     ) -> VoxelStats {
         let spec = self.grid.spec;
-        let voxels = spec.voxel_count();
         let s = spec.size;
-        let ax = AxisMap::new(&spec);
-
-        // 1. voxel index per point + histogram.
-        self.off.clear();
-        self.off.resize(voxels, 0);
-        self.idx.resize(points.len(), 0); // no clear(): every entry is written below
-        let off = &mut self.off[..];
-        let mut used = 0u32; // a local, so it stays in a register
-        for (dst, p) in self.idx.iter_mut().zip(points) {
-            *dst = match ax.index(*p) {
-                Some((ix, iy, iz)) => {
-                    let v = (ix * s + iy) * s + iz;
-                    off[v] += 1;
-                    used += 1;
-                    v as u32
-                }
-                None => DROPPED,
-            };
-        }
-
-        // 2. exclusive prefix sum (off[v] = first slot of voxel v), recording the
-        // occupied voxels in order, branch-free (always write at `n`, advance `n` only
-        // if occupied). Then the scatter, after which off[v] = end of voxel v's slots.
-        self.occ_v.resize(voxels, 0); // stale entries past `occupied` are never read
-        let occ_v = &mut self.occ_v[..];
-        let mut run = 0u32;
-        let mut n_occ = 0usize;
-        for (v, o) in off.iter_mut().enumerate() {
-            let c = *o;
-            occ_v[n_occ] = v as u32;
-            n_occ += (c != 0) as usize;
-            *o = run;
-            run += c;
-        }
-        let occupied = n_occ;
-        // The features are copied (not just the point ids) so that the sweep reads
-        // them sequentially: random *loads* in the sweep stall on cache misses, random
-        // stores here do not.
+        let voxels = spec.voxel_count();
         let k = self.grid.n_features;
-        let nf = 6 + k;
-        // No clear(): every record below `used` is written by the scatter, so only
-        // growth needs initialising.
-        self.sorted.resize(used as usize * nf, 0.0);
-        with_nf!(
-            nf,
-            scatter(&self.idx, off, &mut self.sorted, points, rgb, attention, k)
-        );
-
-        // 3. ordered sweep, rows split across threads.
-        let channels = self.grid.channels;
-        let threads = if voxels >= PARALLEL_MIN_VOXELS {
-            rayon::current_num_threads().max(1)
-        } else {
-            1
-        };
+        let n = points.len();
+        let threads = rayon::current_num_threads();
+        let par = threads > 1 && voxels >= PARALLEL_MIN_VOXELS && n >= PARALLEL_MIN_POINTS;
         let rows = s * s;
-        let rows_per_task = rows.div_ceil(threads);
-        // Per task: its row range and its sub-slice of every channel plane.
-        let mut tasks: Vec<(usize, Vec<&mut [f32]>)> = (0..threads)
-            .map(|t| (t * rows_per_task, Vec::with_capacity(channels)))
+        let rows_per_slab = rows.div_ceil(if par { threads } else { 1 });
+        let slab_voxels = rows_per_slab * s;
+        let n_slabs = rows.div_ceil(rows_per_slab);
+        let chunk_len = n.div_ceil(n_slabs).max(1);
+        let n_chunks = n.div_ceil(chunk_len);
+
+        // Scratch sizing: everything only grows, so steady state allocates nothing.
+        if self.chunks.len() < n_chunks {
+            self.chunks.resize_with(n_chunks, ChunkScratch::default);
+        }
+        for ch in &mut self.chunks[..n_chunks] {
+            if ch.pairs.len() < n_slabs {
+                ch.pairs.resize_with(n_slabs, Vec::new);
+            }
+            for b in &mut ch.pairs[..n_slabs] {
+                if b.len() < chunk_len {
+                    b.resize(chunk_len, [0, 0]);
+                }
+            }
+            ch.len.clear();
+            ch.len.resize(n_slabs, 0);
+        }
+        if self.sorted.len() < n_slabs {
+            self.sorted.resize_with(n_slabs, Vec::new);
+        }
+        self.off.resize(voxels, 0);
+        self.occ.resize(voxels, 0);
+
+        // 1. bucket the inside points by slab.
+        let ax = AxisMap::new(&spec);
+        let step1 = |(c, ch): (usize, &mut ChunkScratch)| {
+            let pts = &points[c * chunk_len..((c + 1) * chunk_len).min(n)];
+            bucket_points(&ax, s, slab_voxels, n_slabs, pts, c * chunk_len, ch);
+        };
+        let chunks = &mut self.chunks[..n_chunks];
+        if par {
+            chunks.par_iter_mut().enumerate().for_each(step1);
+        } else {
+            chunks.iter_mut().enumerate().for_each(step1);
+        }
+
+        // 2-3. per slab: histogram, prefix sum, scatter, sweep.
+        let chunks = &self.chunks[..n_chunks];
+        let mut slabs: Vec<Slab<'_>> = self
+            .off
+            .chunks_mut(slab_voxels)
+            .zip(self.occ.chunks_mut(slab_voxels))
+            .zip(self.sorted.iter_mut())
+            .enumerate()
+            .map(|(t, ((off, occ), sorted))| Slab {
+                t,
+                row0: t * rows_per_slab,
+                off,
+                occ,
+                sorted,
+                planes: Vec::with_capacity(self.grid.channels),
+            })
             .collect();
         for plane in out.chunks_exact_mut(voxels) {
-            let mut rest = plane;
-            for task in tasks.iter_mut() {
-                let take = (rows_per_task * s).min(rest.len());
-                let (head, tail) = rest.split_at_mut(take);
-                task.1.push(head);
-                rest = tail;
+            for (slab, part) in slabs.iter_mut().zip(plane.chunks_mut(slab_voxels)) {
+                slab.planes.push(part);
             }
         }
-        let occ_v = &self.occ_v[..occupied];
-        let off = &self.off[..];
-        let sorted = &self.sorted;
-        let sweep_one = |(row0, planes): (usize, Vec<&mut [f32]>)| {
-            // This task's occupied voxels: those with flat index in its row range.
-            let n_rows = planes.first().map_or(0, |p| p.len() / s);
-            let j0 = occ_v.partition_point(|&v| (v as usize) < row0 * s);
-            let j1 = occ_v.partition_point(|&v| (v as usize) < (row0 + n_rows) * s);
-            // Records of occupied voxel j end at off[occ_v[j]] and start where those of
-            // j - 1 end.
-            let start = if j0 == 0 {
-                0
-            } else {
-                off[occ_v[j0 - 1] as usize]
-            };
-            with_nf!(
-                nf,
-                sweep_rows(&spec, k, &occ_v[j0..j1], off, start, sorted, row0, planes)
-            )
+        let inputs = Inputs {
+            points,
+            rgb,
+            attention,
+            k,
         };
-        if threads == 1 {
-            tasks.into_iter().for_each(sweep_one);
+        let step23 = |slab: Slab<'_>| with_nf!(6 + k, process_slab(s, inputs, chunks, slab));
+        let (used, occupied) = if par {
+            slabs
+                .into_par_iter()
+                .map(step23)
+                .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
         } else {
-            use rayon::prelude::*;
-            tasks.into_par_iter().for_each(sweep_one);
-        }
+            slabs
+                .into_iter()
+                .map(step23)
+                .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+        };
         VoxelStats {
-            points_used: used as usize,
-            points_dropped: points.len() - used as usize,
+            points_used: used,
+            points_dropped: n - used,
             voxels_occupied: occupied,
         }
     }
 }
 
-/// Step 2's scatter: copy each inside point's `[rgb, attention, xyz]` record to its
-/// slot in voxel order (`off` holds voxel start offsets on entry, end offsets on exit).
-/// `NF` is `6 + k`, or 0 for "use `k` at run time".
-#[inline(never)]
-fn scatter<const NF: usize>(
-    idx: &[u32],
-    off: &mut [u32],
-    sorted: &mut [f32],
-    points: &[[f32; 3]],
-    rgb: &[[f32; 3]],
-    attention: &[f32],
+/// The inputs of one call, for the per-slab step.
+#[derive(Clone, Copy)]
+struct Inputs<'a> {
+    points: &'a [[f32; 3]],
+    rgb: &'a [[f32; 3]],
+    attention: &'a [f32],
     k: usize,
+}
+
+/// One slab's share of the scratch and of the output (every channel plane's part).
+struct Slab<'a> {
+    t: usize,
+    row0: usize,
+    off: &'a mut [u32],
+    occ: &'a mut [u32],
+    sorted: &'a mut Vec<f32>,
+    planes: Vec<&'a mut [f32]>,
+}
+
+/// Step 1 for one chunk of points (`base` = index of `pts[0]`): append
+/// `(flat voxel, point)` to the bucket of the slab the voxel is in. Branch-free append
+/// (the buckets are pre-sized to the chunk length).
+fn bucket_points(
+    ax: &AxisMap,
+    s: usize,
+    slab_voxels: usize,
+    n_slabs: usize,
+    pts: &[[f32; 3]],
+    base: usize,
+    ch: &mut ChunkScratch,
 ) {
-    let nf = if NF == 0 { 6 + k } else { NF };
-    let k = nf - 6;
-    for (i, &v) in idx.iter().enumerate() {
-        if v == DROPPED {
-            continue;
+    let ChunkScratch { pairs, len } = ch;
+    let slab_voxels = slab_voxels as u32;
+    for (j, p) in pts.iter().enumerate() {
+        if let Some((ix, iy, iz)) = ax.index(*p) {
+            let v = ((ix * s + iy) * s + iz) as u32;
+            let t = if n_slabs == 1 {
+                0
+            } else {
+                (v / slab_voxels) as usize
+            };
+            let l = &mut len[t];
+            pairs[t][*l] = [v, (base + j) as u32];
+            *l += 1;
         }
-        let o = &mut off[v as usize];
-        let slot = *o as usize;
-        *o += 1;
-        let rec = &mut sorted[slot * nf..(slot + 1) * nf];
-        let (c, p) = (rgb[i], points[i]);
-        rec[0] = c[0];
-        rec[1] = c[1];
-        rec[2] = c[2];
-        // Constant length for specialised NF, so this is inlined, not a memcpy call.
-        rec[3..3 + k].copy_from_slice(&attention[i * k..(i + 1) * k]);
-        rec[3 + k] = p[0];
-        rec[4 + k] = p[1];
-        rec[5 + k] = p[2];
     }
 }
 
-/// Step 3: write rows `row0..` (one row = the `size` voxels of one `(ix, iy)`) into
-/// `planes` (one sub-slice per channel, starting at voxel `row0 * size`, a whole number
-/// of rows). `occ_v` are the occupied voxels within these rows, in order; `off[v]` is
-/// one past voxel v's last record in `sorted`, and `start` the first record of
-/// `occ_v[0]`. `NF` as in
-/// [`scatter`]. Driving the loop by the occupied list (not by testing every voxel)
-/// avoids a badly predicted branch per voxel.
+/// Steps 2-3 for one slab. Returns (points used, voxels occupied). `NF` is `6 + k`,
+/// or 0 for "use `k` at run time" (see `with_nf!`).
 #[inline(never)]
-#[allow(clippy::too_many_arguments)] // private hot loop; a context struct adds nothing
-fn sweep_rows<const NF: usize>(
-    spec: &VoxelGridSpec,
+fn process_slab<const NF: usize>(
+    s: usize,
+    inp: Inputs<'_>,
+    chunks: &[ChunkScratch],
+    slab: Slab<'_>,
+) -> (usize, usize) {
+    let nf = if NF == 0 { 6 + inp.k } else { NF };
+    let k = nf - 6;
+    let Slab {
+        t,
+        row0,
+        off,
+        occ,
+        sorted,
+        planes,
+    } = slab;
+    let v0 = (row0 * s) as u32; // flat index of this slab's first voxel
+    let buckets = || chunks.iter().map(|ch| &ch.pairs[t][..ch.len[t]]);
+
+    // Histogram.
+    off.fill(0);
+    let mut used = 0usize;
+    for b in buckets() {
+        used += b.len();
+        for &[v, _] in b {
+            off[(v - v0) as usize] += 1;
+        }
+    }
+    // Exclusive prefix sum, listing the occupied voxels branch-free (always write at
+    // `n_occ`, advance only if occupied).
+    let mut run = 0u32;
+    let mut n_occ = 0usize;
+    for (lv, o) in off.iter_mut().enumerate() {
+        let c = *o;
+        occ[n_occ] = lv as u32;
+        n_occ += (c != 0) as usize;
+        *o = run;
+        run += c;
+    }
+    // Scatter the records into voxel order; afterwards off[lv] = end of voxel lv's
+    // records. Copying the features (not just point ids) lets the sweep read them
+    // sequentially: random loads there would stall, random stores here do not.
+    // No clear(): every record below `used` is written, so only growth is zeroed.
+    sorted.resize(used * nf, 0.0);
+    for b in buckets() {
+        for &[v, i] in b {
+            let o = &mut off[(v - v0) as usize];
+            let slot = *o as usize;
+            *o += 1;
+            let i = i as usize;
+            let rec = &mut sorted[slot * nf..(slot + 1) * nf];
+            let (c, p) = (inp.rgb[i], inp.points[i]);
+            rec[0] = c[0];
+            rec[1] = c[1];
+            rec[2] = c[2];
+            // Constant length for specialised NF, so this is inlined, not a memcpy.
+            rec[3..3 + k].copy_from_slice(&inp.attention[i * k..(i + 1) * k]);
+            rec[3 + k] = p[0];
+            rec[4 + k] = p[1];
+            rec[5 + k] = p[2];
+        }
+    }
+    sweep::<NF>(s, k, &occ[..n_occ], off, sorted, row0, planes);
+    (used, n_occ)
+}
+
+/// Step 3 for one slab: rows `row0..` (one row = the `size` voxels of one `(ix, iy)`),
+/// written into `planes` (one part per channel, a whole number of rows). `occ` are
+/// the occupied voxels (slab-local, in order), `off[lv]` one past voxel lv's last
+/// record in `sorted`. Driving the loop by the occupied list (not by testing every
+/// voxel) avoids a badly predicted branch per voxel.
+fn sweep<const NF: usize>(
+    s: usize,
     k: usize,
-    occ_v: &[u32],
+    occ: &[u32],
     off: &[u32],
-    mut start: u32,
     sorted: &[f32],
     row0: usize,
     mut planes: Vec<&mut [f32]>,
 ) {
-    let s = spec.size;
     let nf = if NF == 0 { 6 + k } else { NF }; // averaged features: rgb, attention, xyz
     let ch = Channels::for_k(nf - 6);
     let n_rows = planes.first().map_or(0, |p| p.len() / s);
     let sf = s as f32;
-    let v_base = row0 * s; // flat index of planes[_][0]
     let mut sums_dyn = vec![0.0f64; if NF == 0 { nf } else { 0 }];
     // Blocks of whole rows, ~BLOCK voxels: build the block for every channel in a small
     // buffer (`[channel][voxel in block]`, zero = empty), then copy it into the planes.
@@ -681,21 +758,22 @@ fn sweep_rows<const NF: usize>(
     let bl = rows_per_block * s;
     let mut buf = vec![0.0f32; ch.total * bl];
     let mut j = 0usize;
+    let mut start = 0u32;
     let mut r = 0usize;
     while r < n_rows {
         let rb = (r + rows_per_block).min(n_rows);
-        let b_base = v_base + r * s; // flat index of buf[_][0]
+        let b_base = r * s; // slab-local index of buf[_][0]
         buf.fill(0.0);
         for rr in r..rb {
             let row = row0 + rr;
             let (ix, iy) = (row / s, row % s);
             let (gx, gy) = (ix as f32 / sf, iy as f32 / sf);
-            let v_end = (row + 1) * s;
-            while j < occ_v.len() && (occ_v[j] as usize) < v_end {
-                let v = occ_v[j] as usize;
-                let iz = v + s - v_end;
-                let at = v - b_base;
-                let end = off[v];
+            let lv_end = (rr + 1) * s;
+            while j < occ.len() && (occ[j] as usize) < lv_end {
+                let lv = occ[j] as usize;
+                let iz = lv + s - lv_end;
+                let at = lv - b_base;
+                let end = off[lv];
                 let recs = &sorted[start as usize * nf..end as usize * nf];
                 let inv = 1.0 / (end - start) as f64;
                 start = end;
@@ -729,7 +807,7 @@ fn sweep_rows<const NF: usize>(
         }
         let len = (rb - r) * s;
         for (plane, src) in planes.iter_mut().zip(buf.chunks_exact(bl)) {
-            plane[r * s..r * s + len].copy_from_slice(&src[..len]);
+            plane[b_base..b_base + len].copy_from_slice(&src[..len]);
         }
         r = rb;
     }

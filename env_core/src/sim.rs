@@ -1,0 +1,396 @@
+//! The episode-level simulator: reset from a seed, keyframe actions for both
+//! arms, and the state the environment reports. This is the boundary the
+//! Python bindings wrap; everything here is plain data.
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::arm::Side;
+use crate::convert::pose7;
+use crate::error::{Result, SimError};
+use crate::kinematics::JointVector;
+use crate::motion::{self, MotionConfig, MoveOutcome};
+use crate::robot::HOME_Q;
+use crate::scene::{self, Scene};
+use crate::tasks::TaskKind;
+
+/// Values per arm in an action: x, y, z, qx, qy, qz, qw, gripper_open, ignore_collisions.
+pub const ARM_ACTION_DIM: usize = 9;
+/// Values in a bimanual action (left arm first).
+pub const ACTION_DIM: usize = 2 * ARM_ACTION_DIM;
+/// Keyframe actions per episode before truncation (VoxAct-B's evaluation budget).
+pub const MAX_EPISODE_STEPS: usize = 25;
+/// Quaternions shorter than this cannot be normalised and are rejected.
+pub const MIN_QUATERNION_NORM: f64 = 1e-6;
+
+const FIELD_NAMES: [&str; ARM_ACTION_DIM] = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open", "ignore_collisions"];
+
+/// One arm's keyframe: a world-frame TCP pose and the two discrete flags.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmAction {
+    pub position: [f64; 3],
+    /// Unit quaternion, x y z w.
+    pub quaternion: [f64; 4],
+    pub gripper_open: bool,
+    pub ignore_collisions: bool,
+}
+
+impl ArmAction {
+    pub fn pose(&self) -> Isometry3<f64> {
+        let [x, y, z] = self.position;
+        let [qx, qy, qz, qw] = self.quaternion;
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
+        )
+    }
+
+    pub fn from_pose(pose: &Isometry3<f64>, gripper_open: bool, ignore_collisions: bool) -> Self {
+        let p = pose7(pose);
+        Self { position: [p[0], p[1], p[2]], quaternion: [p[3], p[4], p[5], p[6]], gripper_open, ignore_collisions }
+    }
+
+    /// Whether the target lies in the documented workspace box.
+    pub fn outside_workspace(&self) -> Option<String> {
+        let inside = (0..3).all(|i| self.position[i] >= scene::WORKSPACE_MIN[i] && self.position[i] <= scene::WORKSPACE_MAX[i]);
+        (!inside).then(|| {
+            format!(
+                "target position [{:.3}, {:.3}, {:.3}] is outside the workspace [{:?} .. {:?}]",
+                self.position[0], self.position[1], self.position[2], scene::WORKSPACE_MIN, scene::WORKSPACE_MAX
+            )
+        })
+    }
+}
+
+/// A bimanual keyframe action.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyframeAction {
+    pub arms: [ArmAction; 2],
+}
+
+impl KeyframeAction {
+    /// Parses and validates the flat 18-value action. Quaternions are
+    /// normalised; a (near-)zero quaternion, a wrong length or a non-finite
+    /// value is an error naming the offending entry.
+    pub fn from_slice(values: &[f64]) -> Result<Self> {
+        if values.len() != ACTION_DIM {
+            return Err(SimError::InvalidAction(format!(
+                "expected {ACTION_DIM} values (per arm: {}; left arm first), got {}",
+                FIELD_NAMES.join(", "),
+                values.len()
+            )));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::InvalidAction(format!(
+                "{} {} is {} (index {i}); every value must be finite",
+                Side::BOTH[i / ARM_ACTION_DIM].name(),
+                FIELD_NAMES[i % ARM_ACTION_DIM],
+                values[i]
+            )));
+        }
+        let arm = |side: Side| -> Result<ArmAction> {
+            let v = &values[side.index() * ARM_ACTION_DIM..(side.index() + 1) * ARM_ACTION_DIM];
+            let q = [v[3], v[4], v[5], v[6]];
+            let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm < MIN_QUATERNION_NORM {
+                return Err(SimError::InvalidAction(format!(
+                    "{} quaternion has norm {norm:.2e}: a rotation needs a non-zero quaternion (x, y, z, w)",
+                    side.name()
+                )));
+            }
+            Ok(ArmAction {
+                position: [v[0], v[1], v[2]],
+                quaternion: q.map(|x| x / norm),
+                gripper_open: v[7] > 0.5,
+                ignore_collisions: v[8] > 0.5,
+            })
+        };
+        Ok(Self { arms: [arm(Side::Left)?, arm(Side::Right)?] })
+    }
+
+    pub fn to_vec(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(ACTION_DIM);
+        for a in &self.arms {
+            out.extend(a.position);
+            out.extend(a.quaternion);
+            out.push(if a.gripper_open { 1.0 } else { 0.0 });
+            out.push(if a.ignore_collisions { 1.0 } else { 0.0 });
+        }
+        out
+    }
+}
+
+/// What happened to one arm during a keyframe step.
+#[derive(Debug, Clone)]
+pub struct ArmReport {
+    pub outcome: MoveOutcome,
+    /// Distance of the TCP from the commanded pose after the step (m, rad).
+    pub position_error: f64,
+    pub rotation_error: f64,
+}
+
+/// What happened during a keyframe step.
+#[derive(Debug, Clone)]
+pub struct StepReport {
+    pub arms: [ArmReport; 2],
+    /// Set when the action was well-formed but could not be executed (target
+    /// outside the workspace); nothing moved.
+    pub invalid_action: Option<String>,
+    pub physics_steps: u64,
+}
+
+impl StepReport {
+    /// Why the episode cannot go on, if it cannot: an invalid or unreachable
+    /// target, or a failed plan, ends the episode as a failure (PerAct's rule).
+    pub fn failure(&self) -> Option<String> {
+        if let Some(r) = &self.invalid_action {
+            return Some(format!("invalid_action: {r}"));
+        }
+        Side::BOTH.iter().find_map(|&s| match &self.arms[s.index()].outcome {
+            o @ (MoveOutcome::Unreachable(_) | MoveOutcome::PlanningFailed(_)) => {
+                Some(format!("{} arm {}: {}", s.name(), o.name(), o.detail()))
+            }
+            _ => None,
+        })
+    }
+}
+
+/// A bimanual episode simulator for one task.
+pub struct Sim {
+    pub task: TaskKind,
+    pub motion: MotionConfig,
+    pub scene: Scene,
+    seed: u64,
+    acting: Side,
+    episode_step: usize,
+    rng: ChaCha8Rng,
+}
+
+impl Sim {
+    /// A simulator for `task`, reset with seed 0.
+    pub fn new(task: TaskKind) -> Result<Self> {
+        let scene = Scene::new(&HOME_Q, &HOME_Q)?;
+        let mut sim = Self {
+            task,
+            motion: MotionConfig::default(),
+            scene,
+            seed: 0,
+            acting: Side::Left,
+            episode_step: 0,
+            rng: ChaCha8Rng::seed_from_u64(0),
+        };
+        sim.reset(0, None)?;
+        Ok(sim)
+    }
+
+    /// The acting arm an episode gets when none is requested: even seeds
+    /// left, odd seeds right, so that a run of seeds alternates.
+    pub fn default_acting_arm(seed: u64) -> Side {
+        if seed % 2 == 0 { Side::Left } else { Side::Right }
+    }
+
+    /// Starts a new episode. The world is rebuilt from scratch so that the
+    /// same seed always gives the same episode, bit for bit.
+    pub fn reset(&mut self, seed: u64, acting: Option<Side>) -> Result<()> {
+        self.scene = Scene::new(&HOME_Q, &HOME_Q)?;
+        self.seed = seed;
+        self.acting = acting.unwrap_or_else(|| Self::default_acting_arm(seed));
+        self.episode_step = 0;
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        Ok(())
+    }
+
+    /// Executes one keyframe action: each arm in turn (left, then right)
+    /// moves to its target and then opens or closes its gripper.
+    pub fn step(&mut self, action: &KeyframeAction) -> StepReport {
+        let start_steps = self.scene.steps;
+        self.episode_step += 1;
+        let invalid = Side::BOTH.iter().find_map(|&s| {
+            action.arms[s.index()].outside_workspace().map(|r| format!("{} arm: {r}", s.name()))
+        });
+        let mut outcomes = [MoveOutcome::AlreadyThere, MoveOutcome::AlreadyThere];
+        if invalid.is_none() {
+            for side in Side::BOTH {
+                let a = &action.arms[side.index()];
+                let out = motion::move_to(&mut self.scene, side, &a.pose(), a.ignore_collisions, &self.motion, &mut self.rng);
+                if out.is_success() || matches!(out, MoveOutcome::NotReached { .. }) {
+                    motion::actuate_gripper(&mut self.scene, side, a.gripper_open, &self.motion);
+                }
+                outcomes[side.index()] = out;
+            }
+        }
+        let arms = Side::BOTH.map(|side| {
+            let target = action.arms[side.index()].pose();
+            let tcp = self.scene.arm(side).tcp_world(&self.scene.world);
+            ArmReport {
+                outcome: outcomes[side.index()].clone(),
+                position_error: (tcp.translation.vector - target.translation.vector).norm(),
+                rotation_error: tcp.rotation.angle_to(&target.rotation),
+            }
+        });
+        StepReport { arms, invalid_action: invalid, physics_steps: self.scene.steps - start_steps }
+    }
+
+    /// Advances the physics by `n` steps with the current motor targets.
+    pub fn step_physics(&mut self, n: usize) {
+        for _ in 0..n {
+            self.scene.step();
+        }
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    pub fn acting_arm(&self) -> Side {
+        self.acting
+    }
+
+    pub fn episode_step(&self) -> usize {
+        self.episode_step
+    }
+
+    pub fn truncated(&self) -> bool {
+        self.episode_step >= MAX_EPISODE_STEPS
+    }
+
+    pub fn instruction(&self) -> String {
+        self.task.instruction(self.acting)
+    }
+
+    /// Whether the task is solved. The empty-table scene of the simulator core
+    /// has no goal yet: the task modules supply the real checks.
+    pub fn success(&self) -> bool {
+        false
+    }
+
+    pub fn joint_positions(&self, side: Side) -> JointVector {
+        self.scene.arm(side).q(&self.scene.world)
+    }
+
+    pub fn joint_velocities(&self, side: Side) -> JointVector {
+        self.scene.arm(side).qd(&self.scene.world)
+    }
+
+    pub fn finger_positions(&self, side: Side) -> [f64; 2] {
+        self.scene.arm(side).fingers(&self.scene.world)
+    }
+
+    pub fn gripper_open(&self, side: Side) -> bool {
+        self.scene.arm(side).gripper_open
+    }
+
+    /// TCP pose in the world frame: x y z qx qy qz qw.
+    pub fn tcp_pose(&self, side: Side) -> [f64; 7] {
+        pose7(&self.scene.arm(side).tcp_world(&self.scene.world))
+    }
+
+    /// Base pose in the world frame: x y z qx qy qz qw.
+    pub fn base_pose(&self, side: Side) -> [f64; 7] {
+        pose7(&self.scene.arm(side).base)
+    }
+
+    pub fn held_object(&self, side: Side) -> Option<String> {
+        self.scene.held_object(side).map(str::to_string)
+    }
+
+    /// Every body's pose and velocity, as raw f32 bits widened to f64: the
+    /// fingerprint used by determinism checks.
+    pub fn state_vector(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        for (_, b) in self.scene.world.bodies.iter() {
+            let p = b.position();
+            let (v, w) = (b.linvel(), b.angvel());
+            out.extend(
+                [p.translation.x, p.translation.y, p.translation.z, p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w, v.x, v.y, v.z, w.x, w.y, w.z]
+                    .map(f64::from),
+            );
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn home_action(sim: &Sim) -> Vec<f64> {
+        let mut v = Vec::new();
+        for side in Side::BOTH {
+            v.extend(sim.tcp_pose(side));
+            v.extend([1.0, 0.0]);
+        }
+        v
+    }
+
+    #[test]
+    fn bad_actions_are_named_errors() {
+        let sim = Sim::new(TaskKind::OpenJar).unwrap();
+        let good = home_action(&sim);
+        assert!(KeyframeAction::from_slice(&good).is_ok());
+        let e = KeyframeAction::from_slice(&good[..17]).unwrap_err().to_string();
+        assert!(e.contains("expected 18 values") && e.contains("got 17"), "{e}");
+        let mut nan = good.clone();
+        nan[12] = f64::NAN;
+        let e = KeyframeAction::from_slice(&nan).unwrap_err().to_string();
+        assert!(e.contains("right qx is NaN (index 12)"), "{e}");
+        let mut inf = good.clone();
+        inf[0] = f64::INFINITY;
+        assert!(KeyframeAction::from_slice(&inf).unwrap_err().to_string().contains("left x is inf"));
+        let mut zero = good.clone();
+        zero[3..7].copy_from_slice(&[0.0; 4]);
+        let e = KeyframeAction::from_slice(&zero).unwrap_err().to_string();
+        assert!(e.contains("left quaternion has norm"), "{e}");
+    }
+
+    #[test]
+    fn near_unit_quaternions_are_normalised() {
+        let sim = Sim::new(TaskKind::OpenJar).unwrap();
+        let mut a = home_action(&sim);
+        for v in &mut a[3..7] {
+            *v *= 1.05;
+        }
+        let act = KeyframeAction::from_slice(&a).unwrap();
+        let n: f64 = act.arms[0].quaternion.iter().map(|x| x * x).sum();
+        assert!((n - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn out_of_workspace_targets_are_reported_and_nothing_moves() {
+        let mut sim = Sim::new(TaskKind::OpenJar).unwrap();
+        let mut a = home_action(&sim);
+        a[0] = 3.0;
+        let before = sim.state_vector();
+        let r = sim.step(&KeyframeAction::from_slice(&a).unwrap());
+        assert!(r.invalid_action.as_deref().unwrap().contains("outside the workspace"));
+        assert!(r.failure().is_some());
+        assert_eq!(before, sim.state_vector());
+        // The simulator stays usable.
+        let r = sim.step(&KeyframeAction::from_slice(&home_action(&sim)).unwrap());
+        assert!(r.failure().is_none());
+    }
+
+    #[test]
+    fn unreachable_pose_is_an_outcome() {
+        let mut sim = Sim::new(TaskKind::OpenDrawer).unwrap();
+        let mut a = home_action(&sim);
+        // Inside the workspace box but far beyond the left arm's reach.
+        a[0..3].copy_from_slice(&[1.0, -0.75, 0.05]);
+        let r = sim.step(&KeyframeAction::from_slice(&a).unwrap());
+        assert_eq!(r.arms[0].outcome.name(), "unreachable", "{:?}", r.arms[0].outcome);
+        assert!(r.failure().unwrap().contains("left arm unreachable"));
+    }
+
+    #[test]
+    fn acting_arm_alternates_with_the_seed() {
+        let mut sim = Sim::new(TaskKind::HandOverItem).unwrap();
+        sim.reset(4, None).unwrap();
+        assert_eq!(sim.acting_arm(), Side::Left);
+        sim.reset(5, None).unwrap();
+        assert_eq!(sim.acting_arm(), Side::Right);
+        sim.reset(5, Some(Side::Left)).unwrap();
+        assert_eq!(sim.acting_arm(), Side::Left);
+        assert!(sim.instruction().contains("hand it over to the left hand"));
+    }
+}

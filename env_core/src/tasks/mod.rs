@@ -1,0 +1,97 @@
+//! The four VoxAct-B tasks. This module names them and owns their fixed
+//! parameters (instruction templates, voxel-crop half-widths); the scene
+//! builders, experts and success checks live in one submodule per task.
+
+use crate::arm::Side;
+use crate::error::{Result, SimError};
+
+/// One of the four benchmark tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TaskKind {
+    OpenJar,
+    OpenDrawer,
+    PutItemInDrawer,
+    HandOverItem,
+}
+
+impl TaskKind {
+    pub const ALL: [TaskKind; 4] =
+        [TaskKind::OpenJar, TaskKind::OpenDrawer, TaskKind::PutItemInDrawer, TaskKind::HandOverItem];
+
+    /// Snake-case name used on the command line and in datasets.
+    pub fn name(self) -> &'static str {
+        match self {
+            TaskKind::OpenJar => "open_jar",
+            TaskKind::OpenDrawer => "open_drawer",
+            TaskKind::PutItemInDrawer => "put_item_in_drawer",
+            TaskKind::HandOverItem => "hand_over_item",
+        }
+    }
+
+    /// The gymnasium id registered for the task.
+    pub fn env_id(self) -> &'static str {
+        match self {
+            TaskKind::OpenJar => "BimanualOpenJar-v0",
+            TaskKind::OpenDrawer => "BimanualOpenDrawer-v0",
+            TaskKind::PutItemInDrawer => "BimanualPutItemInDrawer-v0",
+            TaskKind::HandOverItem => "BimanualHandOverItem-v0",
+        }
+    }
+
+    pub fn parse(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|t| t.name() == name || t.env_id() == name)
+            .ok_or_else(|| SimError::UnknownTask {
+                name: name.to_string(),
+                valid: Self::ALL.map(|t| t.name()).join(", "),
+            })
+    }
+
+    /// Half-width (m) of VoxAct-B's voxel crop around the task object.
+    pub fn crop_half_width(self) -> f64 {
+        match self {
+            TaskKind::OpenJar => 0.3,
+            _ => 0.4,
+        }
+    }
+
+    /// The episode's language instruction, naming both hands.
+    pub fn instruction(self, acting: Side) -> String {
+        let stab = acting.other().name();
+        let act = acting.name();
+        match self {
+            TaskKind::OpenJar => format!(
+                "grasp the jar with {stab} hand and grasp the lid of the jar with {act} hand to unscrew it in an anti_clockwise direction until it is removed from the jar"
+            ),
+            TaskKind::OpenDrawer => format!("hold the drawer with {stab} hand and open the bottom drawer with {act} hand"),
+            TaskKind::PutItemInDrawer => {
+                format!("open the top drawer with {stab} hand and put the item in the top drawer with {act} hand")
+            }
+            TaskKind::HandOverItem => format!("grasp the block with {stab} hand and hand it over to the {act} hand"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_unknown_names_list_the_valid_ones() {
+        for t in TaskKind::ALL {
+            assert_eq!(TaskKind::parse(t.name()).unwrap(), t);
+            assert_eq!(TaskKind::parse(t.env_id()).unwrap(), t);
+        }
+        let e = TaskKind::parse("open_door").unwrap_err().to_string();
+        assert!(e.contains("open_door") && e.contains("hand_over_item"), "{e}");
+    }
+
+    #[test]
+    fn instructions_swap_hands() {
+        let l = TaskKind::OpenDrawer.instruction(Side::Right);
+        assert_eq!(l, "hold the drawer with left hand and open the bottom drawer with right hand");
+        let r = TaskKind::OpenDrawer.instruction(Side::Left);
+        assert_eq!(r, "hold the drawer with right hand and open the bottom drawer with left hand");
+    }
+}
