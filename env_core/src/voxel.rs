@@ -23,8 +23,9 @@
 //! # Empty voxels
 //! A voxel no point fell into is `0.0` in **every** channel, grid position included
 //! (occupancy `0`). PerAct keeps the index channels in empty voxels; the seed paper
-//! zeroes them; we zero everything so that "empty" has a single representation and
-//! the grid is sparse in memory (which is also what makes the reuse path fast).
+//! zeroes them ("all channels except occupancy", which is 0 there anyway). Zeroing
+//! everything gives "empty" a single representation that does not depend on the
+//! channel.
 //!
 //! # Which voxel a point falls into
 //! A point is *inside* iff `min <= p < max` on every axis (half-open box, so a point
@@ -32,12 +33,15 @@
 //! voxel the same half-open cell `[min + i*res, min + (i+1)*res)`). Points outside,
 //! or with any non-finite coordinate, are dropped and counted in `points_dropped`.
 //! The index is, per axis, computed in `f64` from the `f32` inputs:
-//! `i = floor((p - min) / (max - min) * size)`, clamped to `size - 1` (the clamp only
-//! matters when rounding pushes a point just below `max` onto `size`).
+//! `i = floor((p - min) * (size / (max - min)))`, clamped to `size - 1` (the clamp
+//! only matters when rounding pushes a point just below `max` onto `size`). A
+//! reference that divides instead, `floor((p - min) / (max - min) * size)`, can
+//! disagree only for points within ~1e-16 relative of a voxel face.
+//! [`VoxelGridSpec::voxel_index`] applies exactly this rule to one point.
 //!
 //! # Accuracy
-//! Sums are accumulated in `f64` per voxel and divided once, then rounded to `f32`,
-//! so means are accurate to `f32` rounding (~6e-8 relative) regardless of how many
+//! Sums are accumulated in `f64` per voxel, scaled by `1 / count`, then rounded to
+//! `f32`, so means are accurate to `f32` rounding (~6e-8 relative) however many
 //! points share a voxel. Features are not validated: a NaN colour or attention value
 //! of an inside point propagates into its voxel's mean (positions are validated,
 //! since they decide which voxel is written).
@@ -194,20 +198,25 @@ impl VoxelGridSpec {
     }
 
     /// Voxel containing `p`, or `None` if `p` is outside the half-open box or not
-    /// finite. This is exactly the rule [`voxelize`] applies.
+    /// finite (or the spec is invalid). This is exactly the rule [`voxelize`] applies.
     pub fn voxel_index(&self, p: [f32; 3]) -> Option<[usize; 3]> {
+        self.validate().ok()?;
         let ax = AxisMap::new(self);
         ax.index(p).map(|(i, j, k)| [i, j, k])
     }
 
-    /// Number of voxels, `size³`.
+    /// Number of voxels, `size³` (saturating, for a hand-built invalid spec).
     pub fn voxel_count(&self) -> usize {
-        self.size * self.size * self.size
+        self.size
+            .saturating_mul(self.size)
+            .saturating_mul(self.size)
     }
 
-    /// Flat voxel index `(ix * size + iy) * size + iz` (offset within one channel).
-    pub fn flat_index(&self, idx: [usize; 3]) -> usize {
-        (idx[0] * self.size + idx[1]) * self.size + idx[2]
+    /// Flat voxel index `(ix * size + iy) * size + iz` (offset within one channel), or
+    /// `None` if an index is `>= size`.
+    pub fn flat_index(&self, idx: [usize; 3]) -> Option<usize> {
+        let s = self.size;
+        (idx.iter().all(|&i| i < s)).then(|| (idx[0] * s + idx[1]) * s + idx[2])
     }
 }
 
@@ -271,16 +280,15 @@ impl VoxelGrid {
     /// One channel as a `size³` slice (`[ix][iy][iz]`), or `None` if out of range.
     pub fn channel(&self, c: usize) -> Option<&[f32]> {
         let v = self.spec.voxel_count();
-        (c < self.channels).then(|| &self.data[c * v..(c + 1) * v])
+        if c >= self.channels {
+            return None;
+        }
+        self.data.get(c.checked_mul(v)?..(c + 1).checked_mul(v)?)
     }
 
     /// Value of channel `c` at voxel `idx`, or `None` if either is out of range.
     pub fn get(&self, c: usize, idx: [usize; 3]) -> Option<f32> {
-        let s = self.spec.size;
-        if c >= self.channels || idx.iter().any(|&i| i >= s) {
-            return None;
-        }
-        Some(self.data[c * self.spec.voxel_count() + self.spec.flat_index(idx)])
+        self.channel(c)?.get(self.spec.flat_index(idx)?).copied()
     }
 
     /// All `channels` values of voxel `idx` (strided gather; for tests and debugging).
@@ -383,6 +391,9 @@ macro_rules! with_nf {
 /// hundred KB), and the sweep is driven by the occupied-voxel list rather than a
 /// hard-to-predict "is this voxel empty?" branch per voxel. Slabs share nothing, so
 /// the tasks need no synchronisation beyond the one join between steps 1 and 2.
+///
+/// Deterministic: each voxel's points are summed in increasing point order whatever
+/// the number of threads, so the output is bit-identical across thread counts.
 #[derive(Debug, Clone)]
 pub struct Voxelizer {
     grid: VoxelGrid,
@@ -410,6 +421,10 @@ struct ChunkScratch {
 /// fork/join costs tens of microseconds, more than a small grid's whole job).
 const PARALLEL_MIN_VOXELS: usize = 32 * 32 * 32;
 const PARALLEL_MIN_POINTS: usize = 4096;
+/// Most slabs (parallel tasks). The step-1 buckets take `slabs x points x 8` bytes, so
+/// this bounds the scratch on many-core machines; past a few threads the job is
+/// memory-bound anyway.
+const MAX_SLABS: usize = 8;
 
 impl Voxelizer {
     /// Validate `spec`, allocate the (zeroed) grid and scratch for `k` attention heads.
@@ -523,7 +538,7 @@ impl Voxelizer {
         let voxels = spec.voxel_count();
         let k = self.grid.n_features;
         let n = points.len();
-        let threads = rayon::current_num_threads();
+        let threads = rayon::current_num_threads().min(MAX_SLABS);
         let par = threads > 1 && voxels >= PARALLEL_MIN_VOXELS && n >= PARALLEL_MIN_POINTS;
         let rows = s * s;
         let rows_per_slab = rows.div_ceil(if par { threads } else { 1 });
@@ -554,6 +569,7 @@ impl Voxelizer {
         self.off.resize(voxels, 0);
         self.occ.resize(voxels, 0);
 
+        let __t0 = std::time::Instant::now();
         // 1. bucket the inside points by slab.
         let ax = AxisMap::new(&spec);
         let step1 = |(c, ch): (usize, &mut ChunkScratch)| {
@@ -567,6 +583,7 @@ impl Voxelizer {
             chunks.iter_mut().enumerate().for_each(step1);
         }
 
+        let __t1 = std::time::Instant::now();
         // 2-3. per slab: histogram, prefix sum, scatter, sweep.
         let chunks = &self.chunks[..n_chunks];
         let mut slabs: Vec<Slab<'_>> = self
@@ -607,6 +624,7 @@ impl Voxelizer {
                 .map(step23)
                 .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
         };
+        if std::env::var_os("VOXPROF").is_some() { eprintln!("idx {:?} rest {:?}", __t1-__t0, __t1.elapsed()); }
         VoxelStats {
             points_used: used,
             points_dropped: n - used,
@@ -685,6 +703,7 @@ fn process_slab<const NF: usize>(
     let v0 = (row0 * s) as u32; // flat index of this slab's first voxel
     let buckets = || chunks.iter().map(|ch| &ch.pairs[t][..ch.len[t]]);
 
+    let __a = std::time::Instant::now();
     // Histogram.
     off.fill(0);
     let mut used = 0usize;
@@ -694,6 +713,7 @@ fn process_slab<const NF: usize>(
             off[(v - v0) as usize] += 1;
         }
     }
+    let __b = std::time::Instant::now();
     // Exclusive prefix sum, listing the occupied voxels branch-free (always write at
     // `n_occ`, advance only if occupied).
     let mut run = 0u32;
@@ -709,6 +729,7 @@ fn process_slab<const NF: usize>(
     // records. Copying the features (not just point ids) lets the sweep read them
     // sequentially: random loads there would stall, random stores here do not.
     // No clear(): every record below `used` is written, so only growth is zeroed.
+    let __c = std::time::Instant::now();
     sorted.resize(used * nf, 0.0);
     for b in buckets() {
         for &[v, i] in b {
@@ -728,7 +749,9 @@ fn process_slab<const NF: usize>(
             rec[5 + k] = p[2];
         }
     }
+    let __d = std::time::Instant::now();
     sweep::<NF>(s, k, &occ[..n_occ], off, sorted, row0, planes);
+    if std::env::var_os("VOXPROF").is_some() { eprintln!("hist {:?} prefix {:?} scatter {:?} sweep {:?}", __b-__a, __c-__b, __d-__c, __d.elapsed()); }
     (used, n_occ)
 }
 
@@ -760,6 +783,8 @@ fn sweep<const NF: usize>(
     let mut j = 0usize;
     let mut start = 0u32;
     let mut r = 0usize;
+    let mode: u32 = std::env::var("VOXSW").ok().and_then(|x| x.parse().ok()).unwrap_or(0);
+    let occ = if mode == 1 { &occ[..0] } else { occ };
     while r < n_rows {
         let rb = (r + rows_per_block).min(n_rows);
         let b_base = r * s; // slab-local index of buf[_][0]
@@ -778,7 +803,11 @@ fn sweep<const NF: usize>(
                 let inv = 1.0 / (end - start) as f64;
                 start = end;
                 j += 1;
-                if NF != 0 {
+                if NF != 0 && mode == 2 && recs.len() == NF {
+                    for q in 0..NF {
+                        buf[q * bl + at] = recs[q];
+                    }
+                } else if NF != 0 {
                     let mut sums = [0.0f64; NF];
                     for rec in recs.chunks_exact(NF) {
                         for q in 0..NF {
@@ -850,7 +879,8 @@ fn check_inputs(
 
 /// One-shot voxelisation: `points` and `rgb` one entry per point (`rgb` in `[0, 1]`),
 /// `attention` `n x k` row-major. Returns a fresh grid; for repeated calls prefer a
-/// [`Voxelizer`], which reuses its buffers and is several times faster.
+/// [`Voxelizer`], which reuses its buffers (this allocates ~6 MB of output and scratch
+/// per call at 50³, and the page faults on first touch cost ~0.3-0.5 ms).
 pub fn voxelize(
     spec: &VoxelGridSpec,
     points: &[[f32; 3]],
@@ -1026,7 +1056,8 @@ mod tests {
         let g = voxelize(&spec, &[[0.3, 0.5, 0.7]], &[[0.1, 0.2, 0.3]], &[], 0).unwrap();
         let vox = 125;
         let f = 38;
-        assert_eq!(spec.flat_index([1, 2, 3]), f);
+        assert_eq!(spec.flat_index([1, 2, 3]), Some(f));
+        assert_eq!(spec.flat_index([1, 5, 3]), None);
         assert_eq!(g.data[f], 0.1); // R
         assert_eq!(g.data[2 * vox + f], 0.3); // B
         assert_eq!(g.data[3 * vox + f], 0.3); // x (k = 0: xyz starts at 3)
@@ -1236,6 +1267,28 @@ mod tests {
         let (pts, rgb, att) = random_cloud(&mut rng, 6000, k, -0.3, 0.5);
         let fresh = voxelize(&spec, &pts, &rgb, &att, k).unwrap();
         assert_eq!(*vx.voxelize(&pts, &rgb, &att).unwrap(), fresh);
+    }
+
+    #[test]
+    fn voxel_thread_count_does_not_change_bits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let spec = VoxelGridSpec::cube([0.0, 0.0, 0.5], 0.4, 50).unwrap();
+        // Clustered cloud, so many voxels hold several points (summation order matters).
+        let (pts, rgb, att) = random_cloud(&mut rng, 49_152, 1, -0.1, 0.1);
+        let pts: Vec<[f32; 3]> = pts.iter().map(|p| [p[0], p[1], p[2] + 0.5]).collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| voxelize(&spec, &pts, &rgb, &att, 1).unwrap())
+        };
+        let one = run(1);
+        let (want, _, _) = reference(&spec, &pts, &rgb, &att, 1);
+        assert_matches(&one, &want);
+        for threads in [2, 3, 5] {
+            assert_eq!(run(threads), one, "{threads} threads");
+        }
     }
 
     #[test]

@@ -1,6 +1,272 @@
+//! PyO3 bindings of `env_core`, shipped as `bimanual._native`.
+//!
+//! A thin layer: argument conversion, error mapping and the GIL. Arrays come
+//! in as read-only NumPy views (no copy for contiguous float64) and go out as
+//! NumPy arrays that take ownership of the Rust buffer (no copy either).
+
+use env_core::arm::Side;
+use env_core::kinematics::{IkOptions, Kinematics};
+use env_core::motion::MoveOutcome;
+use env_core::robot::{self, ARM_DOF};
+use env_core::scene;
+use env_core::sim::{self, KeyframeAction, Sim};
+use env_core::tasks::TaskKind;
+use env_core::SimError;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+create_exception!(_native, IKError, PyValueError, "Inverse kinematics found no joint configuration for the pose.");
+
+fn to_py(err: SimError) -> PyErr {
+    match err {
+        SimError::IkFailed(_) => IKError::new_err(err.to_string()),
+        SimError::RobotDescription { .. } => PyRuntimeError::new_err(err.to_string()),
+        _ => PyValueError::new_err(err.to_string()),
+    }
+}
+
+fn side(name: &str) -> PyResult<Side> {
+    Side::parse(name).map_err(to_py)
+}
+
+fn fixed<const N: usize>(a: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<[f64; N]> {
+    let s = a.as_slice().map_err(|_| PyValueError::new_err(format!("{what} must be a contiguous array")))?;
+    let out: [f64; N] = s.try_into().map_err(|_| {
+        PyValueError::new_err(format!("{what} must have shape ({N},), got ({},)", s.len()))
+    })?;
+    if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!("{what}[{i}] is {}: values must be finite", out[i])));
+    }
+    Ok(out)
+}
+
+/// Forward kinematics of the Panda TCP in the arm's base frame.
+/// Returns (position (3,), quaternion xyzw (4,)).
+#[pyfunction]
+fn fk<'py>(py: Python<'py>, q: PyReadonlyArray1<'py, f64>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let q: [f64; ARM_DOF] = fixed(&q, "q")?;
+    let kin = KIN.get_or_init(|| Kinematics::panda().expect("compiled-in URDF parses"));
+    let p = env_core::convert::pose7(&kin.fk(&q));
+    Ok((PyArray1::from_slice(py, &p[..3]), PyArray1::from_slice(py, &p[3..])))
+}
+
+static KIN: std::sync::OnceLock<Kinematics> = std::sync::OnceLock::new();
+
+/// Inverse kinematics of the TCP pose (base frame) from `q_seed`; raises
+/// IKError when no configuration within the joint limits reaches it.
+#[pyfunction]
+#[pyo3(signature = (position, quaternion, q_seed, *, seed = 0))]
+fn ik<'py>(
+    py: Python<'py>,
+    position: PyReadonlyArray1<'py, f64>,
+    quaternion: PyReadonlyArray1<'py, f64>,
+    q_seed: PyReadonlyArray1<'py, f64>,
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p: [f64; 3] = fixed(&position, "position")?;
+    let q: [f64; 4] = fixed(&quaternion, "quaternion")?;
+    let s: [f64; ARM_DOF] = fixed(&q_seed, "q_seed")?;
+    let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if norm < sim::MIN_QUATERNION_NORM {
+        return Err(PyValueError::new_err("quaternion has zero norm"));
+    }
+    let target = Isometry3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])),
+    );
+    let kin = KIN.get_or_init(|| Kinematics::panda().expect("compiled-in URDF parses"));
+    let sol = py
+        .detach(|| kin.ik(&target, &s, &IkOptions { rng_seed: seed, ..IkOptions::default() }))
+        .map_err(to_py)?;
+    Ok(PyArray1::from_slice(py, &sol))
+}
+
+fn outcome_dict<'py>(py: Python<'py>, o: &MoveOutcome, pe: f64, re: f64) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("outcome", o.name())?;
+    d.set_item("detail", o.detail())?;
+    d.set_item("position_error", pe)?;
+    d.set_item("rotation_error", re)?;
+    Ok(d)
+}
+
+/// The bimanual simulator of one task (Rust core).
+#[pyclass(module = "bimanual._native", name = "Sim")]
+struct PySim {
+    inner: Sim,
+}
+
+#[pymethods]
+impl PySim {
+    #[new]
+    fn new(task: &str) -> PyResult<Self> {
+        let task = TaskKind::parse(task).map_err(to_py)?;
+        Ok(Self { inner: Sim::new(task).map_err(to_py)? })
+    }
+
+    /// Starts an episode; `acting_arm` None derives it from the seed.
+    #[pyo3(signature = (seed, acting_arm = None))]
+    fn reset(&mut self, py: Python<'_>, seed: u64, acting_arm: Option<&str>) -> PyResult<()> {
+        let acting = acting_arm.map(side).transpose()?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.reset(seed, acting)).map_err(to_py)
+    }
+
+    /// Executes one keyframe action (18 float64 values) and returns the report.
+    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyDict>> {
+        let values = action.as_slice().map_err(|_| PyValueError::new_err("action must be a contiguous array"))?;
+        let action = KeyframeAction::from_slice(values).map_err(to_py)?;
+        let inner = &mut self.inner;
+        let report = py.detach(|| inner.step(&action));
+        let d = PyDict::new(py);
+        for s in Side::BOTH {
+            let a = &report.arms[s.index()];
+            d.set_item(s.name(), outcome_dict(py, &a.outcome, a.position_error, a.rotation_error)?)?;
+        }
+        d.set_item("invalid_action", report.invalid_action.clone())?;
+        d.set_item("failure", report.failure())?;
+        d.set_item("physics_steps", report.physics_steps)?;
+        Ok(d)
+    }
+
+    /// Advances the physics `n` steps with the current motor targets.
+    fn step_physics(&mut self, py: Python<'_>, n: usize) {
+        let inner = &mut self.inner;
+        py.detach(|| inner.step_physics(n));
+    }
+
+    fn joint_positions<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.inner.joint_positions(side(arm)?)))
+    }
+
+    fn joint_velocities<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.inner.joint_velocities(side(arm)?)))
+    }
+
+    fn finger_positions<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.inner.finger_positions(side(arm)?)))
+    }
+
+    fn gripper_open(&self, arm: &str) -> PyResult<bool> {
+        Ok(self.inner.gripper_open(side(arm)?))
+    }
+
+    fn tcp_pose<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.inner.tcp_pose(side(arm)?)))
+    }
+
+    fn base_pose<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.inner.base_pose(side(arm)?)))
+    }
+
+    /// World positions of the arm's link frames, (11, 3): link0..link7, hand, fingers.
+    fn link_positions<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let s = side(arm)?;
+        let a = self.inner.scene.arm(s);
+        let q = a.q(&self.inner.scene.world);
+        let f = a.fingers(&self.inner.scene.world);
+        let rows: Vec<Vec<f64>> = a
+            .link_poses_at(&q, (f[0] + f[1]) / 2.0)
+            .iter()
+            .map(|p| p.translation.vector.iter().copied().collect())
+            .collect();
+        numpy::PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// World poses (x, y, z, qx, qy, qz, qw) of the scene's objects, by name.
+    fn object_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let scene = &self.inner.scene;
+        for o in &scene.objects {
+            let p = env_core::convert::pose7(&env_core::convert::from_pose(scene.world.bodies[o.body].position()));
+            d.set_item(&o.name, PyArray1::from_slice(py, &p))?;
+        }
+        Ok(d)
+    }
+
+    fn held_object(&self, arm: &str) -> PyResult<Option<String>> {
+        Ok(self.inner.held_object(side(arm)?))
+    }
+
+    fn state_vector<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.inner.state_vector())
+    }
+
+    #[getter]
+    fn task(&self) -> &'static str {
+        self.inner.task.name()
+    }
+
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed()
+    }
+
+    #[getter]
+    fn acting_arm(&self) -> &'static str {
+        self.inner.acting_arm().name()
+    }
+
+    #[getter]
+    fn instruction(&self) -> String {
+        self.inner.instruction()
+    }
+
+    #[getter]
+    fn success(&self) -> bool {
+        self.inner.success()
+    }
+
+    #[getter]
+    fn episode_step(&self) -> usize {
+        self.inner.episode_step()
+    }
+
+    #[getter]
+    fn truncated(&self) -> bool {
+        self.inner.truncated()
+    }
+
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.scene.time
+    }
+
+    #[getter]
+    fn physics_steps(&self) -> u64 {
+        self.inner.scene.steps
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Sim(task='{}', seed={}, acting_arm='{}')", self.inner.task.name(), self.inner.seed(), self.inner.acting_arm().name())
+    }
+}
 
 #[pymodule]
-fn _native(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<PySim>()?;
+    m.add_function(wrap_pyfunction!(fk, m)?)?;
+    m.add_function(wrap_pyfunction!(ik, m)?)?;
+    m.add("IKError", py.get_type::<IKError>())?;
+    m.add("ACTION_DIM", sim::ACTION_DIM)?;
+    m.add("ARM_ACTION_DIM", sim::ARM_ACTION_DIM)?;
+    m.add("MAX_EPISODE_STEPS", sim::MAX_EPISODE_STEPS)?;
+    m.add("WORKSPACE_MIN", scene::WORKSPACE_MIN.to_vec())?;
+    m.add("WORKSPACE_MAX", scene::WORKSPACE_MAX.to_vec())?;
+    m.add("PHYSICS_DT", scene::DT)?;
+    m.add("HOME_Q", robot::HOME_Q.to_vec())?;
+    let arm = robot::ArmModel::panda().map_err(to_py)?;
+    m.add("JOINT_LOWER", arm.lower().to_vec())?;
+    m.add("JOINT_UPPER", arm.upper().to_vec())?;
+    m.add("FINGER_MAX", arm.gripper.upper)?;
+    let tasks: Vec<(&str, &str)> = TaskKind::ALL.iter().map(|t| (t.name(), t.env_id())).collect();
+    m.add("TASKS", tasks)?;
+    m.add("ARMS", vec!["left", "right"])?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,3 +1,18 @@
-"""Bimanual manipulation benchmark: Rust simulator, gymnasium envs, learning code."""
+"""Bimanual manipulation benchmark: a Rust (Rapier) simulator of two Franka Pandas,
+gymnasium environments after VoxAct-B, and the learning code.
 
-__version__ = "0.1.0"
+Importing the package registers the four environments::
+
+    import gymnasium as gym
+    env = gym.make("bimanual:BimanualOpenJar-v0")   # or import bimanual; gym.make("BimanualOpenJar-v0")
+
+Sub-packages: ``bimanual.kinematics`` (Panda FK / IK), ``bimanual.envs`` (the gymnasium
+env), ``bimanual.perception`` (DINOv2 attention), ``bimanual.policies`` (learning code).
+"""
+
+from bimanual._native import __version__
+from bimanual.envs import ENV_IDS, TASKS, BimanualEnv, register_envs
+
+register_envs()
+
+__all__ = ["ENV_IDS", "TASKS", "BimanualEnv", "__version__", "register_envs"]

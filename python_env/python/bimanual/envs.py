@@ -1,0 +1,199 @@
+"""The gymnasium environments of the four bimanual tasks.
+
+One class, :class:`BimanualEnv`, parameterised by the task; the Rust simulator does
+the physics, planning and task logic, this file only adapts it to gymnasium.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from bimanual import _native
+
+ARMS: tuple[str, str] = ("left", "right")
+#: task name -> gymnasium id, from the Rust core (the single source of truth).
+TASKS: dict[str, str] = dict(_native.TASKS)
+ENV_IDS: dict[str, str] = {env_id: task for task, env_id in TASKS.items()}
+OBS_MODES: tuple[str, ...] = ("state",)
+#: Keyword arguments ``gymnasium.make`` accepts for these envs.
+VALID_KWARGS: tuple[str, ...] = ("task", "render_mode", "obs_mode")
+
+MAX_EPISODE_STEPS: int = _native.MAX_EPISODE_STEPS
+
+
+def _action_space() -> spaces.Box:
+    lo = np.array([*_native.WORKSPACE_MIN, -1, -1, -1, -1, 0, 0], dtype=np.float32)
+    hi = np.array([*_native.WORKSPACE_MAX, 1, 1, 1, 1, 1, 1], dtype=np.float32)
+    return spaces.Box(np.tile(lo, 2), np.tile(hi, 2), dtype=np.float32)
+
+
+class BimanualEnv(gym.Env):
+    """A bimanual Franka Panda task with the keyframe action interface of PerAct / VoxAct-B.
+
+    Action (``Box(18,)``, float32, world frame), per arm, left arm first:
+    ``[x, y, z, qx, qy, qz, qw, gripper_open, ignore_collisions]``. Each arm in turn
+    (left, then right) moves its tool centre point to the pose, planning a collision-
+    free path unless ``ignore_collisions > 0.5``, then opens (``gripper_open > 0.5``)
+    or closes its gripper. Quaternions are normalised.
+
+    Bad input: an action of the wrong shape, with NaN/inf, or with a zero quaternion
+    raises ``ValueError`` and changes nothing. A target outside the workspace box (the
+    action space bounds) is reported in ``info["invalid_action"]``, nothing moves, and
+    the episode terminates as a failure; so does an unreachable pose or a failed plan
+    (``info["failure"]`` says which arm and why). Episodes are truncated after
+    ``MAX_EPISODE_STEPS`` (25) keyframes and terminate on success.
+
+    Observation (``obs_mode="state"``): ``low_dim`` (7,): per arm gripper open and the
+    two finger positions, then the episode time scaled to [-1, 1]; ``joint_positions``
+    (14,), ``joint_velocities`` (14,), ``tcp_poses`` (14,): left arm first.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self,
+        task: str = "open_jar",
+        render_mode: str | None = None,
+        obs_mode: str = "state",
+        **kwargs: Any,
+    ):
+        unknown = sorted(set(kwargs) - set(VALID_KWARGS))
+        if unknown:
+            raise TypeError(
+                f"unknown keyword argument(s) {', '.join(unknown)} for BimanualEnv; "
+                f"valid keyword arguments: {', '.join(VALID_KWARGS)}"
+            )
+        if task in ENV_IDS:
+            task = ENV_IDS[task]
+        if task not in TASKS:
+            raise ValueError(f"unknown task '{task}'; valid tasks: {', '.join(TASKS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
+        self.task = task
+        self.obs_mode = obs_mode
+        self.render_mode = render_mode
+        self.sim = _native.Sim(task)
+        self.action_space = _action_space()
+        inf = np.inf
+        self.observation_space = spaces.Dict(
+            {
+                "low_dim": spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32),
+                "joint_positions": spaces.Box(-inf, inf, shape=(14,), dtype=np.float32),
+                "joint_velocities": spaces.Box(-inf, inf, shape=(14,), dtype=np.float32),
+                "tcp_poses": spaces.Box(-inf, inf, shape=(14,), dtype=np.float32),
+            }
+        )
+        self._last_report: dict[str, Any] | None = None
+
+    # -- gymnasium API -------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        acting = options.pop("acting_arm", None)
+        if options:
+            raise ValueError(f"unknown reset option(s) {sorted(options)}; valid: acting_arm")
+        if acting is not None and acting not in ARMS:
+            raise ValueError(f"acting_arm must be 'left' or 'right', got {acting!r}")
+        # Without a seed, draw one from the env's generator (seeded by the last reset).
+        episode_seed = seed if seed is not None else int(self.np_random.integers(2**63))
+        self.sim.reset(int(episode_seed), acting)
+        self._last_report = None
+        return self._obs(), self._info()
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (18,):
+            raise ValueError(
+                f"action must have shape (18,) (per arm: x, y, z, qx, qy, qz, qw, "
+                f"gripper_open, ignore_collisions; left arm first), got {a.shape}"
+            )
+        report = self.sim.step(np.ascontiguousarray(a))
+        self._last_report = report
+        success = self.sim.success
+        terminated = success or report["failure"] is not None
+        truncated = (not terminated) and self.sim.truncated
+        return self._obs(), float(success), terminated, truncated, self._info()
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from bimanual.viz import render_scene
+
+        return render_scene(self.sim)
+
+    # -- helpers ---------------------------------------------------------------------
+
+    def base_pose(self, arm: str) -> np.ndarray:
+        """World pose of the arm's base: (x, y, z, qx, qy, qz, qw)."""
+        return self.sim.base_pose(arm)
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        sim = self.sim
+        low = []
+        for arm in ARMS:
+            low.append(1.0 if sim.gripper_open(arm) else 0.0)
+            low.extend(sim.finger_positions(arm))
+        # PerAct's time feature: 1 at the first keyframe, -1 at the last.
+        low.append((1.0 - sim.episode_step / (MAX_EPISODE_STEPS - 1)) * 2.0 - 1.0)
+        low_dim = np.clip(np.asarray(low, dtype=np.float32), -1.0, 1.0)
+
+        def both(f):
+            return np.concatenate([f(arm) for arm in ARMS]).astype(np.float32)
+
+        return {
+            "low_dim": low_dim,
+            "joint_positions": both(sim.joint_positions),
+            "joint_velocities": both(sim.joint_velocities),
+            "tcp_poses": both(sim.tcp_pose),
+        }
+
+    def _info(self) -> dict[str, Any]:
+        sim = self.sim
+        info: dict[str, Any] = {
+            "success": sim.success,
+            "instruction": sim.instruction,
+            "acting_arm": sim.acting_arm,
+            "task": sim.task,
+            "seed": sim.seed,
+            "episode_step": sim.episode_step,
+            "ee_pose": {arm: sim.tcp_pose(arm) for arm in ARMS},
+            "joint_positions": {arm: sim.joint_positions(arm) for arm in ARMS},
+            "held_objects": {arm: sim.held_object(arm) for arm in ARMS},
+            "invalid_action": None,
+            "failure": None,
+        }
+        r = self._last_report
+        if r is not None:
+            info["invalid_action"] = r["invalid_action"]
+            info["failure"] = r["failure"]
+            info["outcome"] = {arm: r[arm]["outcome"] for arm in ARMS}
+            info["move"] = {arm: r[arm] for arm in ARMS}
+            info["physics_steps"] = r["physics_steps"]
+        return info
+
+
+def register_envs() -> None:
+    """Registers the four ``Bimanual*-v0`` ids with gymnasium (idempotent)."""
+    for task, env_id in TASKS.items():
+        if env_id not in gym.envs.registry:
+            gym.register(
+                id=env_id,
+                entry_point="bimanual.envs:BimanualEnv",
+                kwargs={"task": task},
+                max_episode_steps=None,
+                disable_env_checker=False,
+            )
