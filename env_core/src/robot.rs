@@ -90,6 +90,8 @@ pub struct ArmModel {
     pub gripper: GripperSpec,
     /// Link names in chain order: link0..link7, hand, left finger, right finger.
     pub link_names: Vec<String>,
+    /// RGB colour of each link (its first visual's material), same order.
+    pub link_colors: Vec<[f32; 3]>,
 }
 
 fn pose_of(origin: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -201,7 +203,22 @@ impl ArmModel {
             max_velocity: fingers[0].limit.velocity,
             max_effort: fingers[0].limit.effort,
         };
+        let link_colors = link_names
+            .iter()
+            .map(|name| {
+                let visual = link_by_name(name).and_then(|l| l.visual.first());
+                let material = visual.and_then(|v| v.material.as_ref());
+                let rgba = material.and_then(|m| {
+                    m.color.as_ref().map(|c| c.rgba.0).or_else(|| {
+                        robot.materials.iter().find(|rm| rm.name == m.name).and_then(|rm| rm.color.as_ref().map(|c| c.rgba.0))
+                    })
+                });
+                let [r, g, b, _] = rgba.unwrap_or([0.7, 0.7, 0.7, 1.0]);
+                [r as f32, g as f32, b as f32]
+            })
+            .collect();
         Ok(Self {
+            link_colors,
             joints,
             link7_to_hand,
             hand_to_tcp: Isometry3::translation(0.0, 0.0, TCP_OFFSET),

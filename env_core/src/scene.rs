@@ -5,6 +5,8 @@
 //! World frame: origin on the table top, midway between the two arm bases;
 //! x points from the robots across the table, y to the robots' left, z up.
 
+use std::collections::HashMap;
+
 use nalgebra::{Isometry3, Vector3};
 use rapier3d::pipeline::PhysicsWorld;
 use rapier3d::prelude::{ColliderBuilder, ColliderHandle, RigidBodyBuilder, RigidBodyHandle};
@@ -52,12 +54,30 @@ pub struct SceneObject {
     pub color: [f32; 3],
 }
 
+/// How a collider looks to the cameras: its segmentation id and colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Appearance {
+    pub segment: u16,
+    pub color: [f32; 3],
+}
+
+/// Segmentation ids: 0 is the background (no hit); the rest follow
+/// `Scene::segment_names`.
+pub const SEGMENT_TABLE: u16 = 1;
+pub const SEGMENT_LEFT_ARM: u16 = 2;
+pub const SEGMENT_RIGHT_ARM: u16 = 3;
+/// The first task object's segmentation id; objects follow in insertion order.
+pub const SEGMENT_FIRST_OBJECT: u16 = 4;
+pub const TABLE_COLOR: [f32; 3] = [0.62, 0.48, 0.36];
+
 /// The simulated scene.
 pub struct Scene {
     pub world: PhysicsWorld,
     pub arms: [Arm; 2],
     pub objects: Vec<SceneObject>,
     pub table: ColliderHandle,
+    /// Segmentation id and colour of every collider, for the cameras.
+    pub appearance: HashMap<ColliderHandle, Appearance>,
     /// Simulated time (s) and physics steps since reset.
     pub time: f64,
     pub steps: u64,
@@ -90,7 +110,40 @@ impl Scene {
         let table = world.colliders.insert(table);
         let left = Arm::spawn(&mut world, Side::Left, base_pose(Side::Left), q_left)?;
         let right = Arm::spawn(&mut world, Side::Right, base_pose(Side::Right), q_right)?;
-        Ok(Self { world, arms: [left, right], objects: Vec::new(), table, time: 0.0, steps: 0 })
+        let mut appearance = HashMap::new();
+        appearance.insert(table, Appearance { segment: SEGMENT_TABLE, color: TABLE_COLOR });
+        for (arm, segment) in [(&left, SEGMENT_LEFT_ARM), (&right, SEGMENT_RIGHT_ARM)] {
+            for c in &arm.colliders {
+                appearance.insert(c.handle, Appearance { segment, color: arm.kin.model.link_colors[c.link] });
+            }
+        }
+        Ok(Self { world, arms: [left, right], objects: Vec::new(), table, appearance, time: 0.0, steps: 0 })
+    }
+
+    /// Name of every segmentation id, indexed by id.
+    pub fn segment_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = ["background", "table", "left_arm", "right_arm"].map(String::from).to_vec();
+        names.extend(self.objects.iter().map(|o| o.name.clone()));
+        names
+    }
+
+    /// Registers a task object made of bodies/colliders the caller created
+    /// (articulated objects, compound shapes), so that grasping, cameras and
+    /// collision descriptions know it. Returns its index in `objects`.
+    pub fn register_object(
+        &mut self,
+        name: &str,
+        body: RigidBodyHandle,
+        colliders: Vec<ColliderHandle>,
+        color: [f32; 3],
+        graspable: bool,
+    ) -> usize {
+        let segment = SEGMENT_FIRST_OBJECT + self.objects.len() as u16;
+        for &c in &colliders {
+            self.appearance.insert(c, Appearance { segment, color });
+        }
+        self.objects.push(SceneObject { name: name.to_string(), body, colliders, graspable, color });
+        self.objects.len() - 1
     }
 
     pub fn arm(&self, side: Side) -> &Arm {
@@ -119,8 +172,7 @@ impl Scene {
             .friction(1.0)
             .build();
         let c = self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies);
-        self.objects.push(SceneObject { name: name.to_string(), body, colliders: vec![c], graspable, color });
-        self.objects.len() - 1
+        self.register_object(name, body, vec![c], color, graspable)
     }
 
     pub fn object_by_name(&self, name: &str) -> Option<&SceneObject> {

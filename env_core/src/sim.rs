@@ -13,7 +13,7 @@ use crate::kinematics::JointVector;
 use crate::motion::{self, MotionConfig, MoveOutcome};
 use crate::robot::HOME_Q;
 use crate::scene::{self, Scene};
-use crate::tasks::TaskKind;
+use crate::tasks::{self, Task, TaskKind};
 
 /// Values per arm in an action: x, y, z, qx, qy, qz, qw, gripper_open, ignore_collisions.
 pub const ARM_ACTION_DIM: usize = 9;
@@ -161,6 +161,7 @@ pub struct Sim {
     pub task: TaskKind,
     pub motion: MotionConfig,
     pub scene: Scene,
+    task_impl: Box<dyn Task>,
     seed: u64,
     acting: Side,
     episode_step: usize,
@@ -175,6 +176,7 @@ impl Sim {
             task,
             motion: MotionConfig::default(),
             scene,
+            task_impl: tasks::make(task),
             seed: 0,
             acting: Side::Left,
             episode_step: 0,
@@ -198,7 +200,19 @@ impl Sim {
         self.acting = acting.unwrap_or_else(|| Self::default_acting_arm(seed));
         self.episode_step = 0;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        Ok(())
+        self.task_impl = tasks::make(self.task);
+        self.task_impl.build(&mut self.scene, self.acting, &mut self.rng)
+    }
+
+    /// The scripted expert's next keyframe for the current state, if its plan
+    /// is not finished.
+    pub fn expert_action(&mut self) -> Option<KeyframeAction> {
+        self.task_impl.expert_action(&self.scene, self.acting, self.episode_step)
+    }
+
+    /// Name of the task-relevant object (the voxel crop's centre).
+    pub fn task_object(&self) -> &str {
+        self.task_impl.task_object()
     }
 
     /// Executes one keyframe action: each arm in turn (left, then right)
@@ -259,10 +273,9 @@ impl Sim {
         self.task.instruction(self.acting)
     }
 
-    /// Whether the task is solved. The empty-table scene of the simulator core
-    /// has no goal yet: the task modules supply the real checks.
+    /// Whether the task is solved.
     pub fn success(&self) -> bool {
-        false
+        self.task_impl.success(&self.scene, self.acting)
     }
 
     pub fn joint_positions(&self, side: Side) -> JointVector {

@@ -47,9 +47,9 @@
 //! since they decide which voxel is written).
 //!
 //! # Speed
-//! A counting sort by voxel followed by one ordered sweep (see [`Voxelizer`]): every
-//! output float is written exactly once, in order within each channel plane, and no
-//! step does random *loads* into large arrays. [`Voxelizer`] keeps the output and the
+//! A counting sort by voxel followed by one ordered sweep (see [`Voxelizer`]): the
+//! output is written block by block in order within each channel plane, and no step
+//! does random *loads* into large arrays. [`Voxelizer`] keeps the output and the
 //! scratch between calls (no allocation per call); [`voxelize`] is the one-shot
 //! convenience. 49,152 points into 50³ with k = 1 takes about 1.2-1.5 ms on a 2-core
 //! machine (`cargo bench -p env_core --bench voxel`).
@@ -380,13 +380,13 @@ macro_rules! with_nf {
 /// 2. per slab (in parallel): histogram of its pairs, exclusive prefix sum (also
 ///    listing the occupied voxels in order), then scatter each point's
 ///    `[rgb, attention, xyz]` record into voxel order;
-/// 3. same task: sweep the slab in memory order in blocks of rows: average each
-///    occupied voxel's (now contiguous) records in `f64`, build the block for all
-///    channels in a small zeroed buffer, and copy it into every channel plane.
+/// 3. same task: sweep the slab in memory order in blocks of rows: zero the block in
+///    every channel plane, then average each occupied voxel's (now contiguous)
+///    records in `f64` and write its channels while the block is in cache.
 ///
 /// Why: a first design scattered sums straight into the grid; its random loads and
-/// stores across 11 planes of 500 KB cost ~5 ms. Here every output element is written
-/// exactly once, sequentially per plane (no separate zeroing pass), the only random
+/// stores across 11 planes of 500 KB cost ~5 ms. Here the output is written block by
+/// block, sequentially per plane (no separate whole-grid zeroing pass), the only random
 /// accesses are the histogram's and the scatter's (into per-slab arrays of a few
 /// hundred KB), and the sweep is driven by the occupied-voxel list rather than a
 /// hard-to-predict "is this voxel empty?" branch per voxel. Slabs share nothing, so
@@ -569,7 +569,6 @@ impl Voxelizer {
         self.off.resize(voxels, 0);
         self.occ.resize(voxels, 0);
 
-        let __t0 = std::time::Instant::now();
         // 1. bucket the inside points by slab.
         let ax = AxisMap::new(&spec);
         let step1 = |(c, ch): (usize, &mut ChunkScratch)| {
@@ -583,7 +582,6 @@ impl Voxelizer {
             chunks.iter_mut().enumerate().for_each(step1);
         }
 
-        let __t1 = std::time::Instant::now();
         // 2-3. per slab: histogram, prefix sum, scatter, sweep.
         let chunks = &self.chunks[..n_chunks];
         let mut slabs: Vec<Slab<'_>> = self
@@ -624,7 +622,6 @@ impl Voxelizer {
                 .map(step23)
                 .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
         };
-        if std::env::var_os("VOXPROF").is_some() { eprintln!("idx {:?} rest {:?}", __t1-__t0, __t1.elapsed()); }
         VoxelStats {
             points_used: used,
             points_dropped: n - used,
@@ -703,7 +700,6 @@ fn process_slab<const NF: usize>(
     let v0 = (row0 * s) as u32; // flat index of this slab's first voxel
     let buckets = || chunks.iter().map(|ch| &ch.pairs[t][..ch.len[t]]);
 
-    let __a = std::time::Instant::now();
     // Histogram.
     off.fill(0);
     let mut used = 0usize;
@@ -713,7 +709,6 @@ fn process_slab<const NF: usize>(
             off[(v - v0) as usize] += 1;
         }
     }
-    let __b = std::time::Instant::now();
     // Exclusive prefix sum, listing the occupied voxels branch-free (always write at
     // `n_occ`, advance only if occupied).
     let mut run = 0u32;
@@ -729,7 +724,6 @@ fn process_slab<const NF: usize>(
     // records. Copying the features (not just point ids) lets the sweep read them
     // sequentially: random loads there would stall, random stores here do not.
     // No clear(): every record below `used` is written, so only growth is zeroed.
-    let __c = std::time::Instant::now();
     sorted.resize(used * nf, 0.0);
     for b in buckets() {
         for &[v, i] in b {
@@ -749,9 +743,7 @@ fn process_slab<const NF: usize>(
             rec[5 + k] = p[2];
         }
     }
-    let __d = std::time::Instant::now();
     sweep::<NF>(s, k, &occ[..n_occ], off, sorted, row0, planes);
-    if std::env::var_os("VOXPROF").is_some() { eprintln!("hist {:?} prefix {:?} scatter {:?} sweep {:?}", __b-__a, __c-__b, __d-__c, __d.elapsed()); }
     (used, n_occ)
 }
 
@@ -774,21 +766,19 @@ fn sweep<const NF: usize>(
     let n_rows = planes.first().map_or(0, |p| p.len() / s);
     let sf = s as f32;
     let mut sums_dyn = vec![0.0f64; if NF == 0 { nf } else { 0 }];
-    // Blocks of whole rows, ~BLOCK voxels: build the block for every channel in a small
-    // buffer (`[channel][voxel in block]`, zero = empty), then copy it into the planes.
+    // Blocks of whole rows, ~BLOCK voxels: zero the block in every plane (a streaming
+    // memset; this is what makes empty voxels 0 in every channel), then write its
+    // occupied voxels while those lines are still in cache.
     const BLOCK: usize = 512; // 11 channels x 512 x 4 B = 22 KB: stays in L1
     let rows_per_block = (BLOCK / s).max(1);
-    let bl = rows_per_block * s;
-    let mut buf = vec![0.0f32; ch.total * bl];
     let mut j = 0usize;
     let mut start = 0u32;
     let mut r = 0usize;
-    let mode: u32 = std::env::var("VOXSW").ok().and_then(|x| x.parse().ok()).unwrap_or(0);
-    let occ = if mode == 1 { &occ[..0] } else { occ };
     while r < n_rows {
         let rb = (r + rows_per_block).min(n_rows);
-        let b_base = r * s; // slab-local index of buf[_][0]
-        buf.fill(0.0);
+        for plane in planes.iter_mut() {
+            plane[r * s..rb * s].fill(0.0);
+        }
         for rr in r..rb {
             let row = row0 + rr;
             let (ix, iy) = (row / s, row % s);
@@ -797,46 +787,45 @@ fn sweep<const NF: usize>(
             while j < occ.len() && (occ[j] as usize) < lv_end {
                 let lv = occ[j] as usize;
                 let iz = lv + s - lv_end;
-                let at = lv - b_base;
                 let end = off[lv];
                 let recs = &sorted[start as usize * nf..end as usize * nf];
-                let inv = 1.0 / (end - start) as f64;
                 start = end;
                 j += 1;
-                if NF != 0 && mode == 2 && recs.len() == NF {
+                if NF != 0 && recs.len() == NF {
+                    // One point (the common case): its mean is itself, bit for bit
+                    // what the f64 path below would give, without the conversions.
                     for q in 0..NF {
-                        buf[q * bl + at] = recs[q];
-                    }
-                } else if NF != 0 {
-                    let mut sums = [0.0f64; NF];
-                    for rec in recs.chunks_exact(NF) {
-                        for q in 0..NF {
-                            sums[q] += rec[q] as f64;
-                        }
-                    }
-                    for q in 0..NF {
-                        buf[q * bl + at] = (sums[q] * inv) as f32;
+                        planes[q][lv] = recs[q];
                     }
                 } else {
-                    sums_dyn.fill(0.0);
-                    for rec in recs.chunks_exact(nf) {
-                        for (dst, &x) in sums_dyn.iter_mut().zip(rec) {
-                            *dst += x as f64;
+                    let inv = 1.0 / (recs.len() / nf) as f64;
+                    if NF != 0 {
+                        let mut sums = [0.0f64; NF];
+                        for rec in recs.chunks_exact(NF) {
+                            for q in 0..NF {
+                                sums[q] += rec[q] as f64;
+                            }
+                        }
+                        for q in 0..NF {
+                            planes[q][lv] = (sums[q] * inv) as f32;
+                        }
+                    } else {
+                        sums_dyn.fill(0.0);
+                        for rec in recs.chunks_exact(nf) {
+                            for (dst, &x) in sums_dyn.iter_mut().zip(rec) {
+                                *dst += x as f64;
+                            }
+                        }
+                        for (q, &x) in sums_dyn.iter().enumerate() {
+                            planes[q][lv] = (x * inv) as f32;
                         }
                     }
-                    for (q, &x) in sums_dyn.iter().enumerate() {
-                        buf[q * bl + at] = (x * inv) as f32;
-                    }
                 }
-                buf[ch.grid_pos * bl + at] = gx;
-                buf[(ch.grid_pos + 1) * bl + at] = gy;
-                buf[(ch.grid_pos + 2) * bl + at] = iz as f32 / sf;
-                buf[ch.occupancy * bl + at] = 1.0;
+                planes[ch.grid_pos][lv] = gx;
+                planes[ch.grid_pos + 1][lv] = gy;
+                planes[ch.grid_pos + 2][lv] = iz as f32 / sf;
+                planes[ch.occupancy][lv] = 1.0;
             }
-        }
-        let len = (rb - r) * s;
-        for (plane, src) in planes.iter_mut().zip(buf.chunks_exact(bl)) {
-            plane[b_base..b_base + len].copy_from_slice(&src[..len]);
         }
         r = rb;
     }

@@ -196,6 +196,21 @@ impl PySim {
         PyArray1::from_vec(py, self.inner.state_vector())
     }
 
+    /// The scripted expert's next keyframe action (18,), or None when its plan is done.
+    fn expert_action<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.expert_action().map(|a| PyArray1::from_vec(py, a.to_vec()))
+    }
+
+    /// Names of the segmentation ids, indexed by id (0 = background).
+    fn segment_names(&self) -> Vec<String> {
+        self.inner.scene.segment_names()
+    }
+
+    #[getter]
+    fn task_object(&self) -> String {
+        self.inner.task_object().to_string()
+    }
+
     #[getter]
     fn task(&self) -> &'static str {
         self.inner.task.name()

@@ -2,8 +2,62 @@
 //! parameters (instruction templates, voxel-crop half-widths); the scene
 //! builders, experts and success checks live in one submodule per task.
 
+use rand_chacha::ChaCha8Rng;
+
 use crate::arm::Side;
 use crate::error::{Result, SimError};
+use crate::scene::Scene;
+use crate::sim::KeyframeAction;
+
+/// The behaviour of one task: what it puts in the scene, when it is solved,
+/// and how its scripted expert acts. One implementation per task module.
+pub trait Task: Send {
+    fn kind(&self) -> TaskKind;
+
+    /// Adds the task's objects to a freshly built scene (both arms at home),
+    /// sampling the episode's variation from `rng`.
+    fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()>;
+
+    /// Whether the episode's goal holds in the current state.
+    fn success(&self, scene: &Scene, acting: Side) -> bool;
+
+    /// Name of the task-relevant object (centre of the voxel crop).
+    fn task_object(&self) -> &str;
+
+    /// The scripted expert's next keyframe, `None` once its plan is done.
+    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction>;
+}
+
+/// The empty table shared by all four ids until their task modules exist:
+/// no objects, never solved, no expert.
+pub struct EmptyTable(pub TaskKind);
+
+impl Task for EmptyTable {
+    fn kind(&self) -> TaskKind {
+        self.0
+    }
+
+    fn build(&mut self, _scene: &mut Scene, _acting: Side, _rng: &mut ChaCha8Rng) -> Result<()> {
+        Ok(())
+    }
+
+    fn success(&self, _scene: &Scene, _acting: Side) -> bool {
+        false
+    }
+
+    fn task_object(&self) -> &str {
+        "table"
+    }
+
+    fn expert_action(&mut self, _scene: &Scene, _acting: Side, _step: usize) -> Option<KeyframeAction> {
+        None
+    }
+}
+
+/// The implementation of `kind`.
+pub fn make(kind: TaskKind) -> Box<dyn Task> {
+    Box::new(EmptyTable(kind))
+}
 
 /// One of the four benchmark tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
