@@ -11,7 +11,7 @@ use crate::sim::KeyframeAction;
 
 /// The behaviour of one task: what it puts in the scene, when it is solved,
 /// and how its scripted expert acts. One implementation per task module.
-pub trait Task: Send {
+pub trait Task: Send + Sync {
     fn kind(&self) -> TaskKind;
 
     /// Adds the task's objects to a freshly built scene (both arms at home),
