@@ -54,6 +54,21 @@ pub struct SceneObject {
     pub color: [f32; 3],
 }
 
+/// The state of both arms at one control frame (left arm first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    pub time: f64,
+    /// Index of the keyframe action being executed (0-based; -1 before the first).
+    pub keyframe_index: i32,
+    pub joint_positions: [[f64; 7]; 2],
+    pub joint_velocities: [[f64; 7]; 2],
+    pub finger_positions: [[f64; 2]; 2],
+    pub gripper_open: [bool; 2],
+    pub tcp_pose: [[f64; 7]; 2],
+    /// Segmentation id of the held object, -1 when the hand is empty.
+    pub held_object: [i32; 2],
+}
+
 /// How a collider looks to the cameras: its segmentation id and colour.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Appearance {
@@ -81,6 +96,10 @@ pub struct Scene {
     /// Simulated time (s) and physics steps since reset.
     pub time: f64,
     pub steps: u64,
+    /// Control-frame recording: every `record_every` physics steps (0 = off).
+    pub record_every: usize,
+    pub frames: Vec<Frame>,
+    pub keyframe_index: i32,
 }
 
 impl Scene {
@@ -117,7 +136,18 @@ impl Scene {
                 appearance.insert(c.handle, Appearance { segment, color: arm.kin.model.link_colors[c.link] });
             }
         }
-        Ok(Self { world, arms: [left, right], objects: Vec::new(), table, appearance, time: 0.0, steps: 0 })
+        Ok(Self {
+            world,
+            arms: [left, right],
+            objects: Vec::new(),
+            table,
+            appearance,
+            time: 0.0,
+            steps: 0,
+            record_every: 0,
+            frames: Vec::new(),
+            keyframe_index: -1,
+        })
     }
 
     /// Name of every segmentation id, indexed by id.
@@ -231,6 +261,32 @@ impl Scene {
         self.time += DT;
         self.steps += 1;
         self.update_grasps();
+        if self.record_every > 0 && self.steps % self.record_every as u64 == 0 {
+            let frame = self.frame();
+            self.frames.push(frame);
+        }
+    }
+
+    /// The current control frame.
+    pub fn frame(&self) -> Frame {
+        let w = &self.world;
+        let held = |s: Side| {
+            self.arm(s)
+                .holds()
+                .and_then(|b| self.objects.iter().position(|o| o.body == b))
+                .map(|i| (SEGMENT_FIRST_OBJECT as usize + i) as i32)
+                .unwrap_or(-1)
+        };
+        Frame {
+            time: self.time,
+            keyframe_index: self.keyframe_index,
+            joint_positions: Side::BOTH.map(|s| self.arm(s).q(w)),
+            joint_velocities: Side::BOTH.map(|s| self.arm(s).qd(w)),
+            finger_positions: Side::BOTH.map(|s| self.arm(s).fingers(w)),
+            gripper_open: Side::BOTH.map(|s| self.arm(s).gripper_open),
+            tcp_pose: Side::BOTH.map(|s| crate::convert::pose7(&self.arm(s).tcp_world(w))),
+            held_object: Side::BOTH.map(held),
+        }
     }
 
     /// RLBench's grasp rule: a closing gripper whose fingers both touch a

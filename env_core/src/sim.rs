@@ -195,7 +195,9 @@ impl Sim {
     /// Starts a new episode. The world is rebuilt from scratch so that the
     /// same seed always gives the same episode, bit for bit.
     pub fn reset(&mut self, seed: u64, acting: Option<Side>) -> Result<()> {
+        let record_every = self.scene.record_every;
         self.scene = Scene::new(&HOME_Q, &HOME_Q)?;
+        self.scene.record_every = record_every;
         self.seed = seed;
         self.acting = acting.unwrap_or_else(|| Self::default_acting_arm(seed));
         self.episode_step = 0;
@@ -219,6 +221,7 @@ impl Sim {
     /// moves to its target and then opens or closes its gripper.
     pub fn step(&mut self, action: &KeyframeAction) -> StepReport {
         let start_steps = self.scene.steps;
+        self.scene.keyframe_index = self.episode_step as i32;
         self.episode_step += 1;
         let invalid = Side::BOTH.iter().find_map(|&s| {
             action.arms[s.index()].outside_workspace().map(|r| format!("{} arm: {r}", s.name()))
@@ -244,6 +247,17 @@ impl Sim {
             }
         });
         StepReport { arms, invalid_action: invalid, physics_steps: self.scene.steps - start_steps }
+    }
+
+    /// Records a control frame every `n` physics steps from now on (0 stops).
+    /// The setting survives resets; frames are collected until `take_frames`.
+    pub fn set_record_every(&mut self, n: usize) {
+        self.scene.record_every = n;
+    }
+
+    /// The frames recorded since the last call (or reset).
+    pub fn take_frames(&mut self) -> Vec<crate::scene::Frame> {
+        std::mem::take(&mut self.scene.frames)
     }
 
     /// Advances the physics by `n` steps with the current motor targets.

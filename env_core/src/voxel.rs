@@ -51,8 +51,9 @@
 //! output is written block by block in order within each channel plane, and no step
 //! does random *loads* into large arrays. [`Voxelizer`] keeps the output and the
 //! scratch between calls (no allocation per call); [`voxelize`] is the one-shot
-//! convenience. 49,152 points into 50³ with k = 1 takes about 1.2-1.5 ms on a 2-core
-//! machine (`cargo bench -p env_core --bench voxel`).
+//! convenience (it pays ~6 MB of allocation per call). 49,152 uniform points into 50³
+//! with k = 1 take ~0.8-1.1 ms per reused call on a 2-core machine (~1.4 ms on one
+//! thread; `cargo bench -p env_core --bench voxel`).
 
 use rayon::prelude::*;
 use thiserror::Error;

@@ -13,7 +13,7 @@ use env_core::sim::{self, KeyframeAction, Sim};
 use env_core::tasks::TaskKind;
 use env_core::SimError;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -130,6 +130,34 @@ impl PySim {
         d.set_item("invalid_action", report.invalid_action.clone())?;
         d.set_item("failure", report.failure())?;
         d.set_item("physics_steps", report.physics_steps)?;
+        Ok(d)
+    }
+
+    /// Records a control frame every `n` physics steps (0 disables); survives resets.
+    fn set_record_every(&mut self, n: usize) {
+        self.inner.set_record_every(n);
+    }
+
+    /// The control frames recorded since the last call, as arrays (T, ...).
+    fn take_frames<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let frames = self.inner.take_frames();
+        let t = frames.len();
+        let flat = |f: &dyn Fn(&env_core::scene::Frame) -> Vec<f64>| -> Vec<f64> { frames.iter().flat_map(f).collect() };
+        let d = PyDict::new(py);
+        let arr = |v: Vec<f64>, shape: &[usize]| -> PyResult<Bound<'py, PyAny>> {
+            Ok(PyArray1::from_vec(py, v).reshape(shape)?.into_any())
+        };
+        d.set_item("time", arr(flat(&|f| vec![f.time]), &[t])?)?;
+        d.set_item("joint_positions", arr(flat(&|f| f.joint_positions.concat()), &[t, 2, 7])?)?;
+        d.set_item("joint_velocities", arr(flat(&|f| f.joint_velocities.concat()), &[t, 2, 7])?)?;
+        d.set_item("finger_positions", arr(flat(&|f| f.finger_positions.concat()), &[t, 2, 2])?)?;
+        d.set_item("tcp_pose", arr(flat(&|f| f.tcp_pose.concat()), &[t, 2, 7])?)?;
+        let open: Vec<bool> = frames.iter().flat_map(|f| f.gripper_open).collect();
+        d.set_item("gripper_open", PyArray1::from_vec(py, open).reshape([t, 2])?)?;
+        let held: Vec<i32> = frames.iter().flat_map(|f| f.held_object).collect();
+        d.set_item("held_object", PyArray1::from_vec(py, held).reshape([t, 2])?)?;
+        let kf: Vec<i32> = frames.iter().map(|f| f.keyframe_index).collect();
+        d.set_item("keyframe_index", PyArray1::from_vec(py, kf))?;
         Ok(d)
     }
 
