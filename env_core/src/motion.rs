@@ -42,7 +42,7 @@ pub struct MotionConfig {
 impl Default for MotionConfig {
     fn default() -> Self {
         Self {
-            velocity_scale: 0.5,
+            velocity_scale: 0.7,
             check_resolution: 0.04,
             rrt_step: 0.15,
             rrt_iterations: 4000,
@@ -437,7 +437,7 @@ pub fn execute(scene: &mut Scene, side: Side, traj: &Trajectory, cfg: &MotionCon
         let arm = scene.arm(side);
         let q = arm.q(&scene.world);
         let qd = arm.qd(&scene.world);
-        if max_abs_diff(&q, &goal) < 5e-4 && qd.iter().all(|v| v.abs() < 0.02) {
+        if max_abs_diff(&q, &goal) < 1e-3 && qd.iter().all(|v| v.abs() < 0.05) {
             break;
         }
         scene.step();

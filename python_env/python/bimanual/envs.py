@@ -23,6 +23,8 @@ OBS_MODES: tuple[str, ...] = ("state",)
 VALID_KWARGS: tuple[str, ...] = ("task", "render_mode", "obs_mode")
 
 MAX_EPISODE_STEPS: int = _native.MAX_EPISODE_STEPS
+#: Joint velocities are reported clipped to this (rad/s; the Panda's limits are 2.2-2.6).
+MAX_JOINT_SPEED: float = 10.0
 
 
 def _action_space() -> spaces.Box:
@@ -83,13 +85,17 @@ class BimanualEnv(gym.Env):
         self.render_mode = render_mode
         self.sim = _native.Sim(task)
         self.action_space = _action_space()
-        inf = np.inf
+        q_lo = np.tile(np.asarray(_native.JOINT_LOWER, dtype=np.float32), 2)
+        q_hi = np.tile(np.asarray(_native.JOINT_UPPER, dtype=np.float32), 2)
         self.observation_space = spaces.Dict(
             {
                 "low_dim": spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32),
-                "joint_positions": spaces.Box(-inf, inf, shape=(14,), dtype=np.float32),
-                "joint_velocities": spaces.Box(-inf, inf, shape=(14,), dtype=np.float32),
-                "tcp_poses": spaces.Box(-inf, inf, shape=(14,), dtype=np.float32),
+                # Joint limits, widened by the motors' tracking tolerance.
+                "joint_positions": spaces.Box(q_lo - 0.05, q_hi + 0.05, dtype=np.float32),
+                "joint_velocities": spaces.Box(
+                    -MAX_JOINT_SPEED, MAX_JOINT_SPEED, shape=(14,), dtype=np.float32
+                ),
+                "tcp_poses": spaces.Box(-2.0, 2.0, shape=(14,), dtype=np.float32),
             }
         )
         self._last_report: dict[str, Any] | None = None
@@ -154,10 +160,17 @@ class BimanualEnv(gym.Env):
         def both(f):
             return np.concatenate([f(arm) for arm in ARMS]).astype(np.float32)
 
+        space = self.observation_space
         return {
             "low_dim": low_dim,
-            "joint_positions": both(sim.joint_positions),
-            "joint_velocities": both(sim.joint_velocities),
+            "joint_positions": np.clip(
+                both(sim.joint_positions),
+                space["joint_positions"].low,
+                space["joint_positions"].high,
+            ),
+            "joint_velocities": np.clip(
+                both(sim.joint_velocities), -MAX_JOINT_SPEED, MAX_JOINT_SPEED
+            ),
             "tcp_poses": both(sim.tcp_pose),
         }
 

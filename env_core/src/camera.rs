@@ -1,0 +1,424 @@
+//! Cameras: pinhole RGB, depth and segmentation images of the scene by ray
+//! casting its Rapier colliders, and back-projection to world-frame point clouds
+//! (what the voxeliser eats).
+//!
+//! # Conventions
+//! * Optical frame (OpenCV): x right, y down, z forward along the optical axis.
+//!   [`Camera::world_from_camera`] maps optical-frame coordinates to the world.
+//! * Pixel `(u, v)` (column, row) has its centre at image coordinate `(u, v)`:
+//!   its ray passes through `((u - cx) / fx, (v - cy) / fy, 1)` in the optical
+//!   frame, so a centred camera has `cx = (width - 1) / 2`. Images are row-major,
+//!   pixel index `v * width + u`.
+//! * Depth is the z-depth along the optical axis in metres (not the distance
+//!   along the ray), `0.0` where the ray hits nothing. Segmentation is the hit
+//!   collider's [`Appearance::segment`], `0` (background) where nothing is hit.
+//! * RGB is the collider's colour, Lambertian-shaded by one directional light
+//!   plus ambient light: `colour * (AMBIENT + DIFFUSE * max(0, n . LIGHT))`, no
+//!   shadows; background pixels are black.
+//!
+//! # What is visible
+//! Every enabled, non-sensor collider that has an entry in `Scene::appearance`;
+//! others (sensors, colliders a task registered no appearance for) are invisible.
+//! Rays see outer surfaces; a camera inside a shape sees that shape's inside.
+//!
+//! # Speed
+//! Rapier's broad phase is empty before the first step and stale after
+//! teleports, so each render snapshots the colliders itself: per camera, every
+//! collider's oriented bounding box is projected into the image and binned into
+//! 8 x 8 pixel tiles, nearest first. A pixel casts its ray only against its
+//! tile's candidates and stops at the first candidate whose box lies behind the
+//! nearest hit so far. Rows of all cameras are rendered in parallel with rayon.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::math::{Pose, Vector};
+use rapier3d::parry::bounding_volume::Aabb;
+use rapier3d::parry::query::Ray;
+use rapier3d::parry::shape::Shape;
+use rayon::prelude::*;
+
+use crate::arm::Side;
+use crate::convert::to_pose;
+use crate::error::{Result, SimError};
+use crate::scene::{Appearance, Scene};
+
+/// Names of the cameras of [`scene_cameras`], in its order.
+pub const CAMERA_NAMES: [&str; 3] = ["front", "wrist_left", "wrist_right"];
+
+/// Largest accepted image side: beyond this a size is a unit mistake, not a camera.
+pub const MAX_IMAGE_SIDE: usize = 4096;
+
+/// Front camera: beyond the far edge of the table (x = 1.05), above it, looking
+/// back at the robots so that both arms and the shared workspace are in view.
+pub const FRONT_EYE: [f64; 3] = [1.35, 0.0, 0.85];
+/// The point the front camera's optical axis goes through.
+pub const FRONT_TARGET: [f64; 3] = [0.3, 0.0, 0.2];
+
+/// Wrist camera position in the hand frame (m): beside the hand on its +x side,
+/// outside the hand's collision box (|x| <= 0.025), just above the finger roots.
+pub const WRIST_OFFSET: [f64; 3] = [0.05, 0.0, 0.04];
+/// Tilt (rad) of the wrist camera's optical axis from the hand's z axis toward
+/// the gripper axis, so that the axis crosses it 0.05 / tan(0.2) ~ 0.25 m in
+/// front of the camera and the fingertips and the grasp region are in view.
+pub const WRIST_TILT: f64 = 0.2;
+
+/// Direction towards the light (world frame, unit): from above, slightly from
+/// the front camera's side, so that the faces it sees are lit.
+pub const LIGHT_DIRECTION: [f32; 3] = [0.4364358, 0.2182179, 0.8728716];
+/// Ambient and diffuse weights of the shading; they sum to 1 so that a face
+/// facing the light shows the collider's colour exactly.
+pub const AMBIENT: f32 = 0.35;
+pub const DIFFUSE: f32 = 0.65;
+
+/// Side of the square pixel tiles the colliders are binned into.
+const TILE: usize = 8;
+/// A box whose nearest corner is closer than this (m) to the camera plane may
+/// project anywhere: it is tested by every pixel.
+const NEAR: f32 = 1e-3;
+
+/// Pinhole intrinsics (pixels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrinsics {
+    pub width: usize,
+    pub height: usize,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// A centred camera with square pixels and horizontal field of view `fov_deg`.
+    pub fn from_fov(width: usize, height: usize, fov_deg: f64) -> Result<Self> {
+        check_size(width, height)?;
+        if !(fov_deg > 0.0 && fov_deg < 180.0) {
+            return Err(SimError::InvalidArgument(format!(
+                "camera field of view {fov_deg} deg is outside (0, 180)"
+            )));
+        }
+        let f = width as f64 / 2.0 / (fov_deg.to_radians() / 2.0).tan();
+        Ok(Self { width, height, fx: f, fy: f, cx: (width as f64 - 1.0) / 2.0, cy: (height as f64 - 1.0) / 2.0 })
+    }
+
+    /// The 3 x 3 camera matrix K (row-major): pixel = K * (x/z, y/z, 1).
+    pub fn k(&self) -> [[f64; 3]; 3] {
+        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+    }
+
+    /// Checks what a hand-made `Intrinsics` could get wrong.
+    pub fn validate(&self) -> Result<()> {
+        check_size(self.width, self.height)?;
+        let ok = self.fx.is_finite() && self.fy.is_finite() && self.fx > 0.0 && self.fy > 0.0;
+        if !ok || !self.cx.is_finite() || !self.cy.is_finite() {
+            return Err(SimError::InvalidArgument(format!(
+                "camera intrinsics need finite fx, fy > 0 and finite cx, cy (got {self:?})"
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn check_size(width: usize, height: usize) -> Result<()> {
+    let ok = |s: usize| (1..=MAX_IMAGE_SIDE).contains(&s);
+    if ok(width) && ok(height) {
+        Ok(())
+    } else {
+        Err(SimError::InvalidArgument(format!(
+            "camera size {width} x {height} must be 1..={MAX_IMAGE_SIDE} on each side"
+        )))
+    }
+}
+
+/// A pinhole camera: intrinsics and its pose (optical frame, OpenCV axes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    pub name: String,
+    pub intrinsics: Intrinsics,
+    pub world_from_camera: Isometry3<f64>,
+}
+
+impl Camera {
+    /// A camera at `eye` whose optical axis goes through `target`, with image
+    /// "up" (-y) as close to `up` as possible.
+    pub fn look_at(name: &str, intrinsics: Intrinsics, eye: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Result<Self> {
+        let eye = Vector3::from(eye);
+        let z = Vector3::from(target) - eye;
+        let x = z.cross(&Vector3::from(up));
+        let (Some(z), Some(x)) = (z.try_normalize(1e-9), x.try_normalize(1e-9)) else {
+            return Err(SimError::InvalidArgument(format!(
+                "camera '{name}': target must differ from eye and the view direction must not be parallel to up"
+            )));
+        };
+        let rotation = rotation_from_axes(x, z.cross(&x), z);
+        Ok(Self { name: name.to_string(), intrinsics, world_from_camera: Isometry3::from_parts(eye.into(), rotation) })
+    }
+
+    /// `world_from_camera` as a row-major 4 x 4 homogeneous matrix.
+    pub fn world_from_camera_matrix(&self) -> [[f64; 4]; 4] {
+        let m = self.world_from_camera.to_homogeneous();
+        std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.intrinsics.validate()?;
+        let t = self.world_from_camera.translation.vector;
+        let q = self.world_from_camera.rotation.coords;
+        if t.iter().chain(q.iter()).all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(SimError::InvalidArgument(format!("camera '{}' has a non-finite pose", self.name)))
+        }
+    }
+}
+
+/// The rotation whose columns are the given (orthonormal) axes.
+fn rotation_from_axes(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
+/// Image size and fields of view of the scene cameras.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraConfig {
+    pub width: usize,
+    pub height: usize,
+    /// Horizontal field of view of the front camera (deg).
+    pub front_fov_deg: f64,
+    /// Horizontal field of view of the wrist cameras (deg): wide, since they
+    /// sit a few centimetres from the fingers.
+    pub wrist_fov_deg: f64,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        Self { width: 128, height: 128, front_fov_deg: 60.0, wrist_fov_deg: 80.0 }
+    }
+}
+
+/// Pose of a wrist camera's optical frame in the hand frame: on the hand's +x
+/// side, optical axis along the gripper (+z of the hand) tilted by `WRIST_TILT`
+/// toward it; image x along the hand's y (the finger motion), image down
+/// toward the gripper axis, so the fingers appear at the bottom of the image.
+pub fn hand_from_wrist_camera() -> Isometry3<f64> {
+    let (s, c) = WRIST_TILT.sin_cos();
+    let z = Vector3::new(-s, 0.0, c);
+    let y = Vector3::new(-c, 0.0, -s);
+    let rotation = rotation_from_axes(y.cross(&z), y, z);
+    Isometry3::from_parts(Translation3::from(Vector3::from(WRIST_OFFSET)), rotation)
+}
+
+/// The scene's cameras, in the order of [`CAMERA_NAMES`]: the fixed front
+/// camera and one on each hand, at the hands' current poses.
+pub fn scene_cameras(scene: &Scene, cfg: &CameraConfig) -> Result<Vec<Camera>> {
+    let front = Intrinsics::from_fov(cfg.width, cfg.height, cfg.front_fov_deg)?;
+    let wrist = Intrinsics::from_fov(cfg.width, cfg.height, cfg.wrist_fov_deg)?;
+    let mut cameras = vec![Camera::look_at(CAMERA_NAMES[0], front, FRONT_EYE, FRONT_TARGET, [0.0, 0.0, 1.0])?];
+    for (side, name) in [(Side::Left, CAMERA_NAMES[1]), (Side::Right, CAMERA_NAMES[2])] {
+        let pose = scene.arm(side).hand_pose(&scene.world) * hand_from_wrist_camera();
+        cameras.push(Camera { name: name.to_string(), intrinsics: wrist, world_from_camera: pose });
+    }
+    Ok(cameras)
+}
+
+/// One camera's rendering. Images are row-major, `height x width`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraImage {
+    pub camera: Camera,
+    /// `height * width * 3` bytes, RGB interleaved.
+    pub rgb: Vec<u8>,
+    /// z-depth (m) along the optical axis; `0.0` = no hit.
+    pub depth: Vec<f32>,
+    /// Appearance segment id; `0` = no hit (background).
+    pub segmentation: Vec<u16>,
+}
+
+/// World-frame points of one camera's hit pixels, with their features.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PointCloud {
+    pub points: Vec<[f32; 3]>,
+    /// RGB in [0, 1].
+    pub rgb: Vec<[f32; 3]>,
+    pub segment: Vec<u16>,
+    /// Pixel index `v * width + u` each point came from, to attach per-pixel
+    /// features (attention maps) later.
+    pub pixel: Vec<u32>,
+}
+
+impl CameraImage {
+    /// Back-projects every pixel with depth > 0 to the world frame (in f64,
+    /// rounded to f32 at the end), in pixel order.
+    pub fn point_cloud(&self) -> PointCloud {
+        let k = &self.camera.intrinsics;
+        let pose = &self.camera.world_from_camera;
+        let n = self.depth.iter().filter(|&&d| d > 0.0).count();
+        let mut cloud = PointCloud {
+            points: Vec::with_capacity(n),
+            rgb: Vec::with_capacity(n),
+            segment: Vec::with_capacity(n),
+            pixel: Vec::with_capacity(n),
+        };
+        for (i, &d) in self.depth.iter().enumerate() {
+            if d <= 0.0 {
+                continue;
+            }
+            let (u, v) = ((i % k.width) as f64, (i / k.width) as f64);
+            let z = d as f64;
+            let p = pose * Point3::new((u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z);
+            cloud.points.push([p.x as f32, p.y as f32, p.z as f32]);
+            let c = &self.rgb[3 * i..3 * i + 3];
+            cloud.rgb.push([c[0], c[1], c[2]].map(|b| b as f32 / 255.0));
+            cloud.segment.push(self.segmentation[i]);
+            cloud.pixel.push(i as u32);
+        }
+        cloud
+    }
+}
+
+/// A visible collider, snapshotted once per render.
+struct Primitive<'a> {
+    shape: &'a dyn Shape,
+    pose: Pose,
+    local_aabb: Aabb,
+    appearance: Appearance,
+}
+
+/// A collider a tile's rays may hit, with a lower bound on the z-depth of any hit.
+#[derive(Clone, Copy)]
+struct Candidate {
+    primitive: u32,
+    min_depth: f32,
+}
+
+/// Per-camera ray set-up and the colliders binned by tile.
+struct View {
+    origin: Vector,
+    /// Camera axes in the world frame (f32).
+    axes: [Vector; 3],
+    tiles_x: usize,
+    tiles: Vec<Vec<Candidate>>,
+}
+
+fn visible_primitives(scene: &Scene) -> Vec<Primitive<'_>> {
+    let mut handles: Vec<_> = scene.appearance.iter().collect();
+    handles.sort_by_key(|(h, _)| h.0);
+    handles
+        .into_iter()
+        .filter_map(|(h, appearance)| {
+            let c = scene.world.colliders.get(*h)?;
+            (c.is_enabled() && !c.is_sensor()).then(|| Primitive {
+                shape: c.shape(),
+                pose: *c.position(),
+                local_aabb: c.shape().compute_local_aabb(),
+                appearance: *appearance,
+            })
+        })
+        .collect()
+}
+
+impl View {
+    fn new(camera: &Camera, primitives: &[Primitive]) -> Self {
+        let k = &camera.intrinsics;
+        let pose = to_pose(&camera.world_from_camera);
+        let camera_from_world = pose.inverse();
+        let (tiles_x, tiles_y) = (k.width.div_ceil(TILE), k.height.div_ceil(TILE));
+        let mut binned: Vec<(f32, u32, [usize; 4])> = Vec::with_capacity(primitives.len());
+        for (i, p) in primitives.iter().enumerate() {
+            let corners = p.local_aabb.vertices().map(|c| camera_from_world.transform_point(p.pose.transform_point(c)));
+            let min_z = corners.iter().map(|c| c.z).fold(f32::INFINITY, f32::min);
+            let max_z = corners.iter().map(|c| c.z).fold(f32::NEG_INFINITY, f32::max);
+            if max_z.is_nan() || max_z <= 0.0 {
+                continue; // entirely behind the camera
+            }
+            let rect = if min_z > NEAR && min_z.is_finite() && max_z.is_finite() {
+                let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+                for c in &corners {
+                    let (u, v) = (k.fx * (c.x / c.z) as f64 + k.cx, k.fy * (c.y / c.z) as f64 + k.cy);
+                    (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+                }
+                // Pixels whose centres may fall inside, one pixel of slack for f32 rounding.
+                match (pixel_range(u0, u1, k.width), pixel_range(v0, v1, k.height)) {
+                    (Some((a, b)), Some((c, d))) => [a, b, c, d],
+                    _ => continue,
+                }
+            } else {
+                [0, k.width - 1, 0, k.height - 1]
+            };
+            binned.push((min_z.max(0.0), i as u32, rect));
+        }
+        binned.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut tiles = vec![Vec::new(); tiles_x * tiles_y];
+        for (min_depth, primitive, [u0, u1, v0, v1]) in binned {
+            for ty in v0 / TILE..=v1 / TILE {
+                for tx in u0 / TILE..=u1 / TILE {
+                    tiles[ty * tiles_x + tx].push(Candidate { primitive, min_depth });
+                }
+            }
+        }
+        let axes = [Vector::X, Vector::Y, Vector::Z].map(|a| pose.rotation * a);
+        Self { origin: pose.translation, axes, tiles_x, tiles }
+    }
+}
+
+/// Integer pixel coordinates in `[lo - 1, hi + 1]`, clipped to `0..n`.
+fn pixel_range(lo: f64, hi: f64, n: usize) -> Option<(usize, usize)> {
+    let (a, b) = ((lo - 1.0).ceil().max(0.0), (hi + 1.0).floor().min(n as f64 - 1.0));
+    (a <= b).then_some((a as usize, b as usize))
+}
+
+/// Renders every camera from one snapshot of the scene (rayon over the rows of
+/// all cameras). Errors on a camera with invalid intrinsics or pose.
+pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
+    for c in cameras {
+        c.validate()?;
+    }
+    let primitives = visible_primitives(scene);
+    let light = Vector::from_array(LIGHT_DIRECTION).normalize();
+    let mut images: Vec<CameraImage> = cameras
+        .iter()
+        .map(|c| {
+            let n = c.intrinsics.width * c.intrinsics.height;
+            CameraImage { camera: c.clone(), rgb: vec![0; 3 * n], depth: vec![0.0; n], segmentation: vec![0; n] }
+        })
+        .collect();
+    images.par_iter_mut().for_each(|img| {
+        let view = View::new(&img.camera, &primitives);
+        let k = img.camera.intrinsics;
+        img.rgb
+            .par_chunks_mut(3 * k.width)
+            .zip(img.depth.par_chunks_mut(k.width))
+            .zip(img.segmentation.par_chunks_mut(k.width))
+            .enumerate()
+            .for_each(|(v, ((rgb, depth), seg))| {
+                let dy = ((v as f64 - k.cy) / k.fy) as f32;
+                let tile_row = &view.tiles[(v / TILE) * view.tiles_x..];
+                for u in 0..k.width {
+                    let dx = ((u as f64 - k.cx) / k.fx) as f32;
+                    // z component 1 in the optical frame: the time of impact is the z-depth.
+                    let ray = Ray::new(view.origin, view.axes[0] * dx + view.axes[1] * dy + view.axes[2]);
+                    let mut best: Option<(f32, u32, Vector)> = None;
+                    for cand in &tile_row[u / TILE] {
+                        let max_toi = best.map_or(f32::MAX, |b| b.0);
+                        if cand.min_depth >= max_toi {
+                            break;
+                        }
+                        let p = &primitives[cand.primitive as usize];
+                        if let Some(hit) = p.shape.cast_ray_and_get_normal(&p.pose, &ray, max_toi, false) {
+                            if hit.time_of_impact < max_toi {
+                                best = Some((hit.time_of_impact, cand.primitive, hit.normal));
+                            }
+                        }
+                    }
+                    if let Some((t, i, normal)) = best {
+                        let a = primitives[i as usize].appearance;
+                        // Two-sided: shade the face the ray sees.
+                        let n = if normal.dot(ray.dir) > 0.0 { -normal } else { normal };
+                        let shade = AMBIENT + DIFFUSE * n.dot(light).max(0.0);
+                        for (out, c) in rgb[3 * u..3 * u + 3].iter_mut().zip(a.color) {
+                            *out = ((c * shade).clamp(0.0, 1.0) * 255.0).round() as u8;
+                        }
+                        depth[u] = t;
+                        seg[u] = a.segment;
+                    }
+                }
+            });
+    });
+    Ok(images)
+}

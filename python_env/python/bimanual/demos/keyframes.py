@@ -1,0 +1,168 @@
+"""Keyframe discovery on recorded demonstrations (the PerAct heuristic, per arm as in VoxAct-B).
+
+A frame ``i > 0`` of an arm's trajectory is a keyframe when
+
+* its gripper open state differs from frame ``i - 1``, or
+* it is the last frame, or
+* the arm has *stopped* there: every joint velocity within ``velocity_threshold``
+  (0.1 rad/s), the gripper state unchanged over frames ``i-2 .. i+1``, and no stop was
+  taken in the previous ``stop_buffer`` frames (4 for the acting arm, 12 for the
+  stabilizing arm, as VoxAct-B does).
+
+If the last two keyframes are adjacent frames, the second-to-last is dropped.
+
+Details that follow PerAct's ``keypoint_discovery`` (and are tested):
+
+* the stop test runs on frame 0 too; a stop there is not a keyframe but, like every
+  stop, starts the ``stop_buffer`` cool-down (the arm rests at the start of a demo, so
+  the first few frames after it cannot be stops);
+* a stop needs ``i <= T - 3`` (PerAct rules out the last two frames; the last one is a
+  keyframe anyway);
+* deviation: PerAct indexes ``demo[i - 2]`` with Python's negative wrap-around at
+  ``i = 1`` (reading the last frame); here the window ``i-2 .. i+1`` is clipped at 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+ARMS: tuple[str, str] = ("left", "right")
+#: Joint speed (rad/s) under which every joint must be for an arm to count as stopped.
+STOP_VELOCITY: float = 0.1
+#: Frames after a stop in which no further stop is taken, acting arm (PerAct / VoxAct-B).
+ACTING_STOP_BUFFER: int = 4
+#: Frames after a stop in which no further stop is taken, stabilizing arm (VoxAct-B).
+STABILIZING_STOP_BUFFER: int = 12
+#: Every n-th frame is also an observation frame ("demo augmentation" start states).
+OBSERVATION_EVERY: int = 10
+
+
+def discover_keyframes(
+    joint_velocities: ArrayLike,
+    gripper_open: ArrayLike,
+    *,
+    stop_buffer: int = ACTING_STOP_BUFFER,
+    velocity_threshold: float = STOP_VELOCITY,
+) -> np.ndarray:
+    """Keyframes of one arm's trajectory.
+
+    Args:
+        joint_velocities: ``(T, J)`` joint velocities (rad/s) at each frame.
+        gripper_open: ``(T,)`` gripper open state at each frame (bool or 0/1).
+        stop_buffer: a stop is only taken when none was taken in the previous
+            ``stop_buffer`` frames.
+        velocity_threshold: all ``|joint velocity| <= velocity_threshold`` counts as stopped.
+
+    Returns:
+        Strictly increasing frame indices, ``int32`` of shape ``(n,)``, all in ``[1, T-1]``.
+    """
+    vel = np.asarray(joint_velocities, dtype=np.float64)
+    grip = np.asarray(gripper_open).astype(bool)
+    if vel.ndim != 2:
+        raise ValueError(f"joint_velocities must have shape (T, J), got {vel.shape}")
+    if grip.shape != (vel.shape[0],):
+        raise ValueError(
+            f"gripper_open must have shape ({vel.shape[0]},) to match joint_velocities, "
+            f"got {grip.shape}"
+        )
+    if stop_buffer < 0:
+        raise ValueError(f"stop_buffer must be >= 0, got {stop_buffer}")
+    n = vel.shape[0]
+    slow = np.all(np.abs(vel) <= velocity_threshold, axis=1)
+    keyframes: list[int] = []
+    buffer = 0
+    for i in range(n):
+        lo = max(i - 2, 0)
+        stopped = (
+            buffer <= 0
+            and bool(slow[i])
+            and i <= n - 3
+            and bool(np.all(grip[lo : i + 2] == grip[i]))
+        )
+        buffer = stop_buffer if stopped else buffer - 1
+        if i > 0 and (grip[i] != grip[i - 1] or i == n - 1 or stopped):
+            keyframes.append(i)
+    if len(keyframes) > 1 and keyframes[-1] - keyframes[-2] == 1:
+        keyframes.pop(-2)
+    return np.asarray(keyframes, dtype=np.int32)
+
+
+def stop_buffers(acting_arm: str) -> dict[str, int]:
+    """The stop buffer of each arm (``"left"``/``"right"``) given the acting arm."""
+    if acting_arm not in ARMS:
+        raise ValueError(f"acting_arm must be 'left' or 'right', got {acting_arm!r}")
+    return {
+        arm: ACTING_STOP_BUFFER if arm == acting_arm else STABILIZING_STOP_BUFFER for arm in ARMS
+    }
+
+
+def bimanual_keyframes(
+    joint_velocities: ArrayLike,
+    gripper_open: ArrayLike,
+    acting_arm: str,
+    *,
+    acting_buffer: int = ACTING_STOP_BUFFER,
+    stabilizing_buffer: int = STABILIZING_STOP_BUFFER,
+    velocity_threshold: float = STOP_VELOCITY,
+) -> dict[str, np.ndarray]:
+    """Keyframes of both arms, each with its role's stop buffer.
+
+    Args:
+        joint_velocities: ``(T, 2, J)``, left arm first (the recorder's layout).
+        gripper_open: ``(T, 2)``, left arm first.
+        acting_arm: ``"left"`` or ``"right"``; the other arm is the stabilizing arm.
+
+    Returns:
+        ``{"left": (n_l,) int32, "right": (n_r,) int32}``.
+    """
+    vel = np.asarray(joint_velocities, dtype=np.float64)
+    grip = np.asarray(gripper_open)
+    if vel.ndim != 3 or vel.shape[1] != 2:
+        raise ValueError(f"joint_velocities must have shape (T, 2, J), got {vel.shape}")
+    if grip.shape != vel.shape[:2]:
+        raise ValueError(f"gripper_open must have shape {vel.shape[:2]}, got {grip.shape}")
+    if acting_arm not in ARMS:
+        raise ValueError(f"acting_arm must be 'left' or 'right', got {acting_arm!r}")
+    out: dict[str, np.ndarray] = {}
+    for a, arm in enumerate(ARMS):
+        buffer = acting_buffer if arm == acting_arm else stabilizing_buffer
+        out[arm] = discover_keyframes(
+            vel[:, a], grip[:, a], stop_buffer=buffer, velocity_threshold=velocity_threshold
+        )
+    return out
+
+
+def observation_frames(
+    num_frames: int, keyframes: Iterable[ArrayLike], every: int = OBSERVATION_EVERY
+) -> np.ndarray:
+    """Frames that get camera observations: frame 0, every ``every``-th frame, all keyframes.
+
+    Returns sorted unique ``int32`` frame indices in ``[0, num_frames)``.
+    """
+    if num_frames <= 0:
+        return np.zeros(0, dtype=np.int32)
+    if every <= 0:
+        raise ValueError(f"every must be > 0, got {every}")
+    parts = [np.arange(0, num_frames, every)]
+    parts += [np.asarray(k, dtype=np.int64).reshape(-1) for k in keyframes]
+    idx = np.unique(np.concatenate(parts))
+    if idx.size and (idx[0] < 0 or idx[-1] >= num_frames):
+        raise ValueError(f"keyframe indices must lie in [0, {num_frames})")
+    return idx.astype(np.int32)
+
+
+def step_end_frames(keyframe_index: ArrayLike, num_steps: int) -> np.ndarray:
+    """Last frame of every env step: ``(num_steps,)`` int32, -1 for a step without frames.
+
+    ``keyframe_index[t]`` is the env step that produced frame ``t`` (-1: the reset).
+    """
+    kfi = np.asarray(keyframe_index, dtype=np.int64).reshape(-1)
+    out = np.full(num_steps, -1, dtype=np.int32)
+    for k in range(num_steps):
+        hits = np.flatnonzero(kfi == k)
+        if hits.size:
+            out[k] = hits[-1]
+    return out
