@@ -50,22 +50,12 @@ def _time(fn: Callable[[], object], runs: int, warmup: int) -> tuple[float, floa
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--runs", type=int, default=15, help="timed runs per row (median reported)"
-    )
-    parser.add_argument(
-        "--warmup", type=int, default=3, help="untimed warm-up runs per row"
-    )
-    parser.add_argument(
-        "--size", type=int, default=224, help="network input side (multiple of 14)"
-    )
+    parser.add_argument("--runs", type=int, default=15, help="timed runs per row (median reported)")
+    parser.add_argument("--warmup", type=int, default=3, help="untimed warm-up runs per row")
+    parser.add_argument("--size", type=int, default=224, help="network input side (multiple of 14)")
     parser.add_argument("--cameras", type=int, default=3, help="images per batch")
-    parser.add_argument(
-        "--resolution", type=int, default=128, help="camera image side in pixels"
-    )
-    parser.add_argument(
-        "--threads", type=int, default=0, help="torch threads (0: torch default)"
-    )
+    parser.add_argument("--resolution", type=int, default=128, help="camera image side in pixels")
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch default)")
     parser.add_argument(
         "--no-baseline",
         action="store_true",
@@ -74,14 +64,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.threads > 0:
         torch.set_num_threads(args.threads)
-    logging.basicConfig(
-        level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
-    )
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
     rng = np.random.default_rng(0)
-    images = rng.integers(
-        0, 256, size=(args.cameras, args.resolution, args.resolution, 3), dtype=np.uint8
-    )
+    images = rng.integers(0, 256, size=(args.cameras, args.resolution, args.resolution, 3), dtype=np.uint8)
     config = AttentionConfig(source="random-init", heads=(0,), input_size=args.size)
     ours = DinoAttention(config)
     ours_bf16 = DinoAttention(dataclasses.replace(config, precision="bfloat16"))
@@ -140,9 +126,7 @@ def main() -> None:
         print(agreement)
     for name, median, _ in results[-4:]:
         ok_time = "met" if median <= 0.2 else "NOT met"
-        ok_speed = (
-            "n/a" if base is None else ("met" if base / median >= 1.5 else "NOT met")
-        )
+        ok_speed = "n/a" if base is None else ("met" if base / median >= 1.5 else "NOT met")
         print(f"targets (<= 0.2 s / >= 1.5x) for {name}: {ok_time} / {ok_speed}")
 
 

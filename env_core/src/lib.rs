@@ -6,6 +6,7 @@
 //! PyO3 layer over the plain data types exposed here.
 
 pub mod arm;
+pub mod camera;
 pub mod convert;
 pub mod error;
 pub mod kinematics;

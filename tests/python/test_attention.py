@@ -44,8 +44,8 @@ def _official_vits14_keys() -> set[str]:
     }
     keys |= {"norm.weight", "norm.bias"}
     per_block = [
-        "norm1.weight", "norm1.bias", "attn.qkv.weight", "attn.qkv.bias", "attn.proj.weight", "attn.proj.bias",
-        "ls1.gamma", "norm2.weight", "norm2.bias", "mlp.fc1.weight", "mlp.fc1.bias", "mlp.fc2.weight",
+        "norm1.weight", "norm1.bias", "attn.qkv.weight", "attn.qkv.bias",
+        "attn.proj.weight", "attn.proj.bias", "ls1.gamma", "norm2.weight", "norm2.bias", "mlp.fc1.weight", "mlp.fc1.bias", "mlp.fc2.weight",
         "mlp.fc2.bias", "ls2.gamma",
     ]  # fmt: skip
     keys |= {f"blocks.{i}.{name}" for i in range(12) for name in per_block}
@@ -63,14 +63,10 @@ def peaked_model() -> torch.nn.Module:
 
 @pytest.fixture(scope="module")
 def featuriser() -> DinoAttention:
-    return DinoAttention(
-        AttentionConfig(source="random-init", heads=(0,), input_size=SIZE)
-    )
+    return DinoAttention(AttentionConfig(source="random-init", heads=(0,), input_size=SIZE))
 
 
-def _eager_cls_attention(
-    model: torch.nn.Module, pixels: torch.Tensor, registers: int = 0
-) -> torch.Tensor:
+def _eager_cls_attention(model: torch.nn.Module, pixels: torch.Tensor, registers: int = 0) -> torch.Tensor:
     previous = model.config._attn_implementation
     model.set_attn_implementation("eager")
     try:
@@ -91,9 +87,7 @@ def test_random_init_logs_warning_every_time(caplog: pytest.LogCaptureFixture) -
         DinoAttention(AttentionConfig(source="random-init", input_size=SIZE))
         DinoAttention.from_source("random-init", input_size=SIZE)
     warnings = [
-        r
-        for r in caplog.records
-        if r.levelno == logging.WARNING and "RANDOM WEIGHTS" in r.getMessage()
+        r for r in caplog.records if r.levelno == logging.WARNING and "RANDOM WEIGHTS" in r.getMessage()
     ]
     assert len(warnings) == 2
 
@@ -101,32 +95,20 @@ def test_random_init_logs_warning_every_time(caplog: pytest.LogCaptureFixture) -
 def test_random_init_is_deterministic_in_seed(featuriser: DinoAttention) -> None:
     imgs = _images()
     rng_state = torch.random.get_rng_state()
-    again = DinoAttention(
-        AttentionConfig(source="random-init", input_size=SIZE, seed=0)
-    )
-    other = DinoAttention(
-        AttentionConfig(source="random-init", input_size=SIZE, seed=1)
-    )
+    again = DinoAttention(AttentionConfig(source="random-init", input_size=SIZE, seed=0))
+    other = DinoAttention(AttentionConfig(source="random-init", input_size=SIZE, seed=1))
     np.testing.assert_array_equal(featuriser(imgs), again(imgs))
-    assert torch.equal(
-        torch.random.get_rng_state(), rng_state
-    )  # the global RNG is left alone
-    assert not np.allclose(
-        featuriser.raw_attention(imgs).numpy(), other.raw_attention(imgs).numpy()
-    )
+    assert torch.equal(torch.random.get_rng_state(), rng_state)  # the global RNG is left alone
+    assert not np.allclose(featuriser.raw_attention(imgs).numpy(), other.raw_attention(imgs).numpy())
 
 
-def test_hf_dir_and_official_pth_round_trip(
-    tmp_path, featuriser: DinoAttention
-) -> None:
+def test_hf_dir_and_official_pth_round_trip(tmp_path, featuriser: DinoAttention) -> None:
     imgs = _images(3)
     expected = featuriser(imgs)
     expected_raw = featuriser.raw_attention(imgs)
 
     hf_dir = save_random_init(tmp_path / "hf", fmt="hf", seed=0)
-    pth = save_random_init(
-        tmp_path / "dinov2_vits14_pretrain.pth", fmt="official", seed=0
-    )
+    pth = save_random_init(tmp_path / "dinov2_vits14_pretrain.pth", fmt="official", seed=0)
 
     official = torch.load(pth, weights_only=True)
     assert set(official) == _official_vits14_keys()
@@ -136,14 +118,10 @@ def test_hf_dir_and_official_pth_round_trip(
     for source in (str(hf_dir), str(pth)):
         loaded = DinoAttention(AttentionConfig(source=source, input_size=SIZE))
         np.testing.assert_array_equal(loaded(imgs), expected)
-        torch.testing.assert_close(
-            loaded.raw_attention(imgs), expected_raw, rtol=0, atol=0
-        )
+        torch.testing.assert_close(loaded.raw_attention(imgs), expected_raw, rtol=0, atol=0)
 
 
-def test_hub_layout_dir_with_legacy_names_loads(
-    tmp_path, featuriser: DinoAttention
-) -> None:
+def test_hub_layout_dir_with_legacy_names_loads(tmp_path, featuriser: DinoAttention) -> None:
     """The hub's facebook/dinov2-small holds convert_dinov2_to_hf.py names (attention.attention.query...)."""
     model = random_dinov2_small(seed=0)
     official = hf_to_official_state_dict(model.state_dict())
@@ -154,9 +132,7 @@ def test_hub_layout_dir_with_legacy_names_loads(
     assert "embeddings.patch_embeddings.projection.weight" in legacy
     directory = tmp_path / "hub_layout"
     directory.mkdir()
-    save_file(
-        {k: v.contiguous() for k, v in legacy.items()}, directory / "model.safetensors"
-    )
+    save_file({k: v.contiguous() for k, v in legacy.items()}, directory / "model.safetensors")
     (directory / "config.json").write_text(json.dumps(model.config.to_dict()))
     imgs = _images()
     loaded = DinoAttention(AttentionConfig(source=str(directory), input_size=SIZE))
@@ -191,25 +167,18 @@ def test_directory_without_config_raises(tmp_path) -> None:
         DinoAttention(AttentionConfig(source=str(tmp_path)))
 
 
-def test_offline_hf_id_with_empty_cache_raises(
-    tmp_path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_offline_hf_id_with_empty_cache_raises(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     empty = tmp_path / "hf_cache"
     empty.mkdir()
     monkeypatch.setenv("HF_HUB_CACHE", str(empty))
     monkeypatch.setenv("HF_HOME", str(empty))
     with pytest.raises(DinoWeightsNotFoundError) as info:
-        DinoAttention(
-            AttentionConfig(source="facebook/dinov2-small", cache_dir=str(empty))
-        )
+        DinoAttention(AttentionConfig(source="facebook/dinov2-small", cache_dir=str(empty)))
     message = str(info.value)
     assert "hf download facebook/dinov2-small" in message
     assert "huggingface-cli download facebook/dinov2-small" in message
-    assert (
-        "https://dl.fbaipublicfiles.com/dinov2/dinov2_vits14/dinov2_vits14_pretrain.pth"
-        in message
-    )
+    assert "https://dl.fbaipublicfiles.com/dinov2/dinov2_vits14/dinov2_vits14_pretrain.pth" in message
     assert 'source="random-init"' in message
 
 
@@ -219,17 +188,13 @@ def test_offline_hf_id_with_empty_cache_raises(
 def test_raw_attention_matches_transformers_eager(
     peaked_model: torch.nn.Module,
 ) -> None:
-    f = DinoAttention.from_model(
-        peaked_model, AttentionConfig(source="random-init", input_size=112)
-    )
+    f = DinoAttention.from_model(peaked_model, AttentionConfig(source="random-init", input_size=112))
     torch.manual_seed(0)
     pixels = torch.randn(3, 3, 112, 112)
     ours = f.attention_from_pixels(pixels)
     ref = _eager_cls_attention(peaked_model, pixels)
     assert ours.shape == (3, 6, 8, 8)
-    assert (
-        float(ref.amax()) > 0.05
-    )  # the maps are peaked, so the comparison means something
+    assert float(ref.amax()) > 0.05  # the maps are peaked, so the comparison means something
     torch.testing.assert_close(ours, ref, atol=1e-5, rtol=1e-4)
 
 
@@ -237,12 +202,8 @@ def test_raw_attention_preprocessing(peaked_model: torch.nn.Module) -> None:
     f = DinoAttention.from_model(peaked_model, AttentionConfig(input_size=SIZE))
     imgs = _images(2, 70, 90)
     x = torch.from_numpy(imgs).float().div(255).permute(0, 3, 1, 2)
-    x = F.interpolate(
-        x, size=(SIZE, SIZE), mode="bilinear", align_corners=False, antialias=True
-    )
-    x = (x - torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(
-        IMAGENET_STD
-    ).view(1, 3, 1, 1)
+    x = F.interpolate(x, size=(SIZE, SIZE), mode="bilinear", align_corners=False, antialias=True)
+    x = (x - torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
     torch.testing.assert_close(
         f.raw_attention(imgs),
         _eager_cls_attention(peaked_model, x),
@@ -250,9 +211,7 @@ def test_raw_attention_preprocessing(peaked_model: torch.nn.Module) -> None:
         rtol=1e-4,
     )
     # float input in [0, 1] is equivalent to uint8
-    torch.testing.assert_close(
-        f.raw_attention(imgs.astype(np.float32) / 255), f.raw_attention(imgs)
-    )
+    torch.testing.assert_close(f.raw_attention(imgs.astype(np.float32) / 255), f.raw_attention(imgs))
 
 
 def test_register_tokens_are_skipped() -> None:
@@ -281,16 +240,12 @@ def test_register_tokens_are_skipped() -> None:
 def test_full_pipeline_matches_documented_composition(
     peaked_model: torch.nn.Module,
 ) -> None:
-    f = DinoAttention.from_model(
-        peaked_model, AttentionConfig(heads=(4, 1), input_size=SIZE, threshold=0.6)
-    )
+    f = DinoAttention.from_model(peaked_model, AttentionConfig(heads=(4, 1), input_size=SIZE, threshold=0.6))
     imgs = _images(2, 48, 64)
     raw = f.raw_attention(imgs)[:, [4, 1]]
     lo = raw.amin(dim=(-2, -1), keepdim=True)
     hi = raw.amax(dim=(-2, -1), keepdim=True)
-    resized = F.interpolate(
-        (raw - lo) / (hi - lo), size=(48, 64), mode="bilinear", align_corners=False
-    )
+    resized = F.interpolate((raw - lo) / (hi - lo), size=(48, 64), mode="bilinear", align_corners=False)
     expected = attention_mass_threshold(resized.clamp(0, 1), 0.6).numpy()
     out = f(imgs)
     assert out.shape == (2, 2, 48, 64) and out.dtype == np.float32
@@ -306,9 +261,7 @@ def test_full_pipeline_matches_documented_composition(
 def test_bfloat16_precision_is_close(peaked_model: torch.nn.Module) -> None:
     imgs = _images(2)
     f32 = DinoAttention.from_model(peaked_model, AttentionConfig(input_size=SIZE))
-    bf16 = DinoAttention.from_model(
-        peaked_model, AttentionConfig(input_size=SIZE, precision="bfloat16")
-    )
+    bf16 = DinoAttention.from_model(peaked_model, AttentionConfig(input_size=SIZE, precision="bfloat16"))
     a, b = f32.raw_attention(imgs), bf16.raw_attention(imgs)
     assert b.dtype == torch.float32
     assert float((a - b).abs().max()) < 0.1 * float(a.amax())
@@ -321,28 +274,20 @@ def test_bfloat16_precision_is_close(peaked_model: torch.nn.Module) -> None:
 
 
 def test_mass_threshold_hand_made_map() -> None:
-    m = torch.tensor(
-        [[1.0, 0.5], [0.25, 0.25]]
-    )  # total 2.0; 60% = 1.2 -> keep 1.0 + 0.5 = 1.5
-    torch.testing.assert_close(
-        attention_mass_threshold(m, 0.6), torch.tensor([[1.0, 0.5], [0.0, 0.0]])
-    )
+    m = torch.tensor([[1.0, 0.5], [0.25, 0.25]])  # total 2.0; 60% = 1.2 -> keep 1.0 + 0.5 = 1.5
+    torch.testing.assert_close(attention_mass_threshold(m, 0.6), torch.tensor([[1.0, 0.5], [0.0, 0.0]]))
     # exactly reaching the target stops there: 1.0 / 2.0 = 50%
-    torch.testing.assert_close(
-        attention_mass_threshold(m, 0.5), torch.tensor([[1.0, 0.0], [0.0, 0.0]])
-    )
+    torch.testing.assert_close(attention_mass_threshold(m, 0.5), torch.tensor([[1.0, 0.0], [0.0, 0.0]]))
     torch.testing.assert_close(attention_mass_threshold(m, 1.0), m)
     assert attention_mass_threshold(m, None) is m
 
 
 def test_mass_threshold_ties_batches_and_zeros() -> None:
-    ties = torch.tensor(
-        [[0.5, 0.5], [0.5, 0.5]]
-    )  # any single pixel holds 25%: all tie -> all kept
+    ties = torch.tensor([[0.5, 0.5], [0.5, 0.5]])  # any single pixel holds 25%: all tie -> all kept
     torch.testing.assert_close(attention_mass_threshold(ties, 0.6), ties)
-    batch = torch.stack(
-        [torch.tensor([[1.0, 0.5], [0.3, 0.2]]), torch.tensor([[0.0, 0.1], [0.9, 0.0]])]
-    )[None]
+    batch = torch.stack([torch.tensor([[1.0, 0.5], [0.3, 0.2]]), torch.tensor([[0.0, 0.1], [0.9, 0.0]])])[
+        None
+    ]
     out = attention_mass_threshold(batch, 0.6)
     assert out.shape == (1, 2, 2, 2)
     torch.testing.assert_close(out[0, 1], torch.tensor([[0.0, 0.0], [0.9, 0.0]]))
@@ -361,9 +306,7 @@ def test_minmax_normalise() -> None:
 
 
 def test_threshold_none_disables(peaked_model: torch.nn.Module) -> None:
-    f = DinoAttention.from_model(
-        peaked_model, AttentionConfig(input_size=SIZE, threshold=None)
-    )
+    f = DinoAttention.from_model(peaked_model, AttentionConfig(input_size=SIZE, threshold=None))
     out = f(_images(1, 28, 28))
     assert (out > 0).mean() > 0.9  # only the minimum patch region is 0 after min-max
 
@@ -371,15 +314,9 @@ def test_threshold_none_disables(peaked_model: torch.nn.Module) -> None:
 # --------------------------------------------------------------------------------------- heads / shapes
 
 
-@pytest.mark.parametrize(
-    "heads", [(0,), (1, 3, 5), (0, 1, 2, 3, 4), (5, 4, 3, 2, 1, 0)]
-)
-def test_head_selection_shapes_and_range(
-    peaked_model: torch.nn.Module, heads: tuple[int, ...]
-) -> None:
-    f = DinoAttention.from_model(
-        peaked_model, AttentionConfig(heads=heads, input_size=SIZE)
-    )
+@pytest.mark.parametrize("heads", [(0,), (1, 3, 5), (0, 1, 2, 3, 4), (5, 4, 3, 2, 1, 0)])
+def test_head_selection_shapes_and_range(peaked_model: torch.nn.Module, heads: tuple[int, ...]) -> None:
+    f = DinoAttention.from_model(peaked_model, AttentionConfig(heads=heads, input_size=SIZE))
     imgs = _images(3, 128, 128)
     out = f(imgs)
     assert out.shape == (3, len(heads), 128, 128)
@@ -387,9 +324,7 @@ def test_head_selection_shapes_and_range(
     assert out.min() >= 0.0 and out.max() <= 1.0
     assert f.raw_attention(imgs).shape == (3, 6, SIZE // 14, SIZE // 14)
     # channel order follows `heads`
-    single = DinoAttention.from_model(
-        peaked_model, AttentionConfig(heads=(heads[-1],), input_size=SIZE)
-    )
+    single = DinoAttention.from_model(peaked_model, AttentionConfig(heads=(heads[-1],), input_size=SIZE))
     np.testing.assert_array_equal(out[:, -1:], single(imgs))
 
 
@@ -434,9 +369,7 @@ def test_bad_precision_raises() -> None:
         ([[[[0, 0, 0]]]], "dtype"),  # array-likes are converted with np.asarray
     ],
 )
-def test_bad_images_raise(
-    featuriser: DinoAttention, images: object, match: str
-) -> None:
+def test_bad_images_raise(featuriser: DinoAttention, images: object, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         featuriser(images)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=match):

@@ -55,8 +55,10 @@ def scripted_motion(cfg: ScriptedMotionConfig) -> dict:
     print(f"{'step':>4} {'arm':>5} {'target (m)':>24} {'outcome':>15} {'err mm':>7} {'wall ms':>8}")
     for k, (lp, lo, rp, ro) in enumerate(plan):
         action = np.concatenate(
-            [np.r_[lp, q if k < 4 else info["ee_pose"]["left"][3:], float(lo), 0.0],
-             np.r_[rp, q if k < 4 else info["ee_pose"]["right"][3:], float(ro), 0.0]]
+            [
+                np.r_[lp, q if k < 4 else info["ee_pose"]["left"][3:], float(lo), 0.0],
+                np.r_[rp, q if k < 4 else info["ee_pose"]["right"][3:], float(ro), 0.0],
+            ]
         ).astype(np.float32)
         t0 = time.perf_counter()
         obs, reward, terminated, truncated, step_info = env.step(action)
@@ -74,19 +76,26 @@ def scripted_motion(cfg: ScriptedMotionConfig) -> dict:
         if k == 2:
             save_scene(env.sim, out / "reach.png", title="both hands down, grippers closed")
     save_scene(env.sim, out / "end.png", title="end")
-    report = {"config": asdict(cfg), "keyframes": rows, "physics_steps": env.sim.physics_steps,
-              "sim_time_s": env.sim.time}
+    report = {
+        "config": asdict(cfg),
+        "keyframes": rows,
+        "physics_steps": env.sim.physics_steps,
+        "sim_time_s": env.sim.time,
+    }
     (out / "report.json").write_text(json.dumps(report, indent=2))
     reached = sum(r["outcome"] in ("reached", "already_there") for r in rows)
-    print(f"{reached}/{len(rows)} arm moves reached their targets; "
-          f"{env.sim.physics_steps} physics steps ({env.sim.time:.2f} s simulated)")
+    print(
+        f"{reached}/{len(rows)} arm moves reached their targets; "
+        f"{env.sim.physics_steps} physics steps ({env.sim.time:.2f} s simulated)"
+    )
     print(f"pictures and report in {out}/")
     return report
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bimanual", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="bimanual", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("scripted-motion", help="scripted keyframe motion of both arms")
     for f, default in asdict(ScriptedMotionConfig()).items():

@@ -75,8 +75,7 @@ class BimanualEnv(gym.Env):
             raise ValueError(f"unknown task '{task}'; valid tasks: {', '.join(TASKS)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
@@ -118,9 +117,7 @@ class BimanualEnv(gym.Env):
         self._last_report = None
         return self._obs(), self._info()
 
-    def step(
-        self, action: np.ndarray
-    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (18,):
             raise ValueError(
@@ -168,9 +165,7 @@ class BimanualEnv(gym.Env):
                 space["joint_positions"].low,
                 space["joint_positions"].high,
             ),
-            "joint_velocities": np.clip(
-                both(sim.joint_velocities), -MAX_JOINT_SPEED, MAX_JOINT_SPEED
-            ),
+            "joint_velocities": np.clip(both(sim.joint_velocities), -MAX_JOINT_SPEED, MAX_JOINT_SPEED),
             "tcp_poses": both(sim.tcp_pose),
         }
 

@@ -65,8 +65,7 @@ def discover_keyframes(
         raise ValueError(f"joint_velocities must have shape (T, J), got {vel.shape}")
     if grip.shape != (vel.shape[0],):
         raise ValueError(
-            f"gripper_open must have shape ({vel.shape[0]},) to match joint_velocities, "
-            f"got {grip.shape}"
+            f"gripper_open must have shape ({vel.shape[0]},) to match joint_velocities, got {grip.shape}"
         )
     if stop_buffer < 0:
         raise ValueError(f"stop_buffer must be >= 0, got {stop_buffer}")
@@ -76,12 +75,7 @@ def discover_keyframes(
     buffer = 0
     for i in range(n):
         lo = max(i - 2, 0)
-        stopped = (
-            buffer <= 0
-            and bool(slow[i])
-            and i <= n - 3
-            and bool(np.all(grip[lo : i + 2] == grip[i]))
-        )
+        stopped = buffer <= 0 and bool(slow[i]) and i <= n - 3 and bool(np.all(grip[lo : i + 2] == grip[i]))
         buffer = stop_buffer if stopped else buffer - 1
         if i > 0 and (grip[i] != grip[i - 1] or i == n - 1 or stopped):
             keyframes.append(i)
@@ -94,9 +88,7 @@ def stop_buffers(acting_arm: str) -> dict[str, int]:
     """The stop buffer of each arm (``"left"``/``"right"``) given the acting arm."""
     if acting_arm not in ARMS:
         raise ValueError(f"acting_arm must be 'left' or 'right', got {acting_arm!r}")
-    return {
-        arm: ACTING_STOP_BUFFER if arm == acting_arm else STABILIZING_STOP_BUFFER for arm in ARMS
-    }
+    return {arm: ACTING_STOP_BUFFER if arm == acting_arm else STABILIZING_STOP_BUFFER for arm in ARMS}
 
 
 def bimanual_keyframes(

@@ -93,9 +93,7 @@ RANDOM_INIT = "random-init"
 """The explicit ``source`` value that selects random weights."""
 
 DEFAULT_SOURCE = "facebook/dinov2-small"
-OFFICIAL_VITS14_URL = (
-    "https://dl.fbaipublicfiles.com/dinov2/dinov2_vits14/dinov2_vits14_pretrain.pth"
-)
+OFFICIAL_VITS14_URL = "https://dl.fbaipublicfiles.com/dinov2/dinov2_vits14/dinov2_vits14_pretrain.pth"
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
@@ -172,14 +170,10 @@ class AttentionConfig:
 
     def __post_init__(self) -> None:
         if not isinstance(self.source, (str, os.PathLike)) or not str(self.source):
-            raise ValueError(
-                f"source must be a non-empty string or path, got {self.source!r}"
-            )
+            raise ValueError(f"source must be a non-empty string or path, got {self.source!r}")
         object.__setattr__(self, "source", str(self.source))
         object.__setattr__(self, "heads", _validate_heads(self.heads))
-        if isinstance(self.input_size, bool) or not isinstance(
-            self.input_size, (int, np.integer)
-        ):
+        if isinstance(self.input_size, bool) or not isinstance(self.input_size, (int, np.integer)):
             raise ValueError(f"input_size must be an int, got {self.input_size!r}")  # noqa: TRY004 (API: ValueError)
         if self.input_size <= 0 or self.input_size % 14 != 0:
             raise ValueError(
@@ -190,9 +184,7 @@ class AttentionConfig:
             _validate_threshold(self.threshold)
             object.__setattr__(self, "threshold", float(self.threshold))
         if self.precision not in ("float32", "bfloat16"):
-            raise ValueError(
-                f"precision must be 'float32' or 'bfloat16', got {self.precision!r}"
-            )
+            raise ValueError(f"precision must be 'float32' or 'bfloat16', got {self.precision!r}")
 
 
 def _validate_heads(heads: Sequence[int], num_heads: int = 6) -> tuple[int, ...]:
@@ -216,9 +208,7 @@ def _validate_heads(heads: Sequence[int], num_heads: int = 6) -> tuple[int, ...]
 
 
 def _validate_threshold(threshold: float) -> None:
-    if isinstance(threshold, bool) or not isinstance(
-        threshold, (int, float, np.floating, np.integer)
-    ):
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float, np.floating, np.integer)):
         msg = f"threshold must be a float in (0, 1] or None, got {threshold!r}"
         raise ValueError(msg)  # noqa: TRY004 (the API contract is ValueError)
     if not (math.isfinite(float(threshold)) and 0.0 < float(threshold) <= 1.0):
@@ -238,14 +228,10 @@ def minmax_normalise(maps: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
     lo = maps.amin(dim=(-2, -1), keepdim=True)
     hi = maps.amax(dim=(-2, -1), keepdim=True)
     span = hi - lo
-    return torch.where(
-        span > eps, (maps - lo) / span.clamp_min(eps), torch.zeros_like(maps)
-    )
+    return torch.where(span > eps, (maps - lo) / span.clamp_min(eps), torch.zeros_like(maps))
 
 
-def attention_mass_threshold(
-    maps: torch.Tensor, fraction: float | None = 0.6
-) -> torch.Tensor:
+def attention_mass_threshold(maps: torch.Tensor, fraction: float | None = 0.6) -> torch.Tensor:
     """Soft attention-mass threshold (DINO v1 style), per map over the last two dims.
 
     The values of each map (non-negative) are treated as attention mass. The pixels are sorted by value
@@ -268,9 +254,7 @@ def attention_mass_threshold(
         return maps
     _validate_threshold(fraction)
     if maps.ndim < 2:
-        raise ValueError(
-            f"maps must have at least 2 dims (..., H, W), got shape {tuple(maps.shape)}"
-        )
+        raise ValueError(f"maps must have at least 2 dims (..., H, W), got shape {tuple(maps.shape)}")
     if maps.numel() == 0:
         return maps
     flat = maps.reshape(-1, maps.shape[-2] * maps.shape[-1])
@@ -317,9 +301,7 @@ def official_to_hf_state_dict(
     """
     sd = dict(official)
     if any(".mlp.w12." in k for k in sd):
-        raise ValueError(
-            "SwiGLU (ViT-g) official checkpoints are not supported; use ViT-S/14"
-        )
+        raise ValueError("SwiGLU (ViT-g) official checkpoints are not supported; use ViT-S/14")
     out: dict[str, torch.Tensor] = {}
     simple = {
         "cls_token": "embeddings.cls_token",
@@ -358,14 +340,10 @@ def official_to_hf_state_dict(
         if rest in ("attn.qkv.weight", "attn.qkv.bias"):
             kind = rest.rsplit(".", 1)[1]
             if value.shape[0] % 3 != 0:
-                raise ValueError(
-                    f"{key} has shape {tuple(value.shape)}, not divisible into q/k/v"
-                )
+                raise ValueError(f"{key} has shape {tuple(value.shape)}, not divisible into q/k/v")
             hidden = value.shape[0] // 3
             for j, name in enumerate(("query", "key", "value")):
-                out[f"{prefix}attention.attention.{name}.{kind}"] = value[
-                    j * hidden : (j + 1) * hidden
-                ]
+                out[f"{prefix}attention.attention.{name}.{kind}"] = value[j * hidden : (j + 1) * hidden]
         elif rest in block_renames:
             out[prefix + block_renames[rest]] = value
         else:
@@ -428,9 +406,7 @@ def hf_to_official_state_dict(
             continue
         m = layer_re.match(key)
         if m is None:
-            raise ValueError(
-                f"unexpected key {key!r} in Hugging Face DINOv2 state dict"
-            )
+            raise ValueError(f"unexpected key {key!r} in Hugging Face DINOv2 state dict")
         i, rest = m.group(1), m.group(2)
         pm = re.match(r"^attention\.([qkv])_proj\.(weight|bias)$", rest)
         if pm is not None:
@@ -438,15 +414,11 @@ def hf_to_official_state_dict(
         elif rest in block_renames:
             out[f"blocks.{i}.{block_renames[rest]}"] = value.clone()
         else:
-            raise ValueError(
-                f"unexpected key {key!r} in Hugging Face DINOv2 state dict"
-            )
+            raise ValueError(f"unexpected key {key!r} in Hugging Face DINOv2 state dict")
     for (i, kind), parts in qkv.items():
         if set(parts) != {"q", "k", "v"}:
             raise ValueError(f"layer {i} lacks some of query/key/value {kind}")
-        out[f"blocks.{i}.attn.qkv.{kind}"] = torch.cat(
-            [parts["q"], parts["k"], parts["v"]], dim=0
-        )
+        out[f"blocks.{i}.attn.qkv.{kind}"] = torch.cat([parts["q"], parts["k"], parts["v"]], dim=0)
     return out
 
 
@@ -461,14 +433,10 @@ def _config_from_official(
         fc1_out = int(sd["blocks.0.mlp.fc1.weight"].shape[0])
     except KeyError as exc:
         raise ValueError(f"official DINOv2 checkpoint lacks {exc.args[0]!r}") from None
-    layers = 1 + max(
-        int(m.group(1)) for k in sd if (m := re.match(r"^blocks\.(\d+)\.", k))
-    )
+    layers = 1 + max(int(m.group(1)) for k in sd if (m := re.match(r"^blocks\.(\d+)\.", k)))
     grid = math.isqrt(num_pos)
     if grid * grid != num_pos:
-        raise ValueError(
-            f"pos_embed holds {num_pos} patch positions, not a square grid"
-        )
+        raise ValueError(f"pos_embed holds {num_pos} patch positions, not a square grid")
     kwargs = {
         "hidden_size": hidden,
         "num_hidden_layers": layers,
@@ -481,9 +449,7 @@ def _config_from_official(
         "layer_norm_eps": 1e-6,
     }
     if "register_tokens" in sd:
-        return Dinov2WithRegistersConfig(
-            num_register_tokens=int(sd["register_tokens"].shape[1]), **kwargs
-        )
+        return Dinov2WithRegistersConfig(num_register_tokens=int(sd["register_tokens"].shape[1]), **kwargs)
     return Dinov2Config(**kwargs)
 
 
@@ -540,10 +506,7 @@ def random_dinov2_small(seed: int = 0) -> Dinov2Model:
 
 def _is_offline(local_files_only: bool) -> bool:
     truthy = {"1", "ON", "YES", "TRUE"}
-    env = (
-        os.environ.get(name, "").strip().upper()
-        for name in ("HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE")
-    )
+    env = (os.environ.get(name, "").strip().upper() for name in ("HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE"))
     return local_files_only or any(v in truthy for v in env)
 
 
@@ -568,26 +531,16 @@ def _load_official(path: Path) -> DinoModel:
             if wrapper in sd and isinstance(sd[wrapper], Mapping):
                 sd = sd[wrapper]
                 break
-    if not isinstance(sd, Mapping) or not all(
-        isinstance(v, torch.Tensor) for v in sd.values()
-    ):
-        raise ValueError(
-            f"{path} is not a DINOv2 state dict (a mapping of names to tensors)"
-        )
+    if not isinstance(sd, Mapping) or not all(isinstance(v, torch.Tensor) for v in sd.values()):
+        raise ValueError(f"{path} is not a DINOv2 state dict (a mapping of names to tensors)")
     config = _config_from_official(sd)
-    model_cls = (
-        Dinov2WithRegistersModel
-        if isinstance(config, Dinov2WithRegistersConfig)
-        else Dinov2Model
-    )
+    model_cls = Dinov2WithRegistersModel if isinstance(config, Dinov2WithRegistersConfig) else Dinov2Model
     # Every tensor comes from the checkpoint: build on the meta device to skip the (slow) init.
     with torch.device("meta"):
         model = model_cls(config)
     hf_sd = official_to_hf_state_dict(sd, legacy_names=_uses_legacy_hf_names(model))
     try:
-        model.load_state_dict(
-            {k: v.float() for k, v in hf_sd.items()}, strict=True, assign=True
-        )
+        model.load_state_dict({k: v.float() for k, v in hf_sd.items()}, strict=True, assign=True)
     except RuntimeError as exc:
         raise ValueError(
             f"{path}: official checkpoint does not match the DINOv2 architecture: {exc}"
@@ -601,9 +554,7 @@ def _load_hf(source: str, cache_dir: str | None, local_files_only: bool) -> Dino
     try:
         config = AutoConfig.from_pretrained(source, **kwargs)
     except OSError as exc:
-        raise DinoWeightsNotFoundError(
-            f"{_how_to_get_weights(source)}\n(underlying error: {exc})"
-        ) from exc
+        raise DinoWeightsNotFoundError(f"{_how_to_get_weights(source)}\n(underlying error: {exc})") from exc
     model_cls = _HF_MODEL_CLASSES.get(config.model_type)
     if model_cls is None:
         raise ValueError(f"{source!r} is a {config.model_type!r} model, not DINOv2")
@@ -617,9 +568,7 @@ def _load_hf(source: str, cache_dir: str | None, local_files_only: bool) -> Dino
             **kwargs,
         )
     except OSError as exc:
-        raise DinoWeightsNotFoundError(
-            f"{_how_to_get_weights(source)}\n(underlying error: {exc})"
-        ) from exc
+        raise DinoWeightsNotFoundError(f"{_how_to_get_weights(source)}\n(underlying error: {exc})") from exc
     missing = list(info.get("missing_keys", []))
     if missing:
         raise DinoWeightsNotFoundError(
@@ -726,9 +675,7 @@ class DinoAttention:
     5. apply :func:`attention_mass_threshold` with ``config.threshold`` (``None``: skipped).
     """
 
-    def __init__(
-        self, config: AttentionConfig | None = None, device: str | torch.device = "cpu"
-    ) -> None:
+    def __init__(self, config: AttentionConfig | None = None, device: str | torch.device = "cpu") -> None:
         """Load the weights named by ``config.source`` (see :func:`load_dinov2`) onto ``device``."""
         config = config if config is not None else AttentionConfig()
         model = load_dinov2(
@@ -769,20 +716,14 @@ class DinoAttention:
         model = model.float()
         model.set_attn_implementation("sdpa")
         model.requires_grad_(False)
-        self._setup(
-            model.eval(), config if config is not None else AttentionConfig(), device
-        )
+        self._setup(model.eval(), config if config is not None else AttentionConfig(), device)
         return self
 
-    def _setup(
-        self, model: DinoModel, config: AttentionConfig, device: str | torch.device
-    ) -> None:
+    def _setup(self, model: DinoModel, config: AttentionConfig, device: str | torch.device) -> None:
         mc = model.config
         patch = mc.patch_size if isinstance(mc.patch_size, int) else mc.patch_size[0]
         if config.input_size % patch != 0:
-            raise ValueError(
-                f"input_size {config.input_size} is not a multiple of the patch size {patch}"
-            )
+            raise ValueError(f"input_size {config.input_size} is not a multiple of the patch size {patch}")
         _validate_heads(config.heads, mc.num_attention_heads)
         self.config = config
         self.device = torch.device(device)
@@ -798,9 +739,7 @@ class DinoAttention:
         self._trunk = layers[:-1]
         if config.precision == "bfloat16":
             self._trunk = copy.deepcopy(self._trunk).to(torch.bfloat16)
-        self._trunk_dtype = (
-            torch.bfloat16 if config.precision == "bfloat16" else torch.float32
-        )
+        self._trunk_dtype = torch.bfloat16 if config.precision == "bfloat16" else torch.float32
 
     @property
     def heads(self) -> tuple[int, ...]:
@@ -813,11 +752,7 @@ class DinoAttention:
     # ----------------------------------------------------------------------------------------------
 
     def _check_images(self, images: np.ndarray) -> np.ndarray:
-        images = (
-            images.detach().cpu().numpy()
-            if isinstance(images, torch.Tensor)
-            else np.asarray(images)
-        )
+        images = images.detach().cpu().numpy() if isinstance(images, torch.Tensor) else np.asarray(images)
         if images.ndim != 4:
             raise ValueError(
                 f"images must have shape (N, H, W, 3), got {images.ndim} dims {images.shape}; "
@@ -835,16 +770,12 @@ class DinoAttention:
         if images.dtype == np.uint8:
             return images
         if not np.issubdtype(images.dtype, np.floating):
-            raise ValueError(
-                f"images must be uint8 (0..255) or float (0..1), got dtype {images.dtype}"
-            )
+            raise ValueError(f"images must be uint8 (0..255) or float (0..1), got dtype {images.dtype}")
         if not np.isfinite(images).all():
             raise ValueError("images contain NaN or infinite values")
         lo, hi = float(images.min()), float(images.max())
         if lo < -1e-3 or hi > 1.0 + 1e-3:
-            raise ValueError(
-                f"float images must lie in [0, 1], got values in [{lo:.4g}, {hi:.4g}]"
-            )
+            raise ValueError(f"float images must lie in [0, 1], got values in [{lo:.4g}, {hi:.4g}]")
         return images
 
     def preprocess(self, images: np.ndarray) -> torch.Tensor:
@@ -884,17 +815,9 @@ class DinoAttention:
             softmax runs over all tokens, so a map sums to < 1 (CLS and registers take the rest).
         """
         if pixel_values.ndim != 4 or pixel_values.shape[1] != 3:
-            raise ValueError(
-                f"pixel_values must have shape (N, 3, S, S), got {tuple(pixel_values.shape)}"
-            )
+            raise ValueError(f"pixel_values must have shape (N, 3, S, S), got {tuple(pixel_values.shape)}")
         n, _, hgt, wid = pixel_values.shape
-        if (
-            n == 0
-            or hgt % self.patch_size
-            or wid % self.patch_size
-            or hgt == 0
-            or wid == 0
-        ):
+        if n == 0 or hgt % self.patch_size or wid % self.patch_size or hgt == 0 or wid == 0:
             raise ValueError(
                 f"pixel_values {tuple(pixel_values.shape)}: need N > 0 and sides that are "
                 f"positive multiples of {self.patch_size}"
@@ -945,10 +868,6 @@ class DinoAttention:
         with torch.inference_mode():
             maps = minmax_normalise(raw[:, list(self.config.heads)])
             if maps.shape[-2:] != (h, w):
-                maps = F.interpolate(
-                    maps, size=(h, w), mode="bilinear", align_corners=False
-                )
-            maps = attention_mass_threshold(
-                maps.clamp_(0.0, 1.0), self.config.threshold
-            )
+                maps = F.interpolate(maps, size=(h, w), mode="bilinear", align_corners=False)
+            maps = attention_mass_threshold(maps.clamp_(0.0, 1.0), self.config.threshold)
             return maps.cpu().numpy().astype(np.float32, copy=False)

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Installs the project and runs the whole test suite: Rust (cargo test) and Python (pytest),
+# plus the linter. CI runs exactly this script (.ci/run).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install.sh
+echo "== cargo test (env_core)"
+cargo test -p env_core
+echo "== ruff"
+python3 -m ruff check python_env/python tests benchmarks
+echo "== pytest"
+python3 -m pytest -q tests/python
