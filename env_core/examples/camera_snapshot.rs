@@ -52,7 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .kin
         .ik(&(right.base.inverse() * target), &HOME_Q, &Default::default())
         .map_err(|e| format!("ik: {e}"))?;
-    scene.arm_mut(Side::Right).teleport(&mut scene.world, &q, 0.04);
+    scene.arms[Side::Right.index()].teleport(&mut scene.world, &q, 0.04);
     let cameras = scene_cameras(&scene, &CameraConfig::default())?;
     for img in render(&scene, &cameras)? {
         let k = img.camera.intrinsics;

@@ -45,8 +45,8 @@ def _official_vits14_keys() -> set[str]:
     keys |= {"norm.weight", "norm.bias"}
     per_block = [
         "norm1.weight", "norm1.bias", "attn.qkv.weight", "attn.qkv.bias",
-        "attn.proj.weight", "attn.proj.bias", "ls1.gamma", "norm2.weight", "norm2.bias", "mlp.fc1.weight", "mlp.fc1.bias", "mlp.fc2.weight",
-        "mlp.fc2.bias", "ls2.gamma",
+        "attn.proj.weight", "attn.proj.bias", "ls1.gamma", "norm2.weight", "norm2.bias",
+        "mlp.fc1.weight", "mlp.fc1.bias", "mlp.fc2.weight", "mlp.fc2.bias", "ls2.gamma",
     ]  # fmt: skip
     keys |= {f"blocks.{i}.{name}" for i in range(12) for name in per_block}
     return keys
