@@ -49,9 +49,9 @@ pub const MAX_IMAGE_SIDE: usize = 4096;
 
 /// Front camera: beyond the far edge of the table (x = 1.05), above it, looking
 /// back at the robots so that both arms and the shared workspace are in view.
-pub const FRONT_EYE: [f64; 3] = [1.35, 0.0, 0.85];
+pub const FRONT_EYE: [f64; 3] = [1.4, 0.0, 0.9];
 /// The point the front camera's optical axis goes through.
-pub const FRONT_TARGET: [f64; 3] = [0.3, 0.0, 0.2];
+pub const FRONT_TARGET: [f64; 3] = [0.3, 0.0, 0.3];
 
 /// Wrist camera position in the hand frame (m): beside the hand on its +x side,
 /// outside the hand's collision box (|x| <= 0.025), just above the finger roots.
@@ -189,7 +189,7 @@ pub struct CameraConfig {
 
 impl Default for CameraConfig {
     fn default() -> Self {
-        Self { width: 128, height: 128, front_fov_deg: 60.0, wrist_fov_deg: 80.0 }
+        Self { width: 128, height: 128, front_fov_deg: 65.0, wrist_fov_deg: 80.0 }
     }
 }
 
