@@ -280,22 +280,6 @@ struct Primitive<'a> {
     appearance: Appearance,
 }
 
-/// A collider a tile's rays may hit, with a lower bound on the z-depth of any hit.
-#[derive(Clone, Copy)]
-struct Candidate {
-    primitive: u32,
-    min_depth: f32,
-}
-
-/// Per-camera ray set-up and the colliders binned by tile.
-struct View {
-    origin: Vector,
-    /// Camera axes in the world frame (f32).
-    axes: [Vector; 3],
-    tiles_x: usize,
-    tiles: Vec<Vec<Candidate>>,
-}
-
 fn visible_primitives(scene: &Scene) -> Vec<Primitive<'_>> {
     let mut handles: Vec<_> = scene.appearance.iter().collect();
     handles.sort_by_key(|(h, _)| h.0);
@@ -313,54 +297,102 @@ fn visible_primitives(scene: &Scene) -> Vec<Primitive<'_>> {
         .collect()
 }
 
+/// A collider some pixels of a tile may see: the pixel rectangle its box
+/// projects to, and a lower bound on the z-depth of any of its points.
+#[derive(Clone, Copy)]
+struct Candidate {
+    /// Index into `View::local`.
+    slot: u32,
+    min_depth: f32,
+    /// Inclusive pixel bounds: columns `rect[0]..=rect[1]`, rows `rect[2]..=rect[3]`.
+    rect: [u16; 4],
+}
+
+/// The camera seen from a collider's frame: the ray of pixel `(dx, dy)` (optical
+/// frame direction `(dx, dy, 1)`) is `origin + t (axes[0] dx + axes[1] dy + axes[2])`,
+/// so the shape is cast against in its own frame without transforming each ray.
+struct LocalCamera {
+    primitive: u32,
+    origin: Vector,
+    axes: [Vector; 3],
+}
+
+/// One camera's set-up for a render: the colliders it may see, binned by tile
+/// nearest first.
+struct View {
+    axes: [Vector; 3],
+    local: Vec<LocalCamera>,
+    tiles_x: usize,
+    tiles: Vec<Vec<Candidate>>,
+}
+
+/// The 12 edges of a box, as indices into `Aabb::vertices`.
+const BOX_EDGES: [(usize, usize); 12] =
+    [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)];
+
+/// The pixel rectangle a box (corners in the optical frame) can cover, after
+/// clipping it at `z = NEAR` so that boxes around or beside the camera (the
+/// wrist cameras' own hand) only claim the part of the image they reach.
+fn projected_rect(corners: &[Vector; 8], k: &Intrinsics) -> Option<[u16; 4]> {
+    let mut points: Vec<Vector> = corners.iter().copied().filter(|c| c.z >= NEAR).collect();
+    for (a, b) in BOX_EDGES {
+        let (a, b) = (corners[a], corners[b]);
+        if (a.z < NEAR) != (b.z < NEAR) {
+            points.push(a + (b - a) * ((NEAR - a.z) / (b.z - a.z)));
+        }
+    }
+    let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for c in &points {
+        let (u, v) = (k.fx * (c.x / c.z) as f64 + k.cx, k.fy * (c.y / c.z) as f64 + k.cy);
+        (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+    }
+    let (a, b) = pixel_range(u0, u1, k.width)?;
+    let (c, d) = pixel_range(v0, v1, k.height)?;
+    Some([a, b, c, d].map(|x| x as u16))
+}
+
+/// Integer pixel coordinates in `[lo - 1, hi + 1]` (one pixel of slack for f32
+/// rounding), clipped to `0..n`; `None` if empty or not a number.
+fn pixel_range(lo: f64, hi: f64, n: usize) -> Option<(usize, usize)> {
+    let (a, b) = ((lo - 1.0).ceil().max(0.0), (hi + 1.0).floor().min(n as f64 - 1.0));
+    (a <= b).then_some((a as usize, b as usize))
+}
+
 impl View {
     fn new(camera: &Camera, primitives: &[Primitive]) -> Self {
         let k = &camera.intrinsics;
         let pose = to_pose(&camera.world_from_camera);
         let camera_from_world = pose.inverse();
-        let (tiles_x, tiles_y) = (k.width.div_ceil(TILE), k.height.div_ceil(TILE));
-        let mut binned: Vec<(f32, u32, [usize; 4])> = Vec::with_capacity(primitives.len());
+        let axes = [Vector::X, Vector::Y, Vector::Z].map(|a| pose.rotation * a);
+        let mut local = Vec::with_capacity(primitives.len());
+        let mut binned = Vec::with_capacity(primitives.len());
         for (i, p) in primitives.iter().enumerate() {
             let corners = p.local_aabb.vertices().map(|c| camera_from_world.transform_point(p.pose.transform_point(c)));
-            let min_z = corners.iter().map(|c| c.z).fold(f32::INFINITY, f32::min);
-            let max_z = corners.iter().map(|c| c.z).fold(f32::NEG_INFINITY, f32::max);
-            if max_z.is_nan() || max_z <= 0.0 {
-                continue; // entirely behind the camera
+            if corners.iter().any(|c| !c.is_finite()) {
+                continue; // unbounded shapes (half-spaces) are not part of the scene
             }
-            let rect = if min_z > NEAR && min_z.is_finite() && max_z.is_finite() {
-                let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-                for c in &corners {
-                    let (u, v) = (k.fx * (c.x / c.z) as f64 + k.cx, k.fy * (c.y / c.z) as f64 + k.cy);
-                    (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
-                }
-                // Pixels whose centres may fall inside, one pixel of slack for f32 rounding.
-                match (pixel_range(u0, u1, k.width), pixel_range(v0, v1, k.height)) {
-                    (Some((a, b)), Some((c, d))) => [a, b, c, d],
-                    _ => continue,
-                }
-            } else {
-                [0, k.width - 1, 0, k.height - 1]
-            };
-            binned.push((min_z.max(0.0), i as u32, rect));
+            let Some(rect) = projected_rect(&corners, k) else { continue };
+            let min_depth = corners.iter().map(|c| c.z).fold(f32::INFINITY, f32::min).max(0.0);
+            binned.push(Candidate { slot: local.len() as u32, min_depth, rect });
+            local.push(LocalCamera {
+                primitive: i as u32,
+                origin: p.pose.inverse_transform_point(pose.translation),
+                axes: axes.map(|a| p.pose.rotation.inverse() * a),
+            });
         }
-        binned.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let mut tiles = vec![Vec::new(); tiles_x * tiles_y];
-        for (min_depth, primitive, [u0, u1, v0, v1]) in binned {
+        binned.sort_by(|a, b| a.min_depth.total_cmp(&b.min_depth).then(a.slot.cmp(&b.slot)));
+        let tiles_x = k.width.div_ceil(TILE);
+        let mut tiles = vec![Vec::new(); tiles_x * k.height.div_ceil(TILE)];
+        for c in binned {
+            let [u0, u1, v0, v1] = c.rect.map(|x| x as usize);
             for ty in v0 / TILE..=v1 / TILE {
                 for tx in u0 / TILE..=u1 / TILE {
-                    tiles[ty * tiles_x + tx].push(Candidate { primitive, min_depth });
+                    tiles[ty * tiles_x + tx].push(c);
                 }
             }
         }
-        let axes = [Vector::X, Vector::Y, Vector::Z].map(|a| pose.rotation * a);
-        Self { origin: pose.translation, axes, tiles_x, tiles }
+        Self { axes, local, tiles_x, tiles }
     }
-}
-
-/// Integer pixel coordinates in `[lo - 1, hi + 1]`, clipped to `0..n`.
-fn pixel_range(lo: f64, hi: f64, n: usize) -> Option<(usize, usize)> {
-    let (a, b) = ((lo - 1.0).ceil().max(0.0), (hi + 1.0).floor().min(n as f64 - 1.0));
-    (a <= b).then_some((a as usize, b as usize))
 }
 
 /// Renders every camera from one snapshot of the scene (rayon over the rows of
@@ -391,31 +423,39 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
                 let tile_row = &view.tiles[(v / TILE) * view.tiles_x..];
                 for u in 0..k.width {
                     let dx = ((u as f64 - k.cx) / k.fx) as f32;
-                    // z component 1 in the optical frame: the time of impact is the z-depth.
-                    let ray = Ray::new(view.origin, view.axes[0] * dx + view.axes[1] * dy + view.axes[2]);
+                    let (uu, vv) = (u as u16, v as u16);
+                    // (time of impact, slot, local normal); the time of impact is the
+                    // z-depth since the optical-frame direction has z = 1.
                     let mut best: Option<(f32, u32, Vector)> = None;
-                    for cand in &tile_row[u / TILE] {
+                    for c in &tile_row[u / TILE] {
                         let max_toi = best.map_or(f32::MAX, |b| b.0);
-                        if cand.min_depth >= max_toi {
+                        if c.min_depth >= max_toi {
                             break;
                         }
-                        let p = &primitives[cand.primitive as usize];
-                        if let Some(hit) = p.shape.cast_ray_and_get_normal(&p.pose, &ray, max_toi, false) {
+                        if uu < c.rect[0] || uu > c.rect[1] || vv < c.rect[2] || vv > c.rect[3] {
+                            continue;
+                        }
+                        let l = &view.local[c.slot as usize];
+                        let ray = Ray::new(l.origin, l.axes[0] * dx + l.axes[1] * dy + l.axes[2]);
+                        let shape = primitives[l.primitive as usize].shape;
+                        if let Some(hit) = shape.cast_local_ray_and_get_normal(&ray, max_toi, false) {
                             if hit.time_of_impact < max_toi {
-                                best = Some((hit.time_of_impact, cand.primitive, hit.normal));
+                                best = Some((hit.time_of_impact, c.slot, hit.normal));
                             }
                         }
                     }
-                    if let Some((t, i, normal)) = best {
-                        let a = primitives[i as usize].appearance;
+                    if let Some((t, slot, normal)) = best {
+                        let p = &primitives[view.local[slot as usize].primitive as usize];
+                        let n = p.pose.rotation * normal;
                         // Two-sided: shade the face the ray sees.
-                        let n = if normal.dot(ray.dir) > 0.0 { -normal } else { normal };
+                        let dir = view.axes[0] * dx + view.axes[1] * dy + view.axes[2];
+                        let n = if n.dot(dir) > 0.0 { -n } else { n };
                         let shade = AMBIENT + DIFFUSE * n.dot(light).max(0.0);
-                        for (out, c) in rgb[3 * u..3 * u + 3].iter_mut().zip(a.color) {
+                        for (out, c) in rgb[3 * u..3 * u + 3].iter_mut().zip(p.appearance.color) {
                             *out = ((c * shade).clamp(0.0, 1.0) * 255.0).round() as u8;
                         }
                         depth[u] = t;
-                        seg[u] = a.segment;
+                        seg[u] = p.appearance.segment;
                     }
                 }
             });

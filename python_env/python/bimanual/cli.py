@@ -2,6 +2,8 @@
 
 ``bimanual scripted-motion``  a scripted keyframe motion of both arms: prints what
                               happened, writes pictures and a JSON report.
+``bimanual demos``            record expert demos into an HDF5 dataset (resumable).
+``bimanual replay``           replay a stored demo; "identical" or the first divergence.
 """
 
 from __future__ import annotations
@@ -100,7 +102,27 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("scripted-motion", help="scripted keyframe motion of both arms")
     for f, default in asdict(ScriptedMotionConfig()).items():
         p.add_argument(f"--{f}", type=type(default), default=default)
+    p = sub.add_parser("demos", help="record expert demonstrations into an HDF5 dataset")
+    p.add_argument("--task", default="open_jar")
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0, help="first seed (failed seeds are skipped)")
+    p.add_argument("--out", required=True, help="dataset file; an existing one is resumed")
+    p.add_argument("--record-every", type=int, default=12, help="physics steps per frame")
+    p.add_argument("--max-consecutive-failures", type=int, default=10)
+    p.add_argument("--commit-every", type=int, default=10, help="demos per atomic commit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p = sub.add_parser("replay", help="replay a stored demo and check it is bit-identical")
+    p.add_argument("path", help="dataset file")
+    p.add_argument("--demo", type=int, default=0, help="demo index")
     args = parser.parse_args(argv)
+    if args.command == "demos":
+        from bimanual.demos.record import demos_command
+
+        return demos_command(args)
+    if args.command == "replay":
+        from bimanual.demos.replay import replay_command
+
+        return replay_command(args)
     if args.command == "scripted-motion":
         cfg = ScriptedMotionConfig(**{k: v for k, v in vars(args).items() if k != "command"})
         scripted_motion(cfg)

@@ -1,0 +1,905 @@
+"""The demonstration dataset file: one HDF5 file per dataset, robomimic-like.
+
+Layout (see ``docs/datasets.md`` for the full table)::
+
+    /                       attrs: format_name, format_version, project_version, created
+    /data                   attrs: num_demos + dataset attributes (task, env_id, ...)
+    /data/demo_<i>          attrs: task, env_id, seed, variation, acting_arm, instruction,
+                                   success, env_kwargs (JSON), project_version,
+                                   format_version, record_every, num_frames, num_steps,
+                                   segment_names (JSON), ...
+        frames/<field>      (T, ...) per control frame, both arms (left first)
+        actions             (K, 18) float32, the keyframe actions sent to the env
+        reports/...         (K,) per-step reports (outcomes as strings)
+        keyframes/{left,right}  (n,) int32 frame indices (PerAct heuristic)
+        obs/<camera>/{frame_index,rgb,depth,segmentation}   optional camera frames
+
+:class:`DatasetWriter` writes atomically (a temporary copy in the same directory, then
+``os.replace``) and appends to an existing file; :class:`DemoDataset` validates a file
+and reads demos. Every problem with a file is a :class:`DatasetError`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import json
+import os
+import re
+import shutil
+import tempfile
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import h5py
+import numpy as np
+
+FORMAT_NAME: str = "bimanual-demos"
+#: Version of the layout described here; the reader accepts exactly this version.
+FORMAT_VERSION: int = 1
+ARMS: tuple[str, str] = ("left", "right")
+ACTION_DIM: int = 18
+#: Known camera names (``obs/<camera>``); others are accepted but not expected.
+CAMERAS: tuple[str, ...] = ("front", "wrist_left", "wrist_right")
+
+_STR = "str"  # marker: variable-length UTF-8 string dataset
+_INT = "int"  # marker: any integer dtype
+
+#: Per-frame fields: name -> (dtype, shape after the leading T).
+FRAME_FIELDS: dict[str, tuple[np.dtype, tuple[int, ...]]] = {
+    "time": (np.dtype(np.float64), ()),
+    "joint_positions": (np.dtype(np.float64), (2, 7)),
+    "joint_velocities": (np.dtype(np.float64), (2, 7)),
+    "finger_positions": (np.dtype(np.float64), (2, 2)),
+    "gripper_open": (np.dtype(bool), (2,)),
+    "tcp_pose": (np.dtype(np.float64), (2, 7)),
+    "held_object": (np.dtype(np.int32), (2,)),
+    "keyframe_index": (np.dtype(np.int32), ()),
+}
+
+#: Per-step report fields (each of shape (K,)): name -> dtype (or the string marker).
+REPORT_FIELDS: dict[str, np.dtype | str] = {
+    **{
+        f"{arm}/{name}": kind
+        for arm in ARMS
+        for name, kind in (
+            ("outcome", _STR),
+            ("detail", _STR),
+            ("position_error", np.dtype(np.float64)),
+            ("rotation_error", np.dtype(np.float64)),
+        )
+    },
+    "failure": _STR,
+    "invalid_action": _STR,
+    "physics_steps": np.dtype(np.int64),
+    "success": np.dtype(bool),
+}
+
+#: Camera datasets: name -> (dtype or marker, shape after the leading M).
+OBS_FIELDS: dict[str, tuple[np.dtype | str, tuple[int | None, ...]]] = {
+    "rgb": (np.dtype(np.uint8), (None, None, 3)),
+    "depth": (np.dtype(np.float32), (None, None)),
+    "segmentation": (_INT, (None, None)),
+}
+
+#: Required demo attributes and their Python types.
+DEMO_ATTRS: dict[str, type] = {
+    "task": str,
+    "env_id": str,
+    "seed": int,
+    "variation": str,
+    "acting_arm": str,
+    "instruction": str,
+    "success": bool,
+    "env_kwargs": dict,
+    "project_version": str,
+    "format_version": int,
+    "record_every": int,
+    "num_frames": int,
+    "num_steps": int,
+    "segment_names": list,
+}
+_JSON_ATTRS = frozenset(k for k, t in DEMO_ATTRS.items() if t in (dict, list))
+_DEMO_RE = re.compile(r"^demo_(0|[1-9][0-9]*)$")
+
+
+class DatasetError(ValueError):
+    """A dataset file (or a demo to be written) is missing parts, malformed or corrupt."""
+
+
+def _project_version() -> str:
+    try:
+        from bimanual import __version__
+    except ImportError:  # pragma: no cover - the package is always importable in practice
+        return "unknown"
+    return str(__version__)
+
+
+@dataclass
+class Demo:
+    """One recorded demonstration, as written to and read from ``data/demo_<i>``.
+
+    ``frames`` holds the :data:`FRAME_FIELDS` (leading dimension T, left arm first),
+    ``actions`` the ``(K, 18)`` float32 keyframe actions sent, ``reports`` the
+    :data:`REPORT_FIELDS` columns (leading dimension K), ``keyframes`` the per-arm
+    keyframe indices, ``obs`` optional camera data ``{camera: {"frame_index", "rgb",
+    "depth", "segmentation"}}``. ``extra_attrs`` are written as further demo attributes
+    (JSON-encoded when they are not scalars or strings).
+    """
+
+    task: str
+    env_id: str
+    seed: int
+    acting_arm: str
+    instruction: str
+    success: bool
+    frames: dict[str, np.ndarray]
+    actions: np.ndarray
+    reports: dict[str, np.ndarray]
+    keyframes: dict[str, np.ndarray]
+    variation: str = ""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    record_every: int = 0
+    segment_names: list[str] = field(default_factory=list)
+    obs: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    extra_attrs: dict[str, Any] = field(default_factory=dict)
+    #: Set when read from a file.
+    name: str = ""
+    project_version: str = ""
+    format_version: int = FORMAT_VERSION
+
+    @property
+    def num_frames(self) -> int:
+        """T, the number of recorded control frames."""
+        return int(np.shape(self.frames["time"])[0])
+
+    @property
+    def num_steps(self) -> int:
+        """K, the number of env steps (keyframe actions)."""
+        return int(np.shape(self.actions)[0])
+
+    @property
+    def stabilizing_arm(self) -> str:
+        """The arm that is not acting."""
+        return "right" if self.acting_arm == "left" else "left"
+
+    def validate(self) -> None:
+        """Checks fields, dtypes and shapes; raises :class:`DatasetError`."""
+        where = f"demo (task {self.task}, seed {self.seed})"
+        arrays: dict[str, Any] = {f"frames/{k}": v for k, v in self.frames.items()}
+        arrays["actions"] = self.actions
+        arrays.update({f"reports/{k}": v for k, v in self.reports.items()})
+        arrays.update({f"keyframes/{k}": v for k, v in self.keyframes.items()})
+        for cam, group in self.obs.items():
+            arrays.update({f"obs/{cam}/{k}": v for k, v in group.items()})
+        _validate_arrays(where, _ArrayView(arrays))
+        attrs = self._attrs()
+        _validate_attrs(where, attrs)
+        _validate_values(where, _ArrayView(arrays), attrs)
+
+    def _attrs(self) -> dict[str, Any]:
+        return {
+            **self.extra_attrs,
+            "task": self.task,
+            "env_id": self.env_id,
+            "seed": int(self.seed),
+            "variation": str(self.variation),
+            "acting_arm": self.acting_arm,
+            "instruction": self.instruction,
+            "success": bool(self.success),
+            "env_kwargs": dict(self.env_kwargs),
+            "project_version": self.project_version or _project_version(),
+            "format_version": FORMAT_VERSION,
+            "record_every": int(self.record_every),
+            "num_frames": self.num_frames,
+            "num_steps": self.num_steps,
+            "segment_names": list(self.segment_names),
+        }
+
+
+# -- validation (shared by the writer's Demo check and the reader) -------------------------
+
+
+class _ArrayView:
+    """Uniform (shape, dtype, values) access to in-memory arrays or an h5py group."""
+
+    def __init__(self, source: Mapping[str, Any] | h5py.Group):
+        self._src = source
+
+    def has(self, key: str) -> bool:
+        if isinstance(self._src, h5py.Group):
+            return key in self._src and isinstance(self._src[key], h5py.Dataset)
+        return key in self._src
+
+    def is_group(self, key: str) -> bool:
+        if isinstance(self._src, h5py.Group):
+            return key in self._src and isinstance(self._src[key], h5py.Group)
+        return any(k.startswith(key + "/") for k in self._src)
+
+    def children(self, key: str) -> list[str]:
+        if isinstance(self._src, h5py.Group):
+            return list(self._src[key].keys()) if self.is_group(key) else []
+        prefix = key + "/"
+        return sorted({k[len(prefix) :].split("/")[0] for k in self._src if k.startswith(prefix)})
+
+    def shape_dtype(self, key: str) -> tuple[tuple[int, ...], np.dtype]:
+        v = self._src[key]
+        if isinstance(v, h5py.Dataset):
+            return tuple(v.shape), v.dtype
+        a = np.asarray(v)
+        return a.shape, a.dtype
+
+    def values(self, key: str) -> np.ndarray:
+        v = self._src[key]
+        return v[()] if isinstance(v, h5py.Dataset) else np.asarray(v)
+
+
+def _is_str_dtype(dt: np.dtype) -> bool:
+    if h5py.check_string_dtype(dt) is not None:
+        return True
+    return dt.kind in ("U", "O")
+
+
+def _check(
+    where: str,
+    view: _ArrayView,
+    key: str,
+    dtype: np.dtype | str,
+    shape: tuple[int | None, ...],
+) -> None:
+    if not view.has(key):
+        parent = key.rsplit("/", 1)[0] if "/" in key else ""
+        if parent and not view.is_group(parent):
+            raise DatasetError(f"{where}: missing group '{parent}'")
+        raise DatasetError(f"{where}: missing dataset '{key}'")
+    got_shape, got_dtype = view.shape_dtype(key)
+    if dtype == _STR:
+        ok = _is_str_dtype(got_dtype)
+        want = "variable-length string"
+    elif dtype == _INT:
+        ok = np.issubdtype(got_dtype, np.integer)
+        want = "an integer dtype"
+    else:
+        ok = got_dtype == dtype
+        want = str(dtype)
+    if not ok:
+        raise DatasetError(f"{where}: '{key}' has dtype {got_dtype}, expected {want}")
+    if len(got_shape) != len(shape) or any(
+        s is not None and g != s for g, s in zip(got_shape, shape, strict=False)
+    ):
+        pretty = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
+        raise DatasetError(f"{where}: '{key}' has shape {got_shape}, expected {pretty}")
+
+
+def _validate_arrays(where: str, view: _ArrayView) -> None:
+    if not view.is_group("frames"):
+        raise DatasetError(f"{where}: missing group 'frames'")
+    _check(where, view, "frames/time", FRAME_FIELDS["time"][0], (None,))
+    t = view.shape_dtype("frames/time")[0][0]
+    for name, (dt, tail) in FRAME_FIELDS.items():
+        _check(where, view, f"frames/{name}", dt, (t, *tail))
+    _check(where, view, "actions", np.dtype(np.float32), (None, ACTION_DIM))
+    k = view.shape_dtype("actions")[0][0]
+    if not view.is_group("reports"):
+        raise DatasetError(f"{where}: missing group 'reports'")
+    for name, dt in REPORT_FIELDS.items():
+        _check(where, view, f"reports/{name}", dt, (k,))
+    if not view.is_group("keyframes"):
+        raise DatasetError(f"{where}: missing group 'keyframes'")
+    for arm in ARMS:
+        _check(where, view, f"keyframes/{arm}", np.dtype(np.int32), (None,))
+    for cam in view.children("obs"):
+        base = f"obs/{cam}"
+        _check(where, view, f"{base}/frame_index", np.dtype(np.int32), (None,))
+        m = view.shape_dtype(f"{base}/frame_index")[0][0]
+        present = [name for name in OBS_FIELDS if view.has(f"{base}/{name}")]
+        if not present:
+            raise DatasetError(f"{where}: '{base}' holds none of {', '.join(OBS_FIELDS)}")
+        hw: tuple[int, ...] | None = None
+        for name in present:
+            dt, tail = OBS_FIELDS[name]
+            _check(where, view, f"{base}/{name}", dt, (m, *tail))
+            shape = view.shape_dtype(f"{base}/{name}")[0]
+            if hw is None:
+                hw = shape[1:3]
+            elif shape[1:3] != hw:
+                raise DatasetError(f"{where}: '{base}/{name}' is {shape[1:3]} pixels, other images are {hw}")
+
+
+def _validate_attrs(where: str, attrs: Mapping[str, Any]) -> None:
+    for name, typ in DEMO_ATTRS.items():
+        if name not in attrs:
+            raise DatasetError(f"{where}: missing attribute '{name}'")
+        v = attrs[name]
+        if typ is int:
+            ok = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+        elif typ is bool:
+            ok = isinstance(v, (bool, np.bool_))
+        else:
+            ok = isinstance(v, typ)
+        if not ok:
+            raise DatasetError(
+                f"{where}: attribute '{name}' is {type(v).__name__} {v!r}, expected {typ.__name__}"
+            )
+    if attrs["format_version"] != FORMAT_VERSION:
+        raise DatasetError(
+            f"{where}: unsupported format version {attrs['format_version']} "
+            f"(this reader supports {FORMAT_VERSION})"
+        )
+    if attrs["acting_arm"] not in ARMS:
+        raise DatasetError(f"{where}: acting_arm must be 'left' or 'right', got {attrs['acting_arm']!r}")
+
+
+def _validate_values(where: str, view: _ArrayView, attrs: Mapping[str, Any]) -> None:
+    t = view.shape_dtype("frames/time")[0][0]
+    k = view.shape_dtype("actions")[0][0]
+    if attrs["num_frames"] != t or attrs["num_steps"] != k:
+        raise DatasetError(
+            f"{where}: attributes say {attrs['num_frames']} frames / {attrs['num_steps']} steps, "
+            f"the data has {t} / {k}"
+        )
+    kfi = view.values("frames/keyframe_index").astype(np.int64)
+    if kfi.size and (kfi.min() < -1 or kfi.max() >= k or np.any(np.diff(kfi) < 0)):
+        raise DatasetError(f"{where}: frames/keyframe_index must be non-decreasing step indices in [-1, {k})")
+    for arm in ARMS:
+        kf = view.values(f"keyframes/{arm}").astype(np.int64)
+        if kf.size and (kf[0] < 1 or kf[-1] >= t or np.any(np.diff(kf) <= 0)):
+            raise DatasetError(f"{where}: keyframes/{arm} must be increasing frame indices in [1, {t})")
+    for cam in view.children("obs"):
+        fi = view.values(f"obs/{cam}/frame_index").astype(np.int64)
+        if fi.size and (fi.min() < 0 or fi.max() >= t):
+            raise DatasetError(f"{where}: obs/{cam}/frame_index must lie in [0, {t})")
+
+
+# -- attribute encoding ---------------------------------------------------------------------
+
+
+def _encode_attr(v: Any) -> Any:
+    if isinstance(v, (bool, np.bool_)):
+        return np.bool_(v)
+    if isinstance(v, (int, np.integer)):
+        return np.uint64(v) if int(v) >= 2**63 else np.int64(v)
+    if isinstance(v, (float, np.floating, str)):
+        return v
+    return json.dumps(v, sort_keys=True)
+
+
+def _decode_demo_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, v in raw.items():
+        if isinstance(v, bytes):
+            v = v.decode()
+        if key in _JSON_ATTRS and isinstance(v, str):
+            try:
+                v = json.loads(v)
+            except json.JSONDecodeError as e:
+                raise DatasetError(f"attribute '{key}' is not valid JSON: {e}") from e
+        elif isinstance(v, np.bool_):
+            v = bool(v)
+        elif isinstance(v, np.integer):
+            v = int(v)
+        out[key] = v
+    return out
+
+
+def _decode_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
+    """Group attributes as Python values (JSON strings stay strings)."""
+    out: dict[str, Any] = {}
+    for key, v in raw.items():
+        if isinstance(v, bytes):
+            v = v.decode()
+        elif isinstance(v, np.bool_):
+            v = bool(v)
+        elif isinstance(v, np.integer):
+            v = int(v)
+        elif isinstance(v, np.floating):
+            v = float(v)
+        out[key] = v
+    return out
+
+
+# -- reader ---------------------------------------------------------------------------------
+
+
+def _corrupt(path: Path, err: BaseException) -> DatasetError:
+    return DatasetError(f"{path}: truncated or corrupt HDF5 file ({err})")
+
+
+class DemoDataset:
+    """Read access to a dataset file; validated on open.
+
+    Raises :class:`DatasetError` (with the path) when the file is truncated or corrupt,
+    lacks or has a wrong format version, or a demo has a missing group/dataset/attribute,
+    a wrong dtype or a wrong shape. ``FileNotFoundError`` when there is no file.
+
+    Usage::
+
+        with DemoDataset("data/open_jar_10.h5") as ds:
+            for demo in ds:
+                demo.frames["joint_positions"]  # (T, 2, 7)
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, validate: bool = True):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise FileNotFoundError(f"no dataset file at {self.path}")
+        try:
+            self._h5: h5py.File | None = h5py.File(self.path, "r")
+        except OSError as e:
+            raise _corrupt(self.path, e) from e
+        try:
+            self._names = self._check_layout()
+            if validate:
+                self.validate()
+        except BaseException as e:
+            self.close()
+            if isinstance(e, (OSError, KeyError, RuntimeError)):
+                raise _corrupt(self.path, e) from e
+            raise
+
+    # -- structure
+
+    @property
+    def h5(self) -> h5py.File:
+        """The open h5py file (read-only)."""
+        if self._h5 is None:
+            raise DatasetError(f"{self.path}: dataset is closed")
+        return self._h5
+
+    def _check_layout(self) -> list[str]:
+        f = self.h5
+        if "format_version" not in f.attrs:
+            raise DatasetError(
+                f"{self.path}: missing format version (root attribute 'format_version'); "
+                f"not a {FORMAT_NAME} file"
+            )
+        version = f.attrs["format_version"]
+        if not isinstance(version, np.integer) or int(version) != FORMAT_VERSION:
+            raise DatasetError(
+                f"{self.path}: unsupported format version {version!r} (this reader supports {FORMAT_VERSION})"
+            )
+        name = f.attrs.get("format_name")
+        if isinstance(name, bytes):
+            name = name.decode()
+        if name != FORMAT_NAME:
+            raise DatasetError(f"{self.path}: format_name is {name!r}, expected {FORMAT_NAME!r}")
+        if "data" not in f or not isinstance(f["data"], h5py.Group):
+            raise DatasetError(f"{self.path}: missing group 'data'")
+        names = list(f["data"].keys())
+        bad = [n for n in names if not _DEMO_RE.match(n)]
+        if bad:
+            raise DatasetError(f"{self.path}: unexpected entries in 'data': {', '.join(bad)}")
+        names.sort(key=lambda n: int(n.split("_")[1]))
+        missing = sorted(set(range(len(names))) - {int(n.split("_")[1]) for n in names})
+        if missing:
+            raise DatasetError(f"{self.path}: missing group 'data/demo_{missing[0]}'")
+        recorded = f["data"].attrs.get("num_demos")
+        if recorded is not None and int(recorded) != len(names):
+            raise DatasetError(
+                f"{self.path}: data.attrs['num_demos'] is {int(recorded)}, but {len(names)} demos are stored"
+            )
+        return names
+
+    def validate(self) -> None:
+        """Validates every demo (groups, dtypes, shapes, attributes, index ranges)."""
+        for name in self._names:
+            where = f"{self.path}: data/{name}"
+            g = self.h5["data"][name]
+            if not isinstance(g, h5py.Group):
+                raise DatasetError(f"{where} is not a group")
+            view = _ArrayView(g)
+            _validate_arrays(where, view)
+            try:
+                attrs = _decode_demo_attrs(g.attrs)
+            except DatasetError as e:
+                raise DatasetError(f"{where}: {e}") from None
+            _validate_attrs(where, attrs)
+            _validate_values(where, view, attrs)
+
+    # -- access
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The ``data`` group's attributes (dataset-level metadata)."""
+        return _decode_attrs(self.h5["data"].attrs)
+
+    @property
+    def file_attrs(self) -> dict[str, Any]:
+        """The root attributes (format name/version, project version, creation time)."""
+        return _decode_attrs(self.h5.attrs)
+
+    @property
+    def demo_names(self) -> list[str]:
+        """``demo_0 .. demo_<n-1>`` in order."""
+        return list(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __iter__(self) -> Iterator[Demo]:
+        for i in range(len(self)):
+            yield self[i]
+
+    def __getitem__(self, index: int | str) -> Demo:
+        return self.demo(index)
+
+    def demo(self, index: int | str) -> Demo:
+        """Reads a demo by position (negative counts from the end) or name ``demo_<i>``."""
+        if isinstance(index, str):
+            if index not in self._names:
+                raise KeyError(f"{self.path}: no demo '{index}' ({len(self)} demos)")
+            name = index
+        else:
+            n = len(self._names)
+            if not -n <= index < n:
+                raise IndexError(f"{self.path}: demo index {index} out of range ({n} demos)")
+            name = self._names[index]
+        try:
+            return self._read(name)
+        except OSError as e:
+            raise _corrupt(self.path, e) from e
+
+    def _read(self, name: str) -> Demo:
+        g = self.h5["data"][name]
+
+        def read(path: str) -> np.ndarray:
+            ds = g[path]
+            if h5py.check_string_dtype(ds.dtype) is not None:
+                return np.asarray(ds.asstr()[()], dtype=object)
+            return ds[()]
+
+        attrs = _decode_demo_attrs(g.attrs)
+        obs = {
+            cam: {k: read(f"obs/{cam}/{k}") for k in g["obs"][cam].keys()}
+            for cam in (g["obs"].keys() if "obs" in g else [])
+        }
+        known = set(DEMO_ATTRS)
+        return Demo(
+            task=attrs["task"],
+            env_id=attrs["env_id"],
+            seed=attrs["seed"],
+            acting_arm=attrs["acting_arm"],
+            instruction=attrs["instruction"],
+            success=attrs["success"],
+            frames={k: read(f"frames/{k}") for k in FRAME_FIELDS},
+            actions=read("actions"),
+            reports={k: read(f"reports/{k}") for k in REPORT_FIELDS},
+            keyframes={arm: read(f"keyframes/{arm}") for arm in ARMS},
+            variation=attrs["variation"],
+            env_kwargs=attrs["env_kwargs"],
+            record_every=attrs["record_every"],
+            segment_names=list(attrs["segment_names"]),
+            obs=obs,
+            extra_attrs={k: v for k, v in attrs.items() if k not in known},
+            name=name,
+            project_version=attrs["project_version"],
+            format_version=attrs["format_version"],
+        )
+
+    def close(self) -> None:
+        """Closes the file (idempotent)."""
+        if self._h5 is not None:
+            with contextlib.suppress(Exception):
+                self._h5.close()
+            self._h5 = None
+
+    def __enter__(self) -> DemoDataset:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+# -- writer ---------------------------------------------------------------------------------
+
+
+def _fsync_path(path: Path, directory: bool = False) -> None:
+    flags = os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError:  # e.g. directories on some platforms
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class DatasetWriter:
+    """Atomic, appendable writer of a dataset file.
+
+    All writes go to a temporary copy in the target's directory
+    (``.<name>.<pid>.<random>.tmp``); :meth:`commit` validates it and moves it over the
+    target with ``os.replace``, so the target is always either the previous complete file
+    or the new complete file. An existing target is validated and then appended to
+    (``data/demo_<n>``, ``demo_<n+1>``, ...); the keys in ``match`` of ``attrs`` must
+    equal the existing file's dataset attributes.
+
+    Used as a context manager: leaving the block normally commits; leaving it with an
+    exception commits the demos completed since the last commit, if any (a demo is
+    written all or nothing), and re-raises. A killed process leaves only its temporary file behind (removed by
+    the next writer of the same target once that process is gone).
+
+    Args:
+        path: the dataset file.
+        attrs: dataset attributes (``data`` group) for a new file; values that are not
+            scalars or strings are stored as JSON.
+        match: keys of ``attrs`` that an existing file must agree with.
+        compression: ``"gzip"`` (default) or ``"lzf"`` for the numeric datasets.
+        compression_opts: gzip level (default 4).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        attrs: Mapping[str, Any] | None = None,
+        match: Iterable[str] = (),
+        compression: str = "gzip",
+        compression_opts: int | None = 4,
+    ):
+        if compression not in ("gzip", "lzf"):
+            raise ValueError(f"compression must be 'gzip' or 'lzf', got {compression!r}")
+        self.path = Path(path)
+        self._attrs = dict(attrs or {})
+        self._match = tuple(match)
+        missing = [k for k in self._match if k not in self._attrs]
+        if missing:
+            raise ValueError(f"match keys {missing} are not in attrs")
+        self._compression = compression
+        self._compression_opts = compression_opts if compression == "gzip" else None
+        self._h5: h5py.File | None = None
+        self._tmp: Path | None = None
+        self._num_demos = 0
+        self._existing_attrs: dict[str, Any] = {}
+        self._dirty = False
+        self._pending_demos = 0
+        self._poisoned = False
+        self._opened = False
+
+    # -- lifecycle
+
+    def open(self) -> DatasetWriter:
+        """Validates an existing target (and checks ``match``) and prepares the temp copy."""
+        if self._opened:
+            return self
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._remove_stale_temps()
+        if self.path.exists():
+            with DemoDataset(self.path) as ds:
+                self._num_demos = len(ds)
+                self._existing_attrs = ds.attrs
+            for key in self._match:
+                want = _decode_attrs({key: _encode_attr(self._attrs[key])})[key]
+                have = self._existing_attrs.get(key)
+                if have != want:
+                    raise DatasetError(
+                        f"{self.path}: cannot append, the existing file has {key}={have!r} "
+                        f"but this run has {key}={want!r}; use another output file"
+                    )
+        else:
+            self._existing_attrs = {}
+            self._begin()  # a new file is written even if no demo follows
+            self._dirty = True
+        self._opened = True
+        return self
+
+    def _temp_name(self) -> Path:
+        fd, name = tempfile.mkstemp(
+            prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp", dir=self.path.parent
+        )
+        os.close(fd)
+        return Path(name)
+
+    def _remove_stale_temps(self) -> None:
+        prefix = f".{self.path.name}."
+        for p in self.path.parent.glob(f"{glob.escape(prefix)}*.tmp"):
+            pid_part = p.name[len(prefix) :].split(".", 1)[0]
+            if pid_part.isdigit() and int(pid_part) != os.getpid() and not _pid_alive(int(pid_part)):
+                with contextlib.suppress(OSError):
+                    p.unlink()
+
+    def _begin(self) -> h5py.File:
+        """Opens the temporary file: a copy of the target, or a new file."""
+        if self._h5 is not None:
+            return self._h5
+        if self._poisoned:
+            raise DatasetError(f"{self.path}: writer is unusable after a failed write")
+        tmp = self._temp_name()
+        self._tmp = tmp
+        try:
+            if self.path.exists():
+                shutil.copyfile(self.path, tmp)
+                self._h5 = h5py.File(tmp, "r+")
+            else:
+                self._h5 = h5py.File(tmp, "w")
+                self._h5.attrs["format_name"] = FORMAT_NAME
+                self._h5.attrs["format_version"] = np.int64(FORMAT_VERSION)
+                self._h5.attrs["project_version"] = _project_version()
+                self._h5.attrs["created"] = datetime.now(timezone.utc).isoformat()
+                data = self._h5.create_group("data")
+                data.attrs["num_demos"] = np.int64(0)
+                for key, value in self._attrs.items():
+                    data.attrs[key] = _encode_attr(value)
+        except BaseException:
+            self._discard_temp()
+            raise
+        return self._h5
+
+    @property
+    def num_demos(self) -> int:
+        """Demos in the file so far (existing + appended)."""
+        return self._num_demos
+
+    @property
+    def pending_demos(self) -> int:
+        """Demos appended since the last commit."""
+        return self._pending_demos
+
+    @property
+    def existing_attrs(self) -> dict[str, Any]:
+        """The ``data`` attributes of the target as it was when opened (empty if new)."""
+        return dict(self._existing_attrs)
+
+    def set_attrs(self, **attrs: Any) -> None:
+        """Sets dataset (``data`` group) attributes; committed with the next :meth:`commit`."""
+        self._require_open()
+        data = self._begin()["data"]
+        for key, value in attrs.items():
+            data.attrs[key] = _encode_attr(value)
+        self._dirty = True
+
+    def append(self, demo: Demo) -> str:
+        """Validates and writes ``demo`` as ``data/demo_<n>``; returns that name.
+
+        All or nothing: if writing fails (or is interrupted by an exception), the partial
+        group is removed before the exception propagates.
+        """
+        self._require_open()
+        demo.validate()
+        data = self._begin()["data"]
+        name = f"demo_{self._num_demos}"
+        try:
+            self._write_demo(data, name, demo)
+            data.attrs["num_demos"] = np.int64(self._num_demos + 1)
+        except BaseException:
+            try:
+                if name in data:
+                    del data[name]
+                data.attrs["num_demos"] = np.int64(self._num_demos)
+            except BaseException:
+                self._poisoned = True
+            raise
+        self._num_demos += 1
+        self._pending_demos += 1
+        self._dirty = True
+        return name
+
+    def _create(self, group: h5py.Group, key: str, value: np.ndarray) -> None:
+        arr = np.asarray(value)
+        if arr.dtype.kind in ("U", "O"):
+            strings = np.asarray([str(s) for s in arr.reshape(-1)], dtype=object)
+            group.create_dataset(key, data=strings.reshape(arr.shape), dtype=h5py.string_dtype("utf-8"))
+            return
+        if arr.size == 0 or arr.ndim == 0:
+            group.create_dataset(key, data=arr)
+            return
+        group.create_dataset(
+            key,
+            data=arr,
+            chunks=True,
+            compression=self._compression,
+            compression_opts=self._compression_opts,
+            shuffle=arr.dtype.itemsize > 1,
+        )
+
+    def _write_demo(self, data: h5py.Group, name: str, demo: Demo) -> None:
+        g = data.create_group(name)
+        for key, value in demo._attrs().items():
+            g.attrs[key] = _encode_attr(value)
+        for key in FRAME_FIELDS:
+            self._create(g, f"frames/{key}", demo.frames[key])
+        self._create(g, "actions", demo.actions)
+        for key in REPORT_FIELDS:
+            self._create(g, f"reports/{key}", demo.reports[key])
+        for arm in ARMS:
+            self._create(g, f"keyframes/{arm}", demo.keyframes[arm])
+        for cam, fields in demo.obs.items():
+            for key, value in fields.items():
+                self._create(g, f"obs/{cam}/{key}", value)
+
+    def commit(self) -> None:
+        """Makes everything written so far durable: validate the temp file, then replace."""
+        self._require_open()
+        if self._poisoned:
+            raise DatasetError(f"{self.path}: not committing after a failed write")
+        if self._h5 is None or self._tmp is None:
+            return  # nothing written since the last commit
+        self._h5.flush()
+        self._h5.close()
+        self._h5 = None
+        tmp = self._tmp
+        try:
+            with DemoDataset(tmp):
+                pass
+        except DatasetError as e:
+            self._discard_temp()
+            raise DatasetError(f"{self.path}: refusing to commit an invalid file: {e}") from e
+        _fsync_path(tmp)
+        os.replace(tmp, self.path)
+        self._tmp = None
+        _fsync_path(self.path.parent, directory=True)
+        self._dirty = False
+        self._pending_demos = 0
+
+    def abort(self) -> None:
+        """Discards everything not yet committed; the target stays as it was."""
+        self._discard_temp()
+        self._num_demos -= self._pending_demos
+        self._pending_demos = 0
+        self._dirty = False
+
+    def close(self) -> None:
+        """Commits pending changes and closes."""
+        if self._opened and self._dirty and not self._poisoned:
+            self.commit()
+        self._discard_temp()
+        self._opened = False
+
+    def _discard_temp(self) -> None:
+        if self._h5 is not None:
+            with contextlib.suppress(Exception):
+                self._h5.close()
+            self._h5 = None
+        if self._tmp is not None:
+            with contextlib.suppress(OSError):
+                self._tmp.unlink()
+            self._tmp = None
+
+    def _require_open(self) -> None:
+        if not self._opened:
+            raise DatasetError(f"{self.path}: writer is not open (use it as a context manager)")
+
+    def __enter__(self) -> DatasetWriter:
+        return self.open()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc_type is None:
+            self.close()
+            return
+        # Keep the demos completed before the exception; never commit a half-written one.
+        try:
+            if self._opened and self._pending_demos and not self._poisoned:
+                self.commit()
+        except Exception as commit_error:  # keep the original exception
+            warnings.warn(f"could not commit {self.path}: {commit_error}", stacklevel=2)
+        finally:
+            self._discard_temp()
+            self._opened = False

@@ -1,0 +1,517 @@
+"""Recording demonstrations: run a policy (the task's scripted expert) in the env and
+record every control frame with the simulator's frame recorder.
+
+* :func:`run_episode` is the one loop shared by recording and replay: reset with the
+  seed, switch the frame recorder on, snapshot the start state as frame 0, then step
+  the keyframe actions (each rounded to float32, the dtype stored) and collect frames.
+* :func:`record_episode` turns that into a :class:`~bimanual.demos.dataset.Demo`
+  (with per-arm keyframes).
+* :func:`record_dataset` records a whole dataset with retries (a failed expert episode
+  is retried with the next seed), resuming an existing output file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from bimanual import _native
+from bimanual.demos.dataset import (
+    ACTION_DIM,
+    ARMS,
+    FRAME_FIELDS,
+    REPORT_FIELDS,
+    DatasetError,
+    DatasetWriter,
+    Demo,
+)
+from bimanual.demos.keyframes import bimanual_keyframes, stop_buffers
+from bimanual.envs import MAX_EPISODE_STEPS, TASKS
+
+#: Physics steps between recorded frames: 240 Hz / 12 = 20 Hz, RLBench's control rate.
+DEFAULT_RECORD_EVERY: int = 12
+#: Consecutive failed expert episodes after which :func:`record_dataset` gives up.
+MAX_CONSECUTIVE_FAILURES: int = 10
+#: Demos appended between two commits of the output file (and at the end, always).
+DEFAULT_COMMIT_EVERY: int = 10
+
+#: A policy maps the env to its next keyframe action (18,), or None when it is done.
+Policy = Callable[[gym.Env], "np.ndarray | None"]
+
+
+class RecorderUnavailableError(RuntimeError):
+    """The native simulator lacks the frame recorder (or the expert) this needs."""
+
+
+class DemoRecordingError(RuntimeError):
+    """Recording a dataset failed (the expert failed too often, or there is no expert)."""
+
+
+def has_frame_recorder(sim: Any = None) -> bool:
+    """Whether ``sim`` (default: this build's ``bimanual._native.Sim``) has the frame
+    recorder, ``set_record_every`` and ``take_frames``."""
+    target = _native.Sim if sim is None else sim
+    return hasattr(target, "set_record_every") and hasattr(target, "take_frames")
+
+
+def _require_recorder(sim: Any = None) -> None:
+    if not has_frame_recorder(sim):
+        raise RecorderUnavailableError(
+            "this build of bimanual._native has no frame recorder "
+            "(Sim.set_record_every / Sim.take_frames); rebuild the package "
+            "(pip install -e .) once the Rust side provides it"
+        )
+
+
+def task_name(task: str) -> str:
+    """Normalises a task name or gymnasium id to the task name (``open_jar``)."""
+    if task in TASKS:
+        return task
+    for name, env_id in TASKS.items():
+        if env_id == task:
+            return name
+    raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+
+
+def make_env(task: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
+    """``gymnasium.make`` of the task's env with ``env_kwargs``."""
+    return gym.make(TASKS[task_name(task)], **dict(env_kwargs or {}))
+
+
+def expert_policy(env: gym.Env) -> np.ndarray | None:
+    """The task's scripted expert (``Sim.expert_action()``)."""
+    sim = env.unwrapped.sim
+    if not hasattr(sim, "expert_action"):
+        raise RecorderUnavailableError(
+            "this build of bimanual._native has no Sim.expert_action(); rebuild the package"
+        )
+    return sim.expert_action()
+
+
+def action_sequence_policy(actions: Sequence[np.ndarray] | np.ndarray) -> Policy:
+    """A policy that plays back ``actions`` in order, then returns None."""
+    it: Iterator[np.ndarray] = iter(list(np.asarray(actions)))
+
+    def policy(env: gym.Env) -> np.ndarray | None:
+        return next(it, None)
+
+    return policy
+
+
+# -- frames --------------------------------------------------------------------------------
+
+
+def canonical_frames(raw: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The recorder's frames in the stored dtypes/shapes (lossless casts only)."""
+    missing = [k for k in FRAME_FIELDS if k not in raw]
+    if missing:
+        raise RecorderUnavailableError(f"Sim.take_frames() lacks the field(s) {missing}")
+    t = int(np.shape(raw["time"])[0])
+    out: dict[str, np.ndarray] = {}
+    for key, (dtype, tail) in FRAME_FIELDS.items():
+        arr = np.asarray(raw[key])
+        if arr.size != t * int(np.prod(tail, dtype=np.int64)):
+            raise ValueError(f"Sim.take_frames()['{key}'] has shape {arr.shape}, expected {(t, *tail)}")
+        arr = arr.reshape((t, *tail))
+        if arr.dtype != dtype:
+            cast = arr.astype(dtype)
+            if not np.array_equal(cast.astype(arr.dtype), arr, equal_nan=arr.dtype.kind == "f"):
+                raise ValueError(
+                    f"Sim.take_frames()['{key}'] has dtype {arr.dtype}, "
+                    f"which does not convert losslessly to {dtype}"
+                )
+            arr = cast
+        out[key] = np.ascontiguousarray(arr)
+    return out
+
+
+def snapshot_frame(sim: Any, keyframe_index: int = -1) -> dict[str, np.ndarray]:
+    """The simulator's current state as one frame (leading dimension 1)."""
+    names = list(sim.segment_names()) if hasattr(sim, "segment_names") else []
+
+    def held_id(arm: str) -> int:
+        name = sim.held_object(arm)
+        return names.index(name) if name is not None and name in names else -1
+
+    return canonical_frames(
+        {
+            "time": [sim.time],
+            "joint_positions": [[sim.joint_positions(a) for a in ARMS]],
+            "joint_velocities": [[sim.joint_velocities(a) for a in ARMS]],
+            "finger_positions": [[sim.finger_positions(a) for a in ARMS]],
+            "gripper_open": [[bool(sim.gripper_open(a)) for a in ARMS]],
+            "tcp_pose": [[sim.tcp_pose(a) for a in ARMS]],
+            "held_object": np.asarray([[held_id(a) for a in ARMS]], dtype=np.int32),
+            "keyframe_index": np.asarray([keyframe_index], dtype=np.int32),
+        }
+    )
+
+
+def concat_frames(chunks: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Concatenates frame chunks along time."""
+    if not chunks:
+        return {k: np.zeros((0, *tail), dtype=dtype) for k, (dtype, tail) in FRAME_FIELDS.items()}
+    return {k: np.concatenate([c[k] for c in chunks], axis=0) for k in FRAME_FIELDS}
+
+
+def reports_to_columns(reports: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
+    """Per-step reports (``info`` of ``env.step``) as the stored columns (K,)."""
+    cols: dict[str, list[Any]] = {k: [] for k in REPORT_FIELDS}
+    for r in reports:
+        for arm in ARMS:
+            move = r["move"][arm]
+            cols[f"{arm}/outcome"].append(str(move["outcome"]))
+            cols[f"{arm}/detail"].append(str(move.get("detail") or ""))
+            cols[f"{arm}/position_error"].append(float(move["position_error"]))
+            cols[f"{arm}/rotation_error"].append(float(move["rotation_error"]))
+        cols["failure"].append(str(r.get("failure") or ""))
+        cols["invalid_action"].append(str(r.get("invalid_action") or ""))
+        cols["physics_steps"].append(int(r["physics_steps"]))
+        cols["success"].append(bool(r["success"]))
+    out: dict[str, np.ndarray] = {}
+    for key, kind in REPORT_FIELDS.items():
+        if isinstance(kind, str):
+            out[key] = np.asarray(cols[key], dtype=object).reshape(-1)
+        else:
+            out[key] = np.asarray(cols[key], dtype=kind).reshape(-1)
+    return out
+
+
+@dataclass
+class EpisodeRun:
+    """What :func:`run_episode` returns."""
+
+    frames: dict[str, np.ndarray]
+    actions: np.ndarray
+    reports: dict[str, np.ndarray]
+    success: bool
+    terminated: bool
+    truncated: bool
+    failure_reason: str
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def run_episode(
+    env: gym.Env,
+    seed: int,
+    policy: Policy,
+    *,
+    record_every: int = DEFAULT_RECORD_EVERY,
+    acting_arm: str | None = None,
+    max_steps: int = MAX_EPISODE_STEPS,
+) -> EpisodeRun:
+    """Resets to ``seed`` and steps ``policy``'s actions while recording frames.
+
+    Frame 0 is the state right after the reset (``keyframe_index`` -1) unless the
+    recorder already delivers a frame at that time; the recorder then adds a frame every
+    ``record_every`` physics steps. Every action is rounded to float32 before it is sent,
+    so the stored actions are exactly the ones executed.
+    """
+    sim = env.unwrapped.sim
+    _require_recorder(sim)
+    if record_every <= 0:
+        raise ValueError(f"record_every must be > 0, got {record_every}")
+    options = {"acting_arm": acting_arm} if acting_arm else None
+    _, info = env.reset(seed=int(seed), options=options)
+    sim.set_record_every(int(record_every))
+    try:
+        sim.take_frames()  # whatever the recorder held before this episode
+        start = snapshot_frame(sim)
+        chunks: list[dict[str, np.ndarray]] = []
+        actions: list[np.ndarray] = []
+        reports: list[dict[str, Any]] = []
+        terminated = truncated = False
+        ended_by_policy = False
+        for _ in range(max_steps):
+            a = policy(env)
+            if a is None:
+                ended_by_policy = True
+                break
+            a32 = np.asarray(a, dtype=np.float32)
+            if a32.shape != (ACTION_DIM,):
+                raise ValueError(f"policy returned an action of shape {a32.shape}, expected (18,)")
+            _, _, terminated, truncated, info = env.step(a32)
+            actions.append(a32)
+            reports.append({**info, "success": bool(sim.success)})
+            chunks.append(canonical_frames(sim.take_frames()))
+            if terminated or truncated:
+                break
+    finally:
+        sim.set_record_every(0)
+    recorded = concat_frames(chunks)
+    if recorded["time"].size == 0 or recorded["time"][0] > start["time"][0]:
+        recorded = concat_frames([start, recorded])
+    success = bool(sim.success)
+    reason = ""
+    if not success:
+        last = reports[-1] if reports else {}
+        if last.get("invalid_action"):
+            reason = f"invalid action: {last['invalid_action']}"
+        elif last.get("failure"):
+            reason = f"failure: {last['failure']}"
+        elif not reports:
+            reason = "the policy gave no action"
+        elif ended_by_policy:
+            reason = f"the policy stopped after {len(reports)} steps without success"
+        else:
+            reason = f"not solved within {len(reports)} steps"
+    return EpisodeRun(
+        frames=recorded,
+        actions=np.asarray(actions, dtype=np.float32).reshape(-1, ACTION_DIM),
+        reports=reports_to_columns(reports),
+        success=success,
+        terminated=bool(terminated),
+        truncated=bool(truncated),
+        failure_reason=reason,
+        info=dict(info),
+    )
+
+
+def record_episode(
+    env: gym.Env,
+    seed: int,
+    *,
+    policy: Policy = expert_policy,
+    record_every: int = DEFAULT_RECORD_EVERY,
+    acting_arm: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> Demo:
+    """Runs one episode and returns it as a :class:`Demo` (successful or not).
+
+    ``acting_arm`` None keeps the env's default (derived from the seed); an explicit arm
+    is stored (``acting_arm_option``) so that replay resets the same way.
+    """
+    run = run_episode(env, seed, policy, record_every=record_every, acting_arm=acting_arm)
+    sim = env.unwrapped.sim
+    acting = str(sim.acting_arm)
+    kf = bimanual_keyframes(run.frames["joint_velocities"], run.frames["gripper_open"], acting)
+    task = str(sim.task)
+    return Demo(
+        task=task,
+        env_id=TASKS[task],
+        seed=int(seed),
+        acting_arm=acting,
+        instruction=str(sim.instruction),
+        success=run.success,
+        frames=run.frames,
+        actions=run.actions,
+        reports=run.reports,
+        keyframes=kf,
+        variation=str(getattr(sim, "variation", "") or ""),
+        env_kwargs=dict(env_kwargs or {}),
+        record_every=int(record_every),
+        segment_names=list(sim.segment_names()) if hasattr(sim, "segment_names") else [],
+        extra_attrs={
+            "acting_arm_option": acting_arm or "",
+            "failure_reason": run.failure_reason,
+            "terminated": run.terminated,
+            "truncated": run.truncated,
+            "stop_buffers": stop_buffers(acting),
+            "physics_dt": float(_native.PHYSICS_DT),
+        },
+    )
+
+
+# -- datasets ------------------------------------------------------------------------------
+
+
+@dataclass
+class RecordSummary:
+    """The outcome of :func:`record_dataset`."""
+
+    out: Path
+    task: str
+    requested: int
+    existing: int
+    recorded: int
+    failed: int
+    failed_seeds: list[int]
+    next_seed: int
+    elapsed_s: float
+
+    @property
+    def total(self) -> int:
+        """Demos in the file now."""
+        return self.existing + self.recorded
+
+    def line(self) -> str:
+        """One summary line."""
+        return (
+            f"{self.total}/{self.requested} {self.task} demos in {self.out} "
+            f"({self.recorded} new, {self.existing} existing); "
+            f"{self.failed} failed expert episode(s) retried with the next seed; "
+            f"next seed {self.next_seed}; {self.elapsed_s:.1f} s"
+        )
+
+
+#: Makes one episode for a seed (the default runs the expert in the env).
+EpisodeFn = Callable[[int], Demo]
+
+
+def record_dataset(
+    out: str | os.PathLike[str],
+    task: str,
+    episodes: int,
+    seed: int = 0,
+    *,
+    env_kwargs: Mapping[str, Any] | None = None,
+    record_every: int = DEFAULT_RECORD_EVERY,
+    policy: Policy = expert_policy,
+    accept: Callable[[Demo], bool] | None = None,
+    max_consecutive_failures: int = MAX_CONSECUTIVE_FAILURES,
+    commit_every: int = DEFAULT_COMMIT_EVERY,
+    progress: bool = True,
+    episode_fn: EpisodeFn | None = None,
+) -> RecordSummary:
+    """Records ``episodes`` successful demos of ``task`` into ``out`` (HDF5).
+
+    Seeds run from ``seed`` upwards; a failed episode (``accept`` false, by default
+    "not successful") is counted and retried with the next seed, and after
+    ``max_consecutive_failures`` failures in a row :class:`DemoRecordingError` is raised
+    (the demos recorded until then are kept). An existing ``out`` made with the same task,
+    env kwargs, start seed and ``record_every`` is resumed: only the missing demos are
+    recorded, continuing from the seed after the last one tried. The file is committed
+    atomically every ``commit_every`` demos and at the end.
+
+    ``episode_fn(seed) -> Demo`` replaces the env + ``policy`` recording (for tests).
+    """
+    from tqdm import tqdm
+
+    name = task_name(task)
+    if episodes < 0:
+        raise ValueError(f"episodes must be >= 0, got {episodes}")
+    if max_consecutive_failures < 1:
+        raise ValueError("max_consecutive_failures must be >= 1")
+    if commit_every < 1:
+        raise ValueError("commit_every must be >= 1")
+    kwargs = dict(env_kwargs or {})
+    accept = accept or (lambda d: d.success)
+    env: gym.Env | None = None
+    if episode_fn is None:
+        _require_recorder()
+        env = make_env(name, kwargs)
+
+        def episode_fn(s: int) -> Demo:
+            assert env is not None
+            return record_episode(env, s, policy=policy, record_every=record_every, env_kwargs=kwargs)
+
+    attrs = {
+        "task": name,
+        "env_id": TASKS[name],
+        "env_kwargs": kwargs,
+        "start_seed": int(seed),
+        "record_every": int(record_every),
+        "next_seed": int(seed),
+        "failed_attempts": 0,
+        "failed_seeds": [],
+    }
+    t0 = time.perf_counter()
+    writer = DatasetWriter(
+        out, attrs=attrs, match=("task", "env_id", "env_kwargs", "start_seed", "record_every")
+    )
+    failed_seeds: list[int] = []
+    try:
+        with writer:
+            existing = writer.num_demos
+            prev = writer.existing_attrs
+            next_seed = int(prev.get("next_seed", seed)) if prev else int(seed)
+            prior_failed = int(prev.get("failed_attempts", 0)) if prev else 0
+            prior_seeds = json.loads(prev.get("failed_seeds", "[]")) if prev else []
+            consecutive = 0
+            bar = tqdm(
+                total=episodes,
+                initial=min(existing, episodes),
+                desc=f"{name} demos",
+                unit="demo",
+                disable=not progress,
+                dynamic_ncols=True,
+            )
+            with bar:
+                if existing >= episodes:
+                    bar.write(f"{out} already holds {existing} demos (>= {episodes}); nothing to do")
+                while writer.num_demos < episodes:
+                    s = next_seed
+                    next_seed += 1
+                    demo = episode_fn(s)
+                    if accept(demo):
+                        consecutive = 0
+                        demo_name = writer.append(demo)
+                        writer.set_attrs(next_seed=next_seed)
+                        bar.update(1)
+                        bar.write(
+                            f"{demo_name}: seed {s}, {demo.acting_arm} arm acting: success "
+                            f"({demo.num_steps} steps, {demo.num_frames} frames, keyframes "
+                            f"{len(demo.keyframes['left'])} left / "
+                            f"{len(demo.keyframes['right'])} right)"
+                        )
+                        if writer.pending_demos >= commit_every:
+                            writer.commit()
+                    else:
+                        consecutive += 1
+                        failed_seeds.append(s)
+                        writer.set_attrs(
+                            next_seed=next_seed,
+                            failed_attempts=prior_failed + len(failed_seeds),
+                            failed_seeds=[*prior_seeds, *failed_seeds],
+                        )
+                        reason = demo.extra_attrs.get("failure_reason") or "not successful"
+                        bar.write(
+                            f"seed {s}, {demo.acting_arm} arm acting: FAILED ({reason}); "
+                            f"retrying with seed {next_seed}"
+                        )
+                        if demo.num_steps == 0 and env is not None:
+                            raise DemoRecordingError(
+                                f"the {name} expert gave no action for seed {s} "
+                                "(Sim.expert_action() returned None at the first step): "
+                                "is the task's expert implemented?"
+                            )
+                        if consecutive >= max_consecutive_failures:
+                            raise DemoRecordingError(
+                                f"the {name} expert failed {consecutive} consecutive episodes "
+                                f"(seeds {s - consecutive + 1}..{s}; last: {reason}); "
+                                f"{writer.num_demos} demos are in {out}, rerun to resume or "
+                                "raise --max-consecutive-failures"
+                            )
+                        bar.set_postfix(failed=len(failed_seeds))
+    finally:
+        if env is not None:
+            env.close()
+    return RecordSummary(
+        out=Path(out),
+        task=name,
+        requested=episodes,
+        existing=existing,
+        recorded=writer.num_demos - existing,
+        failed=len(failed_seeds),
+        failed_seeds=failed_seeds,
+        next_seed=next_seed,
+        elapsed_s=time.perf_counter() - t0,
+    )
+
+
+def demos_command(args: Any) -> int:
+    """``bimanual demos``: the CLI entry (argparse namespace in, exit status out)."""
+    try:
+        summary = record_dataset(
+            args.out,
+            args.task,
+            args.episodes,
+            args.seed,
+            record_every=args.record_every,
+            max_consecutive_failures=args.max_consecutive_failures,
+            commit_every=args.commit_every,
+            progress=not args.no_progress,
+        )
+    except (DemoRecordingError, RecorderUnavailableError, DatasetError) as e:
+        print(f"error: {e}")
+        return 1
+    print(summary.line())
+    return 0
