@@ -460,8 +460,9 @@ class DemoDataset:
             )
         version = f.attrs["format_version"]
         if not isinstance(version, np.integer) or int(version) != FORMAT_VERSION:
+            shown = int(version) if isinstance(version, np.integer) else repr(version)
             raise DatasetError(
-                f"{self.path}: unsupported format version {version!r} (this reader supports {FORMAT_VERSION})"
+                f"{self.path}: unsupported format version {shown} (this reader supports {FORMAT_VERSION})"
             )
         name = f.attrs.get("format_name")
         if isinstance(name, bytes):

@@ -447,7 +447,8 @@ def record_dataset(
                         writer.set_attrs(next_seed=next_seed)
                         bar.update(1)
                         bar.write(
-                            f"{demo_name}: seed {s}, {demo.acting_arm} arm acting: success "
+                            f"{demo_name}: seed {s}, {demo.acting_arm} arm acting: "
+                            f"{'success' if demo.success else 'accepted (not successful)'} "
                             f"({demo.num_steps} steps, {demo.num_frames} frames, keyframes "
                             f"{len(demo.keyframes['left'])} left / "
                             f"{len(demo.keyframes['right'])} right)"
@@ -463,16 +464,16 @@ def record_dataset(
                             failed_seeds=[*prior_seeds, *failed_seeds],
                         )
                         reason = demo.extra_attrs.get("failure_reason") or "not successful"
-                        bar.write(
-                            f"seed {s}, {demo.acting_arm} arm acting: FAILED ({reason}); "
-                            f"retrying with seed {next_seed}"
-                        )
-                        if demo.num_steps == 0 and env is not None:
+                        if demo.num_steps == 0 and env is not None and policy is expert_policy:
                             raise DemoRecordingError(
                                 f"the {name} expert gave no action for seed {s} "
                                 "(Sim.expert_action() returned None at the first step): "
                                 "is the task's expert implemented?"
                             )
+                        bar.write(
+                            f"seed {s}, {demo.acting_arm} arm acting: FAILED ({reason}); "
+                            f"retrying with seed {next_seed}"
+                        )
                         if consecutive >= max_consecutive_failures:
                             raise DemoRecordingError(
                                 f"the {name} expert failed {consecutive} consecutive episodes "
