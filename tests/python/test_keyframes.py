@@ -33,7 +33,8 @@ def trajectory(
 
 
 def kf(vel: np.ndarray, grip: np.ndarray, buffer: int = ACTING_STOP_BUFFER) -> list[int]:
-    return discover_keyframes(vel, grip, stop_buffer=buffer).tolist()
+    # PerAct's exact rule (every rest frame can be a stop).
+    return discover_keyframes(vel, grip, stop_buffer=buffer, require_motion=False).tolist()
 
 
 def test_constants_follow_voxactb() -> None:
@@ -126,10 +127,10 @@ def test_bimanual_uses_the_role_buffer() -> None:
     vel, grip = trajectory(50, rest=[range(15, 35)])
     vel2 = np.stack([vel, vel], axis=1)  # (T, 2, 7)
     grip2 = np.stack([grip, grip], axis=1)
-    left = bimanual_keyframes(vel2, grip2, "left")
+    left = bimanual_keyframes(vel2, grip2, "left", require_motion=False)
     assert left["left"].tolist() == [15, 20, 25, 30, 49]
     assert left["right"].tolist() == [15, 28, 49]
-    right = bimanual_keyframes(vel2, grip2, "right")
+    right = bimanual_keyframes(vel2, grip2, "right", require_motion=False)
     assert right["right"].tolist() == left["left"].tolist()
     assert right["left"].tolist() == left["right"].tolist()
 
@@ -167,3 +168,14 @@ def test_observation_frames() -> None:
 def test_step_end_frames() -> None:
     kfi = np.array([-1, 0, 0, 0, 1, 1, 3], np.int32)
     assert step_end_frames(kfi, 4).tolist() == [3, 5, -1, 6]
+
+
+def test_long_rests_give_one_stop_by_default() -> None:
+    """A resting arm (the other arm works) yields one keyframe per rest, not one per buffer."""
+    speed = np.r_[np.zeros(10), np.ones(10), np.zeros(60), np.ones(10), np.zeros(10)]
+    vel = np.repeat(speed[:, None], 7, axis=1)
+    grip = np.ones(len(speed), bool)
+    default = discover_keyframes(vel, grip, stop_buffer=4)
+    peract = discover_keyframes(vel, grip, stop_buffer=4, require_motion=False)
+    assert default.tolist() == [20, 90, 99]
+    assert len(peract) > 10

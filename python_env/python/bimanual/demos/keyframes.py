@@ -11,6 +11,13 @@ A frame ``i > 0`` of an arm's trajectory is a keyframe when
 
 If the last two keyframes are adjacent frames, the second-to-last is dropped.
 
+Deviation (``require_motion=True``, the default): a stop counts only if the arm moved
+(some joint faster than ``velocity_threshold``) since its previous stop. In our
+sequential bimanual demos one arm rests for seconds while the other works; without this
+rule PerAct's heuristic turns every rest into a keyframe each ``stop_buffer + 1`` frames
+(23 keyframes for a 3-step episode), which are no-ops to imitate. ``require_motion=False``
+gives PerAct's rule exactly.
+
 Details that follow PerAct's ``keypoint_discovery`` (and are tested):
 
 * the stop test runs on frame 0 too; a stop there is not a keyframe but, like every
@@ -46,6 +53,7 @@ def discover_keyframes(
     *,
     stop_buffer: int = ACTING_STOP_BUFFER,
     velocity_threshold: float = STOP_VELOCITY,
+    require_motion: bool = True,
 ) -> np.ndarray:
     """Keyframes of one arm's trajectory.
 
@@ -55,6 +63,7 @@ def discover_keyframes(
         stop_buffer: a stop is only taken when none was taken in the previous
             ``stop_buffer`` frames.
         velocity_threshold: all ``|joint velocity| <= velocity_threshold`` counts as stopped.
+        require_motion: a stop needs motion since the previous stop (see the module doc).
 
     Returns:
         Strictly increasing frame indices, ``int32`` of shape ``(n,)``, all in ``[1, T-1]``.
@@ -73,9 +82,20 @@ def discover_keyframes(
     slow = np.all(np.abs(vel) <= velocity_threshold, axis=1)
     keyframes: list[int] = []
     buffer = 0
+    # The arm rests at the start of a demo: frame 0 counts as a stop (as in PerAct).
+    moved = not require_motion
     for i in range(n):
         lo = max(i - 2, 0)
-        stopped = buffer <= 0 and bool(slow[i]) and i <= n - 3 and bool(np.all(grip[lo : i + 2] == grip[i]))
+        moved = moved or not bool(slow[i])
+        stopped = (
+            buffer <= 0
+            and bool(slow[i])
+            and (moved or i == 0)
+            and i <= n - 3
+            and bool(np.all(grip[lo : i + 2] == grip[i]))
+        )
+        if stopped and require_motion:
+            moved = False
         buffer = stop_buffer if stopped else buffer - 1
         if i > 0 and (grip[i] != grip[i - 1] or i == n - 1 or stopped):
             keyframes.append(i)
@@ -99,6 +119,7 @@ def bimanual_keyframes(
     acting_buffer: int = ACTING_STOP_BUFFER,
     stabilizing_buffer: int = STABILIZING_STOP_BUFFER,
     velocity_threshold: float = STOP_VELOCITY,
+    require_motion: bool = True,
 ) -> dict[str, np.ndarray]:
     """Keyframes of both arms, each with its role's stop buffer.
 
@@ -122,7 +143,11 @@ def bimanual_keyframes(
     for a, arm in enumerate(ARMS):
         buffer = acting_buffer if arm == acting_arm else stabilizing_buffer
         out[arm] = discover_keyframes(
-            vel[:, a], grip[:, a], stop_buffer=buffer, velocity_threshold=velocity_threshold
+            vel[:, a],
+            grip[:, a],
+            stop_buffer=buffer,
+            velocity_threshold=velocity_threshold,
+            require_motion=require_motion,
         )
     return out
 
