@@ -24,10 +24,14 @@
 //! # Speed
 //! Rapier's broad phase is empty before the first step and stale after
 //! teleports, so each render snapshots the colliders itself: per camera, every
-//! collider's oriented bounding box is projected into the image and binned into
-//! 8 x 8 pixel tiles, nearest first. A pixel casts its ray only against its
-//! tile's candidates and stops at the first candidate whose box lies behind the
-//! nearest hit so far. Rows of all cameras are rendered in parallel with rayon.
+//! collider's oriented bounding box is projected into the image (clipped at a
+//! 1 mm near plane) and binned into 8 x 8 pixel tiles, nearest first. A pixel
+//! casts its ray, in the collider's frame, only against the candidates whose
+//! rectangle covers it, and stops at the first whose box lies behind the
+//! nearest hit so far. Cuboids and cylinders are cast in closed form, other
+//! shapes with parry. Rows of all cameras are rendered in parallel with rayon.
+//! Three 128 x 128 cameras take about 1.6 ms on one core
+//! (`cargo bench -p env_core --bench camera`).
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::{Pose, Vector};
@@ -71,8 +75,8 @@ pub const DIFFUSE: f32 = 0.65;
 
 /// Side of the square pixel tiles the colliders are binned into.
 const TILE: usize = 8;
-/// A box whose nearest corner is closer than this (m) to the camera plane may
-/// project anywhere: it is tested by every pixel.
+/// Near plane (m): boxes crossing it are clipped there before projection, so
+/// surfaces closer than this to the camera plane may be missed.
 const NEAR: f32 = 1e-3;
 
 /// Pinhole intrinsics (pixels).
@@ -272,12 +276,52 @@ impl CameraImage {
     }
 }
 
+/// How a shape is ray cast. The Panda and the boxes are cuboids, capsules and
+/// cylinders; cuboids and cylinders get closed-form casts: parry clips a
+/// generic line against boxes and runs GJK on cylinders, which was most of a
+/// render's time and is centimetres off at grazing angles. Everything else
+/// goes through parry.
+#[derive(Clone, Copy)]
+enum Kind {
+    Cuboid { half_extents: Vector },
+    Cylinder { half_height: f32, radius: f32 },
+    Parry,
+}
+
+impl Kind {
+    fn of(shape: &dyn Shape) -> Self {
+        if let Some(c) = shape.as_cuboid() {
+            Kind::Cuboid { half_extents: c.half_extents }
+        } else if let Some(c) = shape.as_cylinder() {
+            Kind::Cylinder { half_height: c.half_height, radius: c.radius }
+        } else {
+            Kind::Parry
+        }
+    }
+}
+
 /// A visible collider, snapshotted once per render.
 struct Primitive<'a> {
     shape: &'a dyn Shape,
+    kind: Kind,
     pose: Pose,
     local_aabb: Aabb,
     appearance: Appearance,
+}
+
+impl Primitive<'_> {
+    /// The first hit (time of impact < `max_toi`, normal in the collider's frame,
+    /// facing the ray) of a ray in the collider's frame.
+    fn cast_local(&self, ray: &Ray, max_toi: f32) -> Option<(f32, Vector)> {
+        let hit = match self.kind {
+            Kind::Cuboid { half_extents } => cast_cuboid(half_extents, ray),
+            Kind::Cylinder { half_height, radius } => cast_cylinder(half_height, radius, ray),
+            Kind::Parry => {
+                self.shape.cast_local_ray_and_get_normal(ray, max_toi, false).map(|h| (h.time_of_impact, h.normal))
+            }
+        };
+        hit.filter(|h| h.0 < max_toi)
+    }
 }
 
 fn visible_primitives(scene: &Scene) -> Vec<Primitive<'_>> {
@@ -289,6 +333,7 @@ fn visible_primitives(scene: &Scene) -> Vec<Primitive<'_>> {
             let c = scene.world.colliders.get(*h)?;
             (c.is_enabled() && !c.is_sensor()).then(|| Primitive {
                 shape: c.shape(),
+                kind: Kind::of(c.shape()),
                 pose: *c.position(),
                 local_aabb: c.shape().compute_local_aabb(),
                 appearance: *appearance,
@@ -321,6 +366,8 @@ struct LocalCamera {
 /// nearest first.
 struct View {
     axes: [Vector; 3],
+    /// Optical-frame ray x of each column, `(u - cx) / fx`.
+    dx: Vec<f32>,
     local: Vec<LocalCamera>,
     tiles_x: usize,
     tiles: Vec<Vec<Candidate>>,
@@ -391,7 +438,74 @@ impl View {
                 }
             }
         }
-        Self { axes, local, tiles_x, tiles }
+        let dx = (0..k.width).map(|u| ((u as f64 - k.cx) / k.fx) as f32).collect();
+        Self { axes, dx, local, tiles_x, tiles }
+    }
+}
+
+/// First boundary point of a ray with a box centred at the origin (slab test):
+/// time of impact and the normal of the face hit, against the ray direction;
+/// from inside, the exit point. As parry's non-solid casts.
+fn cast_cuboid(half_extents: Vector, ray: &Ray) -> Option<(f32, Vector)> {
+    let inv = ray.dir.recip();
+    let a = (-half_extents - ray.origin) * inv;
+    let b = (half_extents - ray.origin) * inv;
+    let (lo, hi) = (a.min(b), a.max(b));
+    let (near, far) = (lo.max_element(), hi.min_element());
+    if !(near <= far) || far < 0.0 {
+        return None;
+    }
+    // The face: the axis whose slab is entered last (or left first, from inside).
+    let (t, axis) = if near >= 0.0 {
+        (near, if near == lo.x { 0 } else if near == lo.y { 1 } else { 2 })
+    } else {
+        (far, if far == hi.x { 0 } else if far == hi.y { 1 } else { 2 })
+    };
+    let mut normal = Vector::ZERO;
+    normal[axis] = -ray.dir[axis].signum();
+    Some((t, normal))
+}
+
+/// Same as [`cast_cuboid`] for a cylinder of axis y (parry's convention).
+fn cast_cylinder(half_height: f32, radius: f32, ray: &Ray) -> Option<(f32, Vector)> {
+    let (o, d) = (ray.origin, ray.dir);
+    // Interval of the ray between the cap planes, and the normals at its ends.
+    let (mut near, mut far) = if d.y != 0.0 {
+        let (a, b) = ((-half_height - o.y) / d.y, (half_height - o.y) / d.y);
+        let cap = Vector::new(0.0, -d.y.signum(), 0.0);
+        ((a.min(b), cap), (a.max(b), -cap))
+    } else if o.y.abs() <= half_height {
+        ((f32::NEG_INFINITY, Vector::ZERO), (f32::INFINITY, Vector::ZERO))
+    } else {
+        return None;
+    };
+    // Intersected with the interval inside the infinite cylinder.
+    let a = d.x * d.x + d.z * d.z;
+    let b = o.x * d.x + o.z * d.z;
+    let c = o.x * o.x + o.z * o.z - radius * radius;
+    let side = |t: f32| Vector::new(o.x + t * d.x, 0.0, o.z + t * d.z) / radius;
+    if a > 0.0 {
+        let disc = b * b - a * c;
+        if disc < 0.0 {
+            return None;
+        }
+        let sq = disc.sqrt();
+        let (t0, t1) = ((-b - sq) / a, (-b + sq) / a);
+        if t0 > near.0 {
+            near = (t0, side(t0));
+        }
+        if t1 < far.0 {
+            far = (t1, side(t1));
+        }
+    } else if c > 0.0 {
+        return None;
+    }
+    if near.0 > far.0 {
+        None
+    } else if near.0 >= 0.0 {
+        Some(near)
+    } else {
+        (far.0 >= 0.0).then_some((far.0, -far.1))
     }
 }
 
@@ -421,8 +535,7 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
             .for_each(|(v, ((rgb, depth), seg))| {
                 let dy = ((v as f64 - k.cy) / k.fy) as f32;
                 let tile_row = &view.tiles[(v / TILE) * view.tiles_x..];
-                for u in 0..k.width {
-                    let dx = ((u as f64 - k.cx) / k.fx) as f32;
+                for (u, &dx) in view.dx.iter().enumerate() {
                     let (uu, vv) = (u as u16, v as u16);
                     // (time of impact, slot, local normal); the time of impact is the
                     // z-depth since the optical-frame direction has z = 1.
@@ -437,11 +550,9 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
                         }
                         let l = &view.local[c.slot as usize];
                         let ray = Ray::new(l.origin, l.axes[0] * dx + l.axes[1] * dy + l.axes[2]);
-                        let shape = primitives[l.primitive as usize].shape;
-                        if let Some(hit) = shape.cast_local_ray_and_get_normal(&ray, max_toi, false) {
-                            if hit.time_of_impact < max_toi {
-                                best = Some((hit.time_of_impact, c.slot, hit.normal));
-                            }
+                        let hit = primitives[l.primitive as usize].cast_local(&ray, max_toi);
+                        if let Some((t, normal)) = hit {
+                            best = Some((t, c.slot, normal));
                         }
                     }
                     if let Some((t, slot, normal)) = best {
@@ -452,7 +563,7 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
                         let n = if n.dot(dir) > 0.0 { -n } else { n };
                         let shade = AMBIENT + DIFFUSE * n.dot(light).max(0.0);
                         for (out, c) in rgb[3 * u..3 * u + 3].iter_mut().zip(p.appearance.color) {
-                            *out = ((c * shade).clamp(0.0, 1.0) * 255.0).round() as u8;
+                            *out = ((c * shade).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
                         }
                         depth[u] = t;
                         seg[u] = p.appearance.segment;
@@ -461,4 +572,106 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
             });
     });
     Ok(images)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::HOME_Q;
+    use rand::{Rng, SeedableRng};
+    use rapier3d::parry::query::RayCast;
+    use rapier3d::parry::shape::{Cuboid, Cylinder};
+
+    /// A ray from within 0.3 m of the origin toward a point within 0.12 m of it
+    /// (most hit a shape of ~0.1 m there), with a direction of random length.
+    fn random_ray(rng: &mut impl Rng) -> Ray {
+        let mut v = |s: f32| Vector::new(rng.random_range(-s..s), rng.random_range(-s..s), rng.random_range(-s..s));
+        let (origin, target) = (v(0.3), v(0.12));
+        let scale = 0.5 + v(1.0).x.abs() * 2.0;
+        Ray::new(origin, (target - origin) * scale)
+    }
+
+    /// The closed-form casts: the cuboid's agrees with parry's, the cylinder's with
+    /// the geometry.
+    #[test]
+    fn closed_form_casts_are_exact() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let cuboid = Cuboid::new(Vector::new(0.05, 0.1, 0.02));
+        let cylinder = Cylinder::new(0.04, 0.09);
+        let (mut hits, mut cylinder_hits) = (0, 0);
+        for _ in 0..20_000 {
+            let ray = random_ray(&mut rng);
+            let ours = cast_cuboid(cuboid.half_extents, &ray);
+            let theirs = cuboid.cast_local_ray_and_get_normal(&ray, f32::MAX, false);
+            assert_eq!(ours.is_some(), theirs.is_some(), "{ray:?}");
+            if let (Some((t, n)), Some(h)) = (ours, theirs) {
+                assert!((t - h.time_of_impact).abs() < 1e-5 && (n - h.normal).length() < 1e-5, "{ray:?}");
+                hits += 1;
+            }
+            let ours = cast_cylinder(cylinder.half_height, cylinder.radius, &ray);
+            let radial = |p: Vector| (p.x * p.x + p.z * p.z).sqrt();
+            let o = ray.origin;
+            if radial(o) < cylinder.radius && o.y.abs() < cylinder.half_height {
+                // From inside: the exit point, on the boundary.
+                let (t, _) = ours.expect("a ray from inside leaves");
+                let p = ray.point_at(t);
+                let on_side = (radial(p) - cylinder.radius).abs() < 1e-5 && p.y.abs() <= cylinder.half_height + 1e-5;
+                let on_cap = (p.y.abs() - cylinder.half_height).abs() < 1e-5 && radial(p) <= cylinder.radius + 1e-5;
+                assert!(t > 0.0 && (on_side || on_cap), "{ray:?}");
+                continue;
+            }
+            // Parry's GJK cast is centimetres off at grazing angles: check against the
+            // geometry. No sample of the ray before the hit (or at all, on a miss)
+            // lies inside; the hit is on the surface, with that surface's normal.
+            let inside = |p: Vector| radial(p) < cylinder.radius - 1e-5 && p.y.abs() < cylinder.half_height - 1e-5;
+            let end = ours.map_or(3.0, |h| h.0);
+            assert!((0..1000).all(|i| !inside(ray.point_at(end * i as f32 / 1000.0))), "{ray:?}");
+            if let Some((t, n)) = ours {
+                let p = ray.point_at(t);
+                let eps = 1e-5;
+                let on_cap = (p.y.abs() - cylinder.half_height).abs() < eps && radial(p) < cylinder.radius + eps;
+                let on_side = (radial(p) - cylinder.radius).abs() < eps && p.y.abs() < cylinder.half_height + eps;
+                let cap_normal = Vector::new(0.0, p.y.signum(), 0.0);
+                let side_normal = Vector::new(p.x, 0.0, p.z) / radial(p);
+                let ok = |e: Vector| (n - e).length() < 1e-4;
+                assert!((on_cap && ok(cap_normal)) || (on_side && ok(side_normal)), "{ray:?}: {n:?}");
+                cylinder_hits += 1;
+            }
+        }
+        assert!(cylinder_hits > 5000, "{cylinder_hits}");
+        assert!(hits > 5000, "{hits}");
+    }
+
+    /// Tiles and early exits never hide a collider: the same images as casting
+    /// every world-frame ray against every collider.
+    #[test]
+    fn culling_matches_brute_force() {
+        let mut q = HOME_Q;
+        q[1] += 0.3;
+        q[3] += 0.5;
+        let mut scene = Scene::new(&HOME_Q, &q).unwrap();
+        scene.add_box("box", [0.03, 0.05, 0.04], &Isometry3::translation(0.4, -0.1, 0.04), 500.0, [0.9, 0.2, 0.1], true);
+        let cfg = CameraConfig { width: 64, height: 48, ..CameraConfig::default() };
+        let cameras = scene_cameras(&scene, &cfg).unwrap();
+        let primitives = visible_primitives(&scene);
+        for img in render(&scene, &cameras).unwrap() {
+            let k = img.camera.intrinsics;
+            let pose = to_pose(&img.camera.world_from_camera);
+            let mut mismatches = 0;
+            for i in 0..k.width * k.height {
+                let (u, v) = ((i % k.width) as f64, (i / k.width) as f64);
+                let d = Vector::new(((u - k.cx) / k.fx) as f32, ((v - k.cy) / k.fy) as f32, 1.0);
+                let ray = Ray::new(pose.translation, pose.rotation * d);
+                let nearest = primitives
+                    .iter()
+                    .filter_map(|p| p.cast_local(&ray.inverse_transform_by(&p.pose), f32::MAX).map(|h| (h.0, p.appearance.segment)))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                let (t, s) = nearest.unwrap_or((0.0, 0));
+                if s != img.segmentation[i] || (t - img.depth[i]).abs() > 1e-5 {
+                    mismatches += 1;
+                }
+            }
+            assert_eq!(mismatches, 0, "{}: {mismatches} pixels differ", img.camera.name);
+        }
+    }
 }

@@ -11,6 +11,7 @@ pub mod convert;
 pub mod error;
 pub mod kinematics;
 pub mod motion;
+pub mod observation;
 pub mod robot;
 pub mod scene;
 pub mod sim;

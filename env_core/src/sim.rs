@@ -11,6 +11,7 @@ use crate::convert::pose7;
 use crate::error::{Result, SimError};
 use crate::kinematics::JointVector;
 use crate::motion::{self, MotionConfig, MoveOutcome};
+use crate::observation::Observer;
 use crate::robot::HOME_Q;
 use crate::scene::{self, Scene};
 use crate::tasks::{self, Task, TaskKind};
@@ -161,6 +162,8 @@ pub struct Sim {
     pub task: TaskKind,
     pub motion: MotionConfig,
     pub scene: Scene,
+    /// Cameras and voxel grid of the observation.
+    pub observer: Observer,
     task_impl: Box<dyn Task>,
     seed: u64,
     acting: Side,
@@ -176,6 +179,7 @@ impl Sim {
             task,
             motion: MotionConfig::default(),
             scene,
+            observer: Observer::default(),
             task_impl: tasks::make(task),
             seed: 0,
             acting: Side::Left,
@@ -203,7 +207,21 @@ impl Sim {
         self.episode_step = 0;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.task_impl = tasks::make(self.task);
+        self.observer.reset();
         self.task_impl.build(&mut self.scene, self.acting, &mut self.rng)
+    }
+
+    /// Segmentation id of the task object, if the scene has it.
+    pub fn task_segment(&self) -> Option<u16> {
+        let name = self.task_impl.task_object();
+        self.scene.segment_names().iter().position(|n| n == name).map(|i| i as u16)
+    }
+
+    /// This episode's voxel grid (VoxAct-B's crop around the task object,
+    /// or the fixed workspace cube). Needs a render first.
+    pub fn voxel_spec(&mut self, crop: bool, size: usize) -> Result<crate::voxel::VoxelGridSpec> {
+        let segment = self.task_segment();
+        self.observer.grid_spec(segment, self.task.crop_half_width() as f32, crop, size)
     }
 
     /// The scripted expert's next keyframe for the current state, if its plan

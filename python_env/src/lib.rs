@@ -13,7 +13,7 @@ use env_core::sim::{self, KeyframeAction, Sim};
 use env_core::tasks::TaskKind;
 use env_core::SimError;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -159,6 +159,111 @@ impl PySim {
         let kf: Vec<i32> = frames.iter().map(|f| f.keyframe_index).collect();
         d.set_item("keyframe_index", PyArray1::from_vec(py, kf))?;
         Ok(d)
+    }
+
+    /// Sets the cameras' image size (pixels); takes effect at the next render.
+    fn set_image_size(&mut self, width: usize, height: usize) -> PyResult<()> {
+        env_core::camera::Intrinsics::from_fov(width, height, 60.0).map_err(to_py)?;
+        self.inner.observer.cameras.width = width;
+        self.inner.observer.cameras.height = height;
+        Ok(())
+    }
+
+    /// Renders the three cameras (front, wrist_left, wrist_right) at the current
+    /// state: rgb (3, H, W, 3) uint8, depth (3, H, W) float32 metres (0 = no hit),
+    /// segmentation (3, H, W) uint16, intrinsics (3, 3, 3), extrinsics (3, 4, 4)
+    /// world-from-camera (OpenCV optical frame), names.
+    fn render_cameras<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.observer.render(&inner.scene).map(|_| ())).map_err(to_py)?;
+        let images = self.inner.observer.images();
+        let n = images.len();
+        let (w, h) = (self.inner.observer.cameras.width, self.inner.observer.cameras.height);
+        let d = PyDict::new(py);
+        let rgb: Vec<u8> = images.iter().flat_map(|i| i.rgb.iter().copied()).collect();
+        d.set_item("rgb", PyArray1::from_vec(py, rgb).reshape([n, h, w, 3])?)?;
+        let depth: Vec<f32> = images.iter().flat_map(|i| i.depth.iter().copied()).collect();
+        d.set_item("depth", PyArray1::from_vec(py, depth).reshape([n, h, w])?)?;
+        let seg: Vec<u16> = images.iter().flat_map(|i| i.segmentation.iter().copied()).collect();
+        d.set_item("segmentation", PyArray1::from_vec(py, seg).reshape([n, h, w])?)?;
+        let k: Vec<f64> = images.iter().flat_map(|i| i.camera.intrinsics.k().concat()).collect();
+        d.set_item("intrinsics", PyArray1::from_vec(py, k).reshape([n, 3, 3])?)?;
+        let e: Vec<f64> = images.iter().flat_map(|i| i.camera.world_from_camera_matrix().concat()).collect();
+        d.set_item("extrinsics", PyArray1::from_vec(py, e).reshape([n, 4, 4])?)?;
+        d.set_item("names", images.iter().map(|i| i.camera.name.clone()).collect::<Vec<_>>())?;
+        // Organised point clouds: the world point of every pixel (0 where nothing was hit).
+        let mut points = vec![0.0f32; n * h * w * 3];
+        for (c, cloud) in self.inner.observer.clouds().iter().enumerate() {
+            for (p, &px) in cloud.points.iter().zip(&cloud.pixel) {
+                let at = (c * h * w + px as usize) * 3;
+                points[at..at + 3].copy_from_slice(p);
+            }
+        }
+        d.set_item("points", PyArray1::from_vec(py, points).reshape([n, h, w, 3])?)?;
+        Ok(d)
+    }
+
+    /// World-frame point clouds of the last render, one dict per camera:
+    /// points (n, 3) float32, rgb (n, 3) float32 in [0, 1], segment (n,) uint16,
+    /// pixel (n,) uint32 (v * width + u).
+    fn point_clouds<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.inner
+            .observer
+            .clouds()
+            .iter()
+            .map(|c| {
+                let d = PyDict::new(py);
+                let n = c.points.len();
+                d.set_item("points", PyArray1::from_vec(py, c.points.concat()).reshape([n, 3])?)?;
+                d.set_item("rgb", PyArray1::from_vec(py, c.rgb.concat()).reshape([n, 3])?)?;
+                d.set_item("segment", PyArray1::from_slice(py, &c.segment))?;
+                d.set_item("pixel", PyArray1::from_slice(py, &c.pixel))?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// Voxelises the last render into a (10 + k, S, S, S) float32 grid over this
+    /// episode's bounds (VoxAct-B's task-object crop, or the workspace cube with
+    /// crop=False). `attention`: (3, k, H, W) float32 maps of the rendered images,
+    /// or None for the RGB-only grid. Returns (voxels, bounds (2, 3): min, max).
+    #[pyo3(signature = (size, crop, attention = None))]
+    fn voxelize<'py>(
+        &mut self,
+        py: Python<'py>,
+        size: usize,
+        crop: bool,
+        attention: Option<numpy::PyReadonlyArray4<'py, f32>>,
+    ) -> PyResult<(Bound<'py, numpy::PyArray4<f32>>, Bound<'py, numpy::PyArray2<f32>>)> {
+        let n = self.inner.observer.images().len();
+        if n == 0 {
+            return Err(PyValueError::new_err("render_cameras() must be called before voxelize()"));
+        }
+        let (w, h) = (self.inner.observer.cameras.width, self.inner.observer.cameras.height);
+        let (maps, k): (&[f32], usize) = match &attention {
+            Some(a) => {
+                let shape = a.shape();
+                if shape[0] != n || shape[2] != h || shape[3] != w {
+                    return Err(PyValueError::new_err(format!(
+                        "attention must have shape ({n}, k, {h}, {w}), got {shape:?}"
+                    )));
+                }
+                (a.as_slice().map_err(|_| PyValueError::new_err("attention must be C-contiguous"))?, shape[1])
+            }
+            None => (&[], 0),
+        };
+        let spec = self.inner.voxel_spec(crop, size).map_err(to_py)?;
+        let channels = env_core::voxel::BASE_CHANNELS + k;
+        let out = numpy::PyArray4::<f32>::zeros(py, [channels, size, size, size], false);
+        {
+            let mut view = out.readwrite();
+            let slice = view.as_slice_mut().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            let inner = &mut self.inner;
+            py.detach(|| inner.observer.voxelize_into(&spec, maps, k, slice)).map_err(to_py)?;
+        }
+        let bounds = numpy::PyArray2::from_vec2(py, &[spec.min.to_vec(), spec.max.to_vec()])
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((out, bounds))
     }
 
     /// Advances the physics `n` steps with the current motor targets.

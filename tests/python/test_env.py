@@ -25,9 +25,12 @@ def hold_action(info: dict, **overrides: np.ndarray) -> np.ndarray:
     return np.concatenate(parts).astype(np.float32)
 
 
+STATE = {"obs_mode": "state"}
+
+
 @pytest.fixture
 def env():
-    e = gym.make("BimanualOpenJar-v0")
+    e = gym.make("BimanualOpenJar-v0", **STATE)
     yield e
     e.close()
 
@@ -49,7 +52,7 @@ def test_make_with_module_prefix_needs_no_import():
     code = (
         "import gymnasium as gym, sys\n"
         "assert 'bimanual' not in sys.modules\n"
-        "env = gym.make('bimanual:BimanualHandOverItem-v0')\n"
+        "env = gym.make('bimanual:BimanualHandOverItem-v0', attention_heads=())\n"
         "obs, info = env.reset(seed=1)\n"
         "print(info['acting_arm'])\n"
     )
@@ -59,9 +62,13 @@ def test_make_with_module_prefix_needs_no_import():
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_check_env_passes(env_id):
-    env = gym.make(env_id)
+    env = gym.make(env_id, dinov2="random-init")
     check_env(env.unwrapped)
     env.close()
+
+
+def test_check_env_passes_in_state_mode():
+    check_env(gym.make("BimanualOpenJar-v0", **STATE).unwrapped)
 
 
 def test_spaces_and_info(env):
@@ -172,19 +179,27 @@ def test_episode_truncates_after_25_keyframes(env):
 
 
 def test_unknown_kwargs_and_tasks_fail_at_make():
-    with pytest.raises(TypeError, match="valid keyword arguments: task, render_mode, obs_mode"):
+    with pytest.raises(
+        TypeError, match="valid keyword arguments: task, render_mode, obs_mode, attention_heads"
+    ):
         gym.make("BimanualOpenJar-v0", voxel_sise=50)
     with pytest.raises(ValueError, match="valid tasks"):
         bimanual.BimanualEnv(task="open_door")
     with pytest.raises(ValueError, match="obs_mode"):
         gym.make("BimanualOpenJar-v0", obs_mode="pixels")
     with pytest.raises(ValueError, match="render_mode"):
-        bimanual.BimanualEnv(render_mode="human")
+        bimanual.BimanualEnv(render_mode="human", **STATE)
+    with pytest.raises(ValueError, match="attention_heads"):
+        bimanual.BimanualEnv(attention_heads=(6,))
+    with pytest.raises(ValueError, match="attention_heads"):
+        bimanual.BimanualEnv(attention_heads=(1, 1))
+    with pytest.raises(ValueError, match="voxel_size"):
+        bimanual.BimanualEnv(attention_heads=(), voxel_size=0)
 
 
 def test_same_seed_same_episode_bit_for_bit():
     def run():
-        env = gym.make("BimanualOpenDrawer-v0")
+        env = gym.make("BimanualOpenDrawer-v0", **STATE)
         obs, info = env.reset(seed=7)
         for target in ([0.4, 0.15, 0.2], [0.5, 0.25, 0.3]):
             obs, *_ = env.step(hold_action(info, left=np.r_[target, TOP_DOWN]))
@@ -196,8 +211,9 @@ def test_same_seed_same_episode_bit_for_bit():
         np.testing.assert_array_equal(obs_a[key], obs_b[key])
 
 
-def test_render_rgb_array():
-    env = gym.make("BimanualOpenJar-v0", render_mode="rgb_array")
+def test_render_rgb_array_is_the_front_camera():
+    env = gym.make("BimanualOpenJar-v0", render_mode="rgb_array", attention_heads=(), image_size=96)
     env.reset(seed=0)
     img = env.render()
-    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert img.dtype == np.uint8 and img.shape == (96, 96, 3)
+    assert img.std() > 10  # table, arms and background differ

@@ -40,7 +40,7 @@ def scripted_motion(cfg: ScriptedMotionConfig) -> dict:
 
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    env = gym.make(TASKS.get(cfg.task, cfg.task)).unwrapped
+    env = gym.make(TASKS.get(cfg.task, cfg.task), obs_mode="state").unwrapped
     obs, info = env.reset(seed=cfg.seed)
     save_scene(env.sim, out / "start.png", title="start")
     q = _top_down()

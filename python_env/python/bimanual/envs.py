@@ -18,9 +18,22 @@ ARMS: tuple[str, str] = ("left", "right")
 #: task name -> gymnasium id, from the Rust core (the single source of truth).
 TASKS: dict[str, str] = dict(_native.TASKS)
 ENV_IDS: dict[str, str] = {env_id: task for task, env_id in TASKS.items()}
-OBS_MODES: tuple[str, ...] = ("state",)
+OBS_MODES: tuple[str, ...] = ("voxels", "voxels+rgbd", "state")
+CAMERAS: tuple[str, str, str] = ("front", "wrist_left", "wrist_right")
 #: Keyword arguments ``gymnasium.make`` accepts for these envs.
-VALID_KWARGS: tuple[str, ...] = ("task", "render_mode", "obs_mode")
+VALID_KWARGS: tuple[str, ...] = (
+    "task",
+    "render_mode",
+    "obs_mode",
+    "attention_heads",
+    "dinov2",
+    "image_size",
+    "voxel_size",
+    "crop",
+    "attention_input_size",
+)
+#: DINOv2 ViT-S/14 has six heads in its last block.
+NUM_HEADS: int = 6
 
 MAX_EPISODE_STEPS: int = _native.MAX_EPISODE_STEPS
 #: Joint velocities are reported clipped to this (rad/s; the Panda's limits are 2.2-2.6).
@@ -49,9 +62,22 @@ class BimanualEnv(gym.Env):
     (``info["failure"]`` says which arm and why). Episodes are truncated after
     ``MAX_EPISODE_STEPS`` (25) keyframes and terminate on success.
 
-    Observation (``obs_mode="state"``): ``low_dim`` (7,): per arm gripper open and the
-    two finger positions, then the episode time scaled to [-1, 1]; ``joint_positions``
-    (14,), ``joint_velocities`` (14,), ``tcp_poses`` (14,): left arm first.
+    Observation, ``obs_mode="voxels"`` (default): ``voxels`` float32 ``(10 + k, S, S, S)``,
+    channels RGB (3, in [0, 1]), DINOv2 attention (k = ``len(attention_heads)``), mean world
+    xyz (3), normalised grid position (3), occupancy (1), empty voxels all zero, over
+    VoxAct-B's crop (a cube around the task object, fixed at reset; ``crop=False``: the fixed
+    workspace cube), bounds in ``info["voxel_bounds"]``; and ``low_dim`` (7,): per arm gripper
+    open and the two finger positions, then the episode time scaled to [-1, 1].
+    ``"voxels+rgbd"`` adds the three cameras' ``rgb`` (3, H, W, 3) uint8, ``depth``
+    (3, H, W) float32 metres (0 = no hit), ``segmentation`` (3, H, W) uint16 and ``points``
+    (3, H, W, 3) float32 (organised world-frame point clouds). ``"state"``: ``low_dim`` and
+    ``joint_positions``, ``joint_velocities``, ``tcp_poses`` (14,) each, no rendering.
+
+    Perception kwargs: ``attention_heads`` (default ``(0,)``; ``()`` gives VoxAct-B's
+    10-channel RGB-only grid and loads no model), ``dinov2`` (weights: a Hugging Face id,
+    default ``facebook/dinov2-small``, a local directory or official ``.pth`` checkpoint, or
+    the explicit ``"random-init"``), ``attention_input_size`` (224; the paper's 1036 is ~20x
+    slower on a CPU), ``image_size`` (128), ``voxel_size`` (50), ``crop`` (True).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -60,7 +86,13 @@ class BimanualEnv(gym.Env):
         self,
         task: str = "open_jar",
         render_mode: str | None = None,
-        obs_mode: str = "state",
+        obs_mode: str = "voxels",
+        attention_heads: tuple[int, ...] | list[int] = (0,),
+        dinov2: str = "facebook/dinov2-small",
+        image_size: int = 128,
+        voxel_size: int = 50,
+        crop: bool = True,
+        attention_input_size: int = 224,
         **kwargs: Any,
     ):
         unknown = sorted(set(kwargs) - set(VALID_KWARGS))
@@ -79,24 +111,32 @@ class BimanualEnv(gym.Env):
             )
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
+        heads = tuple(int(h) for h in attention_heads)
+        if len(set(heads)) != len(heads) or any(not 0 <= h < NUM_HEADS for h in heads):
+            raise ValueError(f"attention_heads must be distinct ints in 0..{NUM_HEADS - 1}, got {heads}")
+        if not isinstance(image_size, int) or not 8 <= image_size <= 1024:
+            raise ValueError(f"image_size must be an int in [8, 1024], got {image_size!r}")
+        if not isinstance(voxel_size, int) or not 1 <= voxel_size <= 256:
+            raise ValueError(f"voxel_size must be an int in [1, 256], got {voxel_size!r}")
         self.task = task
         self.obs_mode = obs_mode
         self.render_mode = render_mode
+        self.attention_heads = heads
+        self.image_size = image_size
+        self.voxel_size = voxel_size
+        self.crop = bool(crop)
         self.sim = _native.Sim(task)
+        self.sim.set_image_size(image_size, image_size)
+        self.featuriser = None
+        if heads and obs_mode != "state":
+            from bimanual.perception.attention import shared_featuriser
+
+            self.featuriser = shared_featuriser(dinov2, heads, attention_input_size)
+        self._images: dict[str, np.ndarray] | None = None
+        self._attention: np.ndarray | None = None
+        self._bounds: np.ndarray | None = None
         self.action_space = _action_space()
-        q_lo = np.tile(np.asarray(_native.JOINT_LOWER, dtype=np.float32), 2)
-        q_hi = np.tile(np.asarray(_native.JOINT_UPPER, dtype=np.float32), 2)
-        self.observation_space = spaces.Dict(
-            {
-                "low_dim": spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32),
-                # Joint limits, widened by the motors' tracking tolerance.
-                "joint_positions": spaces.Box(q_lo - 0.05, q_hi + 0.05, dtype=np.float32),
-                "joint_velocities": spaces.Box(
-                    -MAX_JOINT_SPEED, MAX_JOINT_SPEED, shape=(14,), dtype=np.float32
-                ),
-                "tcp_poses": spaces.Box(-2.0, 2.0, shape=(14,), dtype=np.float32),
-            }
-        )
+        self.observation_space = self._observation_space()
         self._last_report: dict[str, Any] | None = None
 
     # -- gymnasium API -------------------------------------------------------------
@@ -132,11 +172,63 @@ class BimanualEnv(gym.Env):
         return self._obs(), float(success), terminated, truncated, self._info()
 
     def render(self) -> np.ndarray | None:
+        """The front camera's RGB image (H, W, 3) uint8 with ``render_mode="rgb_array"``."""
         if self.render_mode != "rgb_array":
             return None
-        from bimanual.viz import render_scene
+        return self._render()["rgb"][0].copy()
 
-        return render_scene(self.sim)
+    # -- perception ------------------------------------------------------------------
+
+    def _render(self) -> dict[str, np.ndarray]:
+        if self._images is None:
+            self._images = self.sim.render_cameras()
+        return self._images
+
+    def attention_maps(self) -> np.ndarray:
+        """The attention maps of the current camera images, (3, k, H, W) float32 in [0, 1]."""
+        if self._attention is None:
+            if self.featuriser is None:
+                size = self.image_size
+                self._attention = np.zeros((3, 0, size, size), dtype=np.float32)
+            else:
+                self._attention = self.featuriser(self._render()["rgb"])
+        return self._attention
+
+    def _voxels(self) -> np.ndarray:
+        self._render()
+        attention = self.attention_maps() if self.featuriser is not None else None
+        voxels, bounds = self.sim.voxelize(self.voxel_size, self.crop, attention)
+        self._bounds = bounds
+        return voxels
+
+    def _observation_space(self) -> spaces.Dict:
+        low_dim = spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32)
+        if self.obs_mode == "state":
+            q_lo = np.tile(np.asarray(_native.JOINT_LOWER, dtype=np.float32), 2)
+            q_hi = np.tile(np.asarray(_native.JOINT_UPPER, dtype=np.float32), 2)
+            return spaces.Dict(
+                {
+                    "low_dim": low_dim,
+                    # Joint limits, widened by the motors' tracking tolerance.
+                    "joint_positions": spaces.Box(q_lo - 0.05, q_hi + 0.05, dtype=np.float32),
+                    "joint_velocities": spaces.Box(
+                        -MAX_JOINT_SPEED, MAX_JOINT_SPEED, shape=(14,), dtype=np.float32
+                    ),
+                    "tcp_poses": spaces.Box(-2.0, 2.0, shape=(14,), dtype=np.float32),
+                }
+            )
+        s, c, n = self.voxel_size, 10 + len(self.attention_heads), self.image_size
+        # Mean xyz can be anywhere in the grid's bounds; RGB, attention, positions in [0, 1].
+        out = {
+            "voxels": spaces.Box(-2.0, 2.0, shape=(c, s, s, s), dtype=np.float32),
+            "low_dim": low_dim,
+        }
+        if self.obs_mode == "voxels+rgbd":
+            out["rgb"] = spaces.Box(0, 255, shape=(3, n, n, 3), dtype=np.uint8)
+            out["depth"] = spaces.Box(0.0, 20.0, shape=(3, n, n), dtype=np.float32)
+            out["segmentation"] = spaces.Box(0, 65535, shape=(3, n, n), dtype=np.uint16)
+            out["points"] = spaces.Box(-20.0, 20.0, shape=(3, n, n, 3), dtype=np.float32)
+        return spaces.Dict(out)
 
     # -- helpers ---------------------------------------------------------------------
 
@@ -146,6 +238,8 @@ class BimanualEnv(gym.Env):
 
     def _obs(self) -> dict[str, np.ndarray]:
         sim = self.sim
+        self._images = None
+        self._attention = None
         low = []
         for arm in ARMS:
             low.append(1.0 if sim.gripper_open(arm) else 0.0)
@@ -157,6 +251,13 @@ class BimanualEnv(gym.Env):
         def both(f):
             return np.concatenate([f(arm) for arm in ARMS]).astype(np.float32)
 
+        if self.obs_mode != "state":
+            obs = {"voxels": self._voxels(), "low_dim": low_dim}
+            if self.obs_mode == "voxels+rgbd":
+                images = self._render()
+                for key in ("rgb", "depth", "segmentation", "points"):
+                    obs[key] = images[key]
+            return obs
         space = self.observation_space
         return {
             "low_dim": low_dim,
@@ -181,9 +282,12 @@ class BimanualEnv(gym.Env):
             "ee_pose": {arm: sim.tcp_pose(arm) for arm in ARMS},
             "joint_positions": {arm: sim.joint_positions(arm) for arm in ARMS},
             "held_objects": {arm: sim.held_object(arm) for arm in ARMS},
+            "task_object": sim.task_object,
             "invalid_action": None,
             "failure": None,
         }
+        if self._bounds is not None:
+            info["voxel_bounds"] = self._bounds
         r = self._last_report
         if r is not None:
             info["invalid_action"] = r["invalid_action"]

@@ -81,9 +81,14 @@ def task_name(task: str) -> str:
     raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
 
 
+#: Env kwargs of recording runs unless the caller overrides them.
+DEFAULT_ENV_KWARGS: dict[str, Any] = {"obs_mode": "state"}
+
+
 def make_env(task: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
-    """``gymnasium.make`` of the task's env with ``env_kwargs``."""
-    return gym.make(TASKS[task_name(task)], **dict(env_kwargs or {}))
+    """``gymnasium.make`` of the task's env with ``env_kwargs`` (default ``obs_mode="state"``:
+    recording needs no voxel observation, and the cameras are recorded separately)."""
+    return gym.make(TASKS[task_name(task)], **{**DEFAULT_ENV_KWARGS, **dict(env_kwargs or {})})
 
 
 def expert_policy(env: gym.Env) -> np.ndarray | None:
@@ -392,7 +397,7 @@ def record_dataset(
         raise ValueError("max_consecutive_failures must be >= 1")
     if commit_every < 1:
         raise ValueError("commit_every must be >= 1")
-    kwargs = dict(env_kwargs or {})
+    kwargs = {**DEFAULT_ENV_KWARGS, **dict(env_kwargs or {})}
     accept = accept or (lambda d: d.success)
     env: gym.Env | None = None
     if episode_fn is None:

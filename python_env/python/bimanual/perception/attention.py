@@ -74,6 +74,7 @@ __all__ = [
     "IMAGENET_STD",
     "OFFICIAL_VITS14_URL",
     "RANDOM_INIT",
+    "shared_featuriser",
     "AttentionConfig",
     "DinoAttention",
     "DinoWeightsNotFoundError",
@@ -871,3 +872,22 @@ class DinoAttention:
                 maps = F.interpolate(maps, size=(h, w), mode="bilinear", align_corners=False)
             maps = attention_mass_threshold(maps.clamp_(0.0, 1.0), self.config.threshold)
             return maps.cpu().numpy().astype(np.float32, copy=False)
+
+
+_SHARED: dict[tuple[str, tuple[int, ...], int], DinoAttention] = {}
+
+
+def shared_featuriser(source: str, heads: Sequence[int], input_size: int = 224) -> DinoAttention:
+    """A process-wide featuriser per (source, heads, input size): several envs share one
+    model instead of loading the weights again. Random weights are announced (WARNING)
+    every time they are handed out, cached or not."""
+    key = (str(source), tuple(int(h) for h in heads), int(input_size))
+    if key not in _SHARED:
+        _SHARED[key] = DinoAttention(AttentionConfig(source=key[0], heads=key[1], input_size=key[2]))
+    elif key[0] == RANDOM_INIT:
+        logger.warning(
+            "DINOv2 featuriser with RANDOM weights (dinov2=%r) reused: attention maps carry no "
+            "pretrained information.",
+            RANDOM_INIT,
+        )
+    return _SHARED[key]

@@ -1,0 +1,153 @@
+//! The policy's observation, assembled in Rust: render the three cameras,
+//! back-project them to world points, attach per-pixel features (RGB and the
+//! attention maps computed in Python), and voxelise into VoxAct-B's grid.
+//!
+//! The voxel bounds follow VoxAct-B: a cube centred on the task object, whose
+//! centre is the mean of that object's points in the front camera's
+//! segmentation, computed once per episode (at the first observation after
+//! reset), with the task's half-width (0.3 m for open_jar, 0.4 m otherwise).
+//! With `crop = false` the fixed workspace cube below is used instead.
+
+use crate::camera::{self, CameraConfig, CameraImage, PointCloud};
+use crate::error::{Result, SimError};
+use crate::scene::Scene;
+use crate::voxel::{VoxelGridSpec, VoxelStats, Voxelizer};
+
+/// The fixed voxel bounds without cropping: a 1 m cube over the table and
+/// both arms' shared workspace.
+pub const WORKSPACE_CENTRE: [f32; 3] = [0.4, 0.0, 0.4];
+pub const WORKSPACE_HALF_WIDTH: f32 = 0.5;
+
+/// Renders and voxelises; keeps the last render and the episode's crop.
+pub struct Observer {
+    pub cameras: CameraConfig,
+    images: Vec<CameraImage>,
+    clouds: Vec<PointCloud>,
+    crop_centre: Option<[f32; 3]>,
+    voxelizer: Option<Voxelizer>,
+    /// Scratch: all cameras' points and features, concatenated.
+    points: Vec<[f32; 3]>,
+    rgb: Vec<[f32; 3]>,
+    attention: Vec<f32>,
+}
+
+impl Default for Observer {
+    fn default() -> Self {
+        Self::new(CameraConfig::default())
+    }
+}
+
+impl Observer {
+    pub fn new(cameras: CameraConfig) -> Self {
+        Self {
+            cameras,
+            images: Vec::new(),
+            clouds: Vec::new(),
+            crop_centre: None,
+            voxelizer: None,
+            points: Vec::new(),
+            rgb: Vec::new(),
+            attention: Vec::new(),
+        }
+    }
+
+    /// Forgets the episode's crop (call at reset).
+    pub fn reset(&mut self) {
+        self.crop_centre = None;
+        self.images.clear();
+        self.clouds.clear();
+    }
+
+    /// Renders the three cameras at the scene's current state and caches the
+    /// images and their world-frame point clouds.
+    pub fn render(&mut self, scene: &Scene) -> Result<&[CameraImage]> {
+        let cams = camera::scene_cameras(scene, &self.cameras)?;
+        self.images = camera::render(scene, &cams)?;
+        self.clouds = self.images.iter().map(CameraImage::point_cloud).collect();
+        Ok(&self.images)
+    }
+
+    pub fn images(&self) -> &[CameraImage] {
+        &self.images
+    }
+
+    pub fn clouds(&self) -> &[PointCloud] {
+        &self.clouds
+    }
+
+    /// Mean of the front camera's points of segment `segment`, if it sees any.
+    fn front_centre_of(&self, segment: u16) -> Option<[f32; 3]> {
+        let front = self.clouds.first()?;
+        let mut sum = [0.0f64; 3];
+        let mut n = 0usize;
+        for (p, &s) in front.points.iter().zip(&front.segment) {
+            if s == segment {
+                for i in 0..3 {
+                    sum[i] += p[i] as f64;
+                }
+                n += 1;
+            }
+        }
+        (n > 0).then(|| sum.map(|v| (v / n as f64) as f32))
+    }
+
+    /// The voxel grid of this episode: VoxAct-B's crop around the segment
+    /// `task_segment` (fixed at its first call after a reset), or the
+    /// workspace cube. A task object the front camera cannot see falls back
+    /// to the workspace centre with the task's half-width.
+    pub fn grid_spec(&mut self, task_segment: Option<u16>, half_width: f32, crop: bool, size: usize) -> Result<VoxelGridSpec> {
+        let spec = if crop {
+            if self.crop_centre.is_none() {
+                if self.clouds.is_empty() {
+                    return Err(SimError::InvalidArgument("render the cameras before asking for the crop".into()));
+                }
+                self.crop_centre = Some(task_segment.and_then(|s| self.front_centre_of(s)).unwrap_or(WORKSPACE_CENTRE));
+            }
+            VoxelGridSpec::cube(self.crop_centre.expect("set above"), half_width, size)
+        } else {
+            VoxelGridSpec::cube(WORKSPACE_CENTRE, WORKSPACE_HALF_WIDTH, size)
+        };
+        spec.map_err(|e| SimError::InvalidArgument(e.to_string()))
+    }
+
+    /// Voxelises the last render into `out` (channel-first, `10 + k` channels).
+    /// `attention` holds `k` maps per camera, `(cameras, k, height, width)`
+    /// row-major, values for every pixel; empty when `k == 0`.
+    pub fn voxelize_into(&mut self, spec: &VoxelGridSpec, attention: &[f32], k: usize, out: &mut [f32]) -> Result<VoxelStats> {
+        let (w, h) = (self.cameras.width, self.cameras.height);
+        let per_camera = k * w * h;
+        if attention.len() != self.clouds.len() * per_camera {
+            return Err(SimError::InvalidArgument(format!(
+                "attention must have shape ({}, {k}, {h}, {w}) = {} values, got {}",
+                self.clouds.len(),
+                self.clouds.len() * per_camera,
+                attention.len()
+            )));
+        }
+        if let Some(i) = attention.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::InvalidArgument(format!("attention value {i} is {}: values must be finite", attention[i])));
+        }
+        self.points.clear();
+        self.rgb.clear();
+        self.attention.clear();
+        for (c, cloud) in self.clouds.iter().enumerate() {
+            self.points.extend_from_slice(&cloud.points);
+            self.rgb.extend_from_slice(&cloud.rgb);
+            if k > 0 {
+                let maps = &attention[c * per_camera..(c + 1) * per_camera];
+                for &px in &cloud.pixel {
+                    for head in 0..k {
+                        self.attention.push(maps[head * w * h + px as usize]);
+                    }
+                }
+            }
+        }
+        let reuse = self.voxelizer.as_ref().is_some_and(|v| v.spec() == spec && v.k() == k);
+        if !reuse {
+            self.voxelizer = Some(Voxelizer::new(*spec, k).map_err(|e| SimError::InvalidArgument(e.to_string()))?);
+        }
+        let vox = self.voxelizer.as_mut().expect("set above");
+        vox.voxelize_to_slice(&self.points, &self.rgb, &self.attention, out)
+            .map_err(|e| SimError::InvalidArgument(e.to_string()))
+    }
+}
