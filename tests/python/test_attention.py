@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
+from safetensors.torch import save_file
+from transformers import Dinov2WithRegistersConfig, Dinov2WithRegistersModel
+
 from bimanual.perception.attention import (
     IMAGENET_MEAN,
     IMAGENET_STD,
@@ -22,8 +25,6 @@ from bimanual.perception.attention import (
     random_dinov2_small,
     save_random_init,
 )
-from safetensors.torch import save_file
-from transformers import Dinov2WithRegistersConfig, Dinov2WithRegistersModel
 
 SIZE = 56  # 4 x 4 patches: fast, still exercises the position-embedding interpolation from 37 x 37
 

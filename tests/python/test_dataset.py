@@ -13,6 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+
 from bimanual import __version__
 from bimanual.cli import main as cli_main
 from bimanual.demos import record as record_mod

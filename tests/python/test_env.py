@@ -6,12 +6,13 @@ from __future__ import annotations
 import subprocess
 import sys
 
-import bimanual
 import gymnasium as gym
 import numpy as np
 import pytest
-from bimanual.envs import ENV_IDS
 from gymnasium.utils.env_checker import check_env
+
+import bimanual
+from bimanual.envs import ENV_IDS
 
 TOP_DOWN = np.array([1.0, 0.0, 0.0, 0.0])
 

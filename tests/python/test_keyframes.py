@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from bimanual.demos.keyframes import (
     ACTING_STOP_BUFFER,
     STABILIZING_STOP_BUFFER,

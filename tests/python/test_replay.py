@@ -16,6 +16,7 @@ import gymnasium as gym
 import h5py
 import numpy as np
 import pytest
+
 from bimanual import _native
 from bimanual.cli import main as cli_main
 from bimanual.demos import replay as replay_mod
