@@ -114,7 +114,17 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("replay", help="replay a stored demo and check it is bit-identical")
     p.add_argument("path", help="dataset file")
     p.add_argument("--demo", type=int, default=0, help="demo index")
+    from bimanual.viz_observation import VizConfig
+
+    p = sub.add_parser("viz", help="picture of the observation: cameras, attention, voxels")
+    for f, default in asdict(VizConfig()).items():
+        p.add_argument(f"--{f.replace('_', '-')}", dest=f, type=type(default), default=default)
     args = parser.parse_args(argv)
+    if args.command == "viz":
+        from bimanual.viz_observation import viz_command
+
+        viz_command(VizConfig(**{k: v for k, v in vars(args).items() if k != "command"}))
+        return 0
     if args.command == "demos":
         from bimanual.demos.record import demos_command
 
