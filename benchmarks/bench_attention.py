@@ -30,6 +30,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 import transformers
+
 from bimanual.perception.attention import (
     AttentionConfig,
     DinoAttention,

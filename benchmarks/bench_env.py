@@ -1,6 +1,6 @@
 """Wall time of the gymnasium env: reset and one keyframe step (a 0.3 m reach).
 
-    python benchmarks/bench_env.py [--repeats 20]
+python benchmarks/bench_env.py [--repeats 20]
 """
 
 from __future__ import annotations
@@ -9,9 +9,10 @@ import argparse
 import statistics
 import time
 
-import bimanual  # noqa: F401
 import gymnasium as gym
 import numpy as np
+
+import bimanual  # noqa: F401
 
 DOWN = np.array([1.0, 0.0, 0.0, 0.0])
 

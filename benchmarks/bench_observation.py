@@ -1,0 +1,103 @@
+"""Cost of one observation, stage by stage, and of env.step with and without attention;
+the Rust voxeliser against a PyTorch scatter-mean on the same points, in the same run.
+
+    python benchmarks/bench_observation.py [--repeats 20] [--dinov2 random-init]
+
+Attention uses the weights named by --dinov2 (random-init by default: the timing is the
+same as for the pretrained weights, the maps are not).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import bimanual  # noqa: F401
+
+
+def timed(fn: Callable[[], object], repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def torch_scatter_mean(points, feats, lo, hi, size):
+    """A reasonable PyTorch reference: index_add_ sums and counts, then divide."""
+    p = torch.from_numpy(points)
+    f = torch.from_numpy(feats)
+    lo_t, hi_t = torch.tensor(lo), torch.tensor(hi)
+    inside = ((p >= lo_t) & (p < hi_t)).all(dim=1)
+    p, f = p[inside], f[inside]
+    idx = ((p - lo_t) * (size / (hi_t - lo_t))).floor().long().clamp_(0, size - 1)
+    flat = (idx[:, 0] * size + idx[:, 1]) * size + idx[:, 2]
+    data = torch.cat([f, p, torch.ones(len(p), 1)], dim=1)
+    sums = torch.zeros(size**3, data.shape[1]).index_add_(0, flat, data)
+    count = sums[:, -1:]
+    occ = count > 0
+    means = torch.where(occ, sums[:, :-1] / count.clamp(min=1), torch.zeros(()))
+    grid = torch.stack(torch.meshgrid(*[torch.arange(size)] * 3, indexing="ij"), -1).reshape(-1, 3) / size
+    out = torch.cat([means, grid * occ, occ.float()], dim=1)
+    return out.T.reshape(-1, size, size, size)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--dinov2", default="random-init")
+    parser.add_argument("--task", default="BimanualOpenJar-v0")
+    args = parser.parse_args()
+    r = args.repeats
+    torch.set_num_threads(torch.get_num_threads())
+
+    env = gym.make(args.task, dinov2=args.dinov2, attention_heads=(0,)).unwrapped
+    env.reset(seed=0)
+    sim = env.sim
+    rows: list[tuple[str, float]] = []
+    rows.append(("render 3 cameras 128x128 (+ back-projection, in Rust)", timed(sim.render_cameras, r)))
+    images = sim.render_cameras()
+    rows.append(
+        ("attention, 3 images at 224 px (DINOv2 ViT-S/14)", timed(lambda: env.featuriser(images["rgb"]), r))
+    )
+    att = env.featuriser(images["rgb"])
+    rows.append(("voxelise all points, 50^3, k=1 (Rust)", timed(lambda: sim.voxelize(50, True, att), r)))
+
+    clouds = sim.point_clouds()
+    points = np.concatenate([c["points"] for c in clouds])
+    rgb = np.concatenate([c["rgb"] for c in clouds])
+    att_pts = np.concatenate([att[i].reshape(1, -1)[:, c["pixel"]].T for i, c in enumerate(clouds)])
+    feats = np.concatenate([rgb, att_pts], axis=1).astype(np.float32)
+    _, bounds = sim.voxelize(50, True, att)
+    torch_t = timed(lambda: torch_scatter_mean(points, feats, bounds[0], bounds[1], 50), r)
+    rows.append((f"voxelise, PyTorch index_add_ scatter-mean ({len(points)} points)", torch_t))
+
+    def step_time(e) -> float:
+        _, info = e.reset(seed=0)
+        hold = np.concatenate([np.r_[info["ee_pose"][a], 1, 0] for a in ("left", "right")]).astype(np.float32)
+        return timed(lambda: e.step(hold), max(3, r // 4))
+
+    rows.append(("env.step (no motion) + observation, 1 head", step_time(env)))
+    rgb_only = gym.make(args.task, attention_heads=()).unwrapped
+    rows.append(("env.step (no motion) + observation, no attention", step_time(rgb_only)))
+
+    print(
+        f"{len(points)} points from 3 cameras; torch threads {torch.get_num_threads()}; weights {args.dinov2}"
+    )
+    print("| stage | median |\n|---|---|")
+    for name, t in rows:
+        print(f"| {name} | {t * 1e3:.2f} ms |")
+    vox = dict(rows)["voxelise all points, 50^3, k=1 (Rust)"]
+    print(f"Rust voxeliser speed-up over PyTorch: {torch_t / vox:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
