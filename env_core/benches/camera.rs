@@ -14,8 +14,22 @@ use nalgebra::Isometry3;
 
 fn scene() -> Scene {
     let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
-    scene.add_box("cube", [0.025; 3], &Isometry3::translation(0.45, -0.1, 0.025), 500.0, [0.8, 0.1, 0.1], true);
-    scene.add_box("block", [0.06, 0.03, 0.04], &Isometry3::translation(0.35, 0.15, 0.04), 500.0, [0.1, 0.7, 0.2], true);
+    scene.add_box(
+        "cube",
+        [0.025; 3],
+        &Isometry3::translation(0.45, -0.1, 0.025),
+        500.0,
+        [0.8, 0.1, 0.1],
+        true,
+    );
+    scene.add_box(
+        "block",
+        [0.06, 0.03, 0.04],
+        &Isometry3::translation(0.35, 0.15, 0.04),
+        500.0,
+        [0.1, 0.7, 0.2],
+        true,
+    );
     scene
 }
 
@@ -27,7 +41,12 @@ fn cameras(c: &mut Criterion) {
     });
     let images = render(&scene, &scene_cameras(&scene, &cfg).unwrap()).unwrap();
     c.bench_function("point_cloud_3_cameras_128", |b| {
-        b.iter(|| black_box(&images).iter().map(|img| img.point_cloud()).collect::<Vec<_>>())
+        b.iter(|| {
+            black_box(&images)
+                .iter()
+                .map(|img| img.point_cloud())
+                .collect::<Vec<_>>()
+        })
     });
 }
 

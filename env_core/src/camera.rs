@@ -30,10 +30,10 @@
 //! rectangle covers it, and stops at the first whose box lies behind the
 //! nearest hit so far. Cuboids and cylinders are cast in closed form, other
 //! shapes with parry. Rows of all cameras are rendered in parallel with rayon.
-//! Three 128 x 128 cameras take about 1.6 ms on one core
-//! (`cargo bench -p env_core --bench camera`).
+//! Three 128 x 128 cameras take 1.4-2.6 ms on the 2-core dev machine, 2.8-3.5 ms
+//! on one thread (`cargo bench -p env_core --bench camera`).
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query::Ray;
@@ -100,12 +100,23 @@ impl Intrinsics {
             )));
         }
         let f = width as f64 / 2.0 / (fov_deg.to_radians() / 2.0).tan();
-        Ok(Self { width, height, fx: f, fy: f, cx: (width as f64 - 1.0) / 2.0, cy: (height as f64 - 1.0) / 2.0 })
+        Ok(Self {
+            width,
+            height,
+            fx: f,
+            fy: f,
+            cx: (width as f64 - 1.0) / 2.0,
+            cy: (height as f64 - 1.0) / 2.0,
+        })
     }
 
     /// The 3 x 3 camera matrix K (row-major): pixel = K * (x/z, y/z, 1).
     pub fn k(&self) -> [[f64; 3]; 3] {
-        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+        [
+            [self.fx, 0.0, self.cx],
+            [0.0, self.fy, self.cy],
+            [0.0, 0.0, 1.0],
+        ]
     }
 
     /// Checks what a hand-made `Intrinsics` could get wrong.
@@ -143,7 +154,13 @@ pub struct Camera {
 impl Camera {
     /// A camera at `eye` whose optical axis goes through `target`, with image
     /// "up" (-y) as close to `up` as possible.
-    pub fn look_at(name: &str, intrinsics: Intrinsics, eye: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Result<Self> {
+    pub fn look_at(
+        name: &str,
+        intrinsics: Intrinsics,
+        eye: [f64; 3],
+        target: [f64; 3],
+        up: [f64; 3],
+    ) -> Result<Self> {
         let eye = Vector3::from(eye);
         let z = Vector3::from(target) - eye;
         let x = z.cross(&Vector3::from(up));
@@ -153,7 +170,11 @@ impl Camera {
             )));
         };
         let rotation = rotation_from_axes(x, z.cross(&x), z);
-        Ok(Self { name: name.to_string(), intrinsics, world_from_camera: Isometry3::from_parts(eye.into(), rotation) })
+        Ok(Self {
+            name: name.to_string(),
+            intrinsics,
+            world_from_camera: Isometry3::from_parts(eye.into(), rotation),
+        })
     }
 
     /// `world_from_camera` as a row-major 4 x 4 homogeneous matrix.
@@ -169,14 +190,19 @@ impl Camera {
         if t.iter().chain(q.iter()).all(|v| v.is_finite()) {
             Ok(())
         } else {
-            Err(SimError::InvalidArgument(format!("camera '{}' has a non-finite pose", self.name)))
+            Err(SimError::InvalidArgument(format!(
+                "camera '{}' has a non-finite pose",
+                self.name
+            )))
         }
     }
 }
 
 /// The rotation whose columns are the given (orthonormal) axes.
 fn rotation_from_axes(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(
+        &[x, y, z],
+    )))
 }
 
 /// Image size and fields of view of the scene cameras.
@@ -193,7 +219,12 @@ pub struct CameraConfig {
 
 impl Default for CameraConfig {
     fn default() -> Self {
-        Self { width: 128, height: 128, front_fov_deg: 65.0, wrist_fov_deg: 80.0 }
+        Self {
+            width: 128,
+            height: 128,
+            front_fov_deg: 65.0,
+            wrist_fov_deg: 80.0,
+        }
     }
 }
 
@@ -214,10 +245,23 @@ pub fn hand_from_wrist_camera() -> Isometry3<f64> {
 pub fn scene_cameras(scene: &Scene, cfg: &CameraConfig) -> Result<Vec<Camera>> {
     let front = Intrinsics::from_fov(cfg.width, cfg.height, cfg.front_fov_deg)?;
     let wrist = Intrinsics::from_fov(cfg.width, cfg.height, cfg.wrist_fov_deg)?;
-    let mut cameras = vec![Camera::look_at(CAMERA_NAMES[0], front, FRONT_EYE, FRONT_TARGET, [0.0, 0.0, 1.0])?];
-    for (side, name) in [(Side::Left, CAMERA_NAMES[1]), (Side::Right, CAMERA_NAMES[2])] {
+    let mut cameras = vec![Camera::look_at(
+        CAMERA_NAMES[0],
+        front,
+        FRONT_EYE,
+        FRONT_TARGET,
+        [0.0, 0.0, 1.0],
+    )?];
+    for (side, name) in [
+        (Side::Left, CAMERA_NAMES[1]),
+        (Side::Right, CAMERA_NAMES[2]),
+    ] {
         let pose = scene.arm(side).hand_pose(&scene.world) * hand_from_wrist_camera();
-        cameras.push(Camera { name: name.to_string(), intrinsics: wrist, world_from_camera: pose });
+        cameras.push(Camera {
+            name: name.to_string(),
+            intrinsics: wrist,
+            world_from_camera: pose,
+        });
     }
     Ok(cameras)
 }
@@ -252,6 +296,13 @@ impl CameraImage {
     pub fn point_cloud(&self) -> PointCloud {
         let k = &self.camera.intrinsics;
         let pose = &self.camera.world_from_camera;
+        let r = pose.rotation.to_rotation_matrix().into_inner();
+        let t = pose.translation.vector;
+        // World point of pixel (u, v) at depth z: t + z (R (x_u, y_v, 1)), split
+        // into a per-column and a per-row term.
+        let columns: Vec<Vector3<f64>> = (0..k.width)
+            .map(|u| r.column(0) * ((u as f64 - k.cx) / k.fx))
+            .collect();
         let n = self.depth.iter().filter(|&&d| d > 0.0).count();
         let mut cloud = PointCloud {
             points: Vec::with_capacity(n),
@@ -259,18 +310,20 @@ impl CameraImage {
             segment: Vec::with_capacity(n),
             pixel: Vec::with_capacity(n),
         };
-        for (i, &d) in self.depth.iter().enumerate() {
-            if d <= 0.0 {
-                continue;
+        for (v, row) in self.depth.chunks_exact(k.width).enumerate() {
+            let row_term = r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2);
+            for (u, &d) in row.iter().enumerate() {
+                if d <= 0.0 {
+                    continue;
+                }
+                let i = v * k.width + u;
+                let p = t + (columns[u] + row_term) * d as f64;
+                cloud.points.push([p.x as f32, p.y as f32, p.z as f32]);
+                let c = &self.rgb[3 * i..3 * i + 3];
+                cloud.rgb.push([c[0], c[1], c[2]].map(|b| b as f32 / 255.0));
+                cloud.segment.push(self.segmentation[i]);
+                cloud.pixel.push(i as u32);
             }
-            let (u, v) = ((i % k.width) as f64, (i / k.width) as f64);
-            let z = d as f64;
-            let p = pose * Point3::new((u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z);
-            cloud.points.push([p.x as f32, p.y as f32, p.z as f32]);
-            let c = &self.rgb[3 * i..3 * i + 3];
-            cloud.rgb.push([c[0], c[1], c[2]].map(|b| b as f32 / 255.0));
-            cloud.segment.push(self.segmentation[i]);
-            cloud.pixel.push(i as u32);
         }
         cloud
     }
@@ -291,9 +344,14 @@ enum Kind {
 impl Kind {
     fn of(shape: &dyn Shape) -> Self {
         if let Some(c) = shape.as_cuboid() {
-            Kind::Cuboid { half_extents: c.half_extents }
+            Kind::Cuboid {
+                half_extents: c.half_extents,
+            }
         } else if let Some(c) = shape.as_cylinder() {
-            Kind::Cylinder { half_height: c.half_height, radius: c.radius }
+            Kind::Cylinder {
+                half_height: c.half_height,
+                radius: c.radius,
+            }
         } else {
             Kind::Parry
         }
@@ -315,10 +373,14 @@ impl Primitive<'_> {
     fn cast_local(&self, ray: &Ray, max_toi: f32) -> Option<(f32, Vector)> {
         let hit = match self.kind {
             Kind::Cuboid { half_extents } => cast_cuboid(half_extents, ray),
-            Kind::Cylinder { half_height, radius } => cast_cylinder(half_height, radius, ray),
-            Kind::Parry => {
-                self.shape.cast_local_ray_and_get_normal(ray, max_toi, false).map(|h| (h.time_of_impact, h.normal))
-            }
+            Kind::Cylinder {
+                half_height,
+                radius,
+            } => cast_cylinder(half_height, radius, ray),
+            Kind::Parry => self
+                .shape
+                .cast_local_ray_and_get_normal(ray, max_toi, false)
+                .map(|h| (h.time_of_impact, h.normal)),
         };
         hit.filter(|h| h.0 < max_toi)
     }
@@ -374,8 +436,20 @@ struct View {
 }
 
 /// The 12 edges of a box, as indices into `Aabb::vertices`.
-const BOX_EDGES: [(usize, usize); 12] =
-    [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)];
+const BOX_EDGES: [(usize, usize); 12] = [
+    (0, 1),
+    (1, 2),
+    (2, 3),
+    (3, 0),
+    (4, 5),
+    (5, 6),
+    (6, 7),
+    (7, 4),
+    (0, 4),
+    (1, 5),
+    (2, 6),
+    (3, 7),
+];
 
 /// The pixel rectangle a box (corners in the optical frame) can cover, after
 /// clipping it at `z = NEAR` so that boxes around or beside the camera (the
@@ -388,9 +462,17 @@ fn projected_rect(corners: &[Vector; 8], k: &Intrinsics) -> Option<[u16; 4]> {
             points.push(a + (b - a) * ((NEAR - a.z) / (b.z - a.z)));
         }
     }
-    let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut u0, mut u1, mut v0, mut v1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for c in &points {
-        let (u, v) = (k.fx * (c.x / c.z) as f64 + k.cx, k.fy * (c.y / c.z) as f64 + k.cy);
+        let (u, v) = (
+            k.fx * (c.x / c.z) as f64 + k.cx,
+            k.fy * (c.y / c.z) as f64 + k.cy,
+        );
         (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
     }
     let (a, b) = pixel_range(u0, u1, k.width)?;
@@ -401,7 +483,10 @@ fn projected_rect(corners: &[Vector; 8], k: &Intrinsics) -> Option<[u16; 4]> {
 /// Integer pixel coordinates in `[lo - 1, hi + 1]` (one pixel of slack for f32
 /// rounding), clipped to `0..n`; `None` if empty or not a number.
 fn pixel_range(lo: f64, hi: f64, n: usize) -> Option<(usize, usize)> {
-    let (a, b) = ((lo - 1.0).ceil().max(0.0), (hi + 1.0).floor().min(n as f64 - 1.0));
+    let (a, b) = (
+        (lo - 1.0).ceil().max(0.0),
+        (hi + 1.0).floor().min(n as f64 - 1.0),
+    );
     (a <= b).then_some((a as usize, b as usize))
 }
 
@@ -414,20 +499,37 @@ impl View {
         let mut local = Vec::with_capacity(primitives.len());
         let mut binned = Vec::with_capacity(primitives.len());
         for (i, p) in primitives.iter().enumerate() {
-            let corners = p.local_aabb.vertices().map(|c| camera_from_world.transform_point(p.pose.transform_point(c)));
+            let corners = p
+                .local_aabb
+                .vertices()
+                .map(|c| camera_from_world.transform_point(p.pose.transform_point(c)));
             if corners.iter().any(|c| !c.is_finite()) {
                 continue; // unbounded shapes (half-spaces) are not part of the scene
             }
-            let Some(rect) = projected_rect(&corners, k) else { continue };
-            let min_depth = corners.iter().map(|c| c.z).fold(f32::INFINITY, f32::min).max(0.0);
-            binned.push(Candidate { slot: local.len() as u32, min_depth, rect });
+            let Some(rect) = projected_rect(&corners, k) else {
+                continue;
+            };
+            let min_depth = corners
+                .iter()
+                .map(|c| c.z)
+                .fold(f32::INFINITY, f32::min)
+                .max(0.0);
+            binned.push(Candidate {
+                slot: local.len() as u32,
+                min_depth,
+                rect,
+            });
             local.push(LocalCamera {
                 primitive: i as u32,
                 origin: p.pose.inverse_transform_point(pose.translation),
                 axes: axes.map(|a| p.pose.rotation.inverse() * a),
             });
         }
-        binned.sort_by(|a, b| a.min_depth.total_cmp(&b.min_depth).then(a.slot.cmp(&b.slot)));
+        binned.sort_by(|a, b| {
+            a.min_depth
+                .total_cmp(&b.min_depth)
+                .then(a.slot.cmp(&b.slot))
+        });
         let tiles_x = k.width.div_ceil(TILE);
         let mut tiles = vec![Vec::new(); tiles_x * k.height.div_ceil(TILE)];
         for c in binned {
@@ -438,8 +540,16 @@ impl View {
                 }
             }
         }
-        let dx = (0..k.width).map(|u| ((u as f64 - k.cx) / k.fx) as f32).collect();
-        Self { axes, dx, local, tiles_x, tiles }
+        let dx = (0..k.width)
+            .map(|u| ((u as f64 - k.cx) / k.fx) as f32)
+            .collect();
+        Self {
+            axes,
+            dx,
+            local,
+            tiles_x,
+            tiles,
+        }
     }
 }
 
@@ -452,14 +562,32 @@ fn cast_cuboid(half_extents: Vector, ray: &Ray) -> Option<(f32, Vector)> {
     let b = (half_extents - ray.origin) * inv;
     let (lo, hi) = (a.min(b), a.max(b));
     let (near, far) = (lo.max_element(), hi.min_element());
-    if !(near <= far) || far < 0.0 {
+    if near.partial_cmp(&far).is_none_or(|o| o.is_gt()) || far < 0.0 {
         return None;
     }
     // The face: the axis whose slab is entered last (or left first, from inside).
     let (t, axis) = if near >= 0.0 {
-        (near, if near == lo.x { 0 } else if near == lo.y { 1 } else { 2 })
+        (
+            near,
+            if near == lo.x {
+                0
+            } else if near == lo.y {
+                1
+            } else {
+                2
+            },
+        )
     } else {
-        (far, if far == hi.x { 0 } else if far == hi.y { 1 } else { 2 })
+        (
+            far,
+            if far == hi.x {
+                0
+            } else if far == hi.y {
+                1
+            } else {
+                2
+            },
+        )
     };
     let mut normal = Vector::ZERO;
     normal[axis] = -ray.dir[axis].signum();
@@ -475,7 +603,10 @@ fn cast_cylinder(half_height: f32, radius: f32, ray: &Ray) -> Option<(f32, Vecto
         let cap = Vector::new(0.0, -d.y.signum(), 0.0);
         ((a.min(b), cap), (a.max(b), -cap))
     } else if o.y.abs() <= half_height {
-        ((f32::NEG_INFINITY, Vector::ZERO), (f32::INFINITY, Vector::ZERO))
+        (
+            (f32::NEG_INFINITY, Vector::ZERO),
+            (f32::INFINITY, Vector::ZERO),
+        )
     } else {
         return None;
     };
@@ -521,7 +652,12 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
         .iter()
         .map(|c| {
             let n = c.intrinsics.width * c.intrinsics.height;
-            CameraImage { camera: c.clone(), rgb: vec![0; 3 * n], depth: vec![0.0; n], segmentation: vec![0; n] }
+            CameraImage {
+                camera: c.clone(),
+                rgb: vec![0; 3 * n],
+                depth: vec![0.0; n],
+                segmentation: vec![0; n],
+            }
         })
         .collect();
     images.par_iter_mut().for_each(|img| {
@@ -585,7 +721,13 @@ mod tests {
     /// A ray from within 0.3 m of the origin toward a point within 0.12 m of it
     /// (most hit a shape of ~0.1 m there), with a direction of random length.
     fn random_ray(rng: &mut impl Rng) -> Ray {
-        let mut v = |s: f32| Vector::new(rng.random_range(-s..s), rng.random_range(-s..s), rng.random_range(-s..s));
+        let mut v = |s: f32| {
+            Vector::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
         let (origin, target) = (v(0.3), v(0.12));
         let scale = 0.5 + v(1.0).x.abs() * 2.0;
         Ray::new(origin, (target - origin) * scale)
@@ -605,7 +747,10 @@ mod tests {
             let theirs = cuboid.cast_local_ray_and_get_normal(&ray, f32::MAX, false);
             assert_eq!(ours.is_some(), theirs.is_some(), "{ray:?}");
             if let (Some((t, n)), Some(h)) = (ours, theirs) {
-                assert!((t - h.time_of_impact).abs() < 1e-5 && (n - h.normal).length() < 1e-5, "{ray:?}");
+                assert!(
+                    (t - h.time_of_impact).abs() < 1e-5 && (n - h.normal).length() < 1e-5,
+                    "{ray:?}"
+                );
                 hits += 1;
             }
             let ours = cast_cylinder(cylinder.half_height, cylinder.radius, &ray);
@@ -615,26 +760,38 @@ mod tests {
                 // From inside: the exit point, on the boundary.
                 let (t, _) = ours.expect("a ray from inside leaves");
                 let p = ray.point_at(t);
-                let on_side = (radial(p) - cylinder.radius).abs() < 1e-5 && p.y.abs() <= cylinder.half_height + 1e-5;
-                let on_cap = (p.y.abs() - cylinder.half_height).abs() < 1e-5 && radial(p) <= cylinder.radius + 1e-5;
+                let on_side = (radial(p) - cylinder.radius).abs() < 1e-5
+                    && p.y.abs() <= cylinder.half_height + 1e-5;
+                let on_cap = (p.y.abs() - cylinder.half_height).abs() < 1e-5
+                    && radial(p) <= cylinder.radius + 1e-5;
                 assert!(t > 0.0 && (on_side || on_cap), "{ray:?}");
                 continue;
             }
             // Parry's GJK cast is centimetres off at grazing angles: check against the
             // geometry. No sample of the ray before the hit (or at all, on a miss)
             // lies inside; the hit is on the surface, with that surface's normal.
-            let inside = |p: Vector| radial(p) < cylinder.radius - 1e-5 && p.y.abs() < cylinder.half_height - 1e-5;
+            let inside = |p: Vector| {
+                radial(p) < cylinder.radius - 1e-5 && p.y.abs() < cylinder.half_height - 1e-5
+            };
             let end = ours.map_or(3.0, |h| h.0);
-            assert!((0..1000).all(|i| !inside(ray.point_at(end * i as f32 / 1000.0))), "{ray:?}");
+            assert!(
+                (0..1000).all(|i| !inside(ray.point_at(end * i as f32 / 1000.0))),
+                "{ray:?}"
+            );
             if let Some((t, n)) = ours {
                 let p = ray.point_at(t);
                 let eps = 1e-5;
-                let on_cap = (p.y.abs() - cylinder.half_height).abs() < eps && radial(p) < cylinder.radius + eps;
-                let on_side = (radial(p) - cylinder.radius).abs() < eps && p.y.abs() < cylinder.half_height + eps;
+                let on_cap = (p.y.abs() - cylinder.half_height).abs() < eps
+                    && radial(p) < cylinder.radius + eps;
+                let on_side = (radial(p) - cylinder.radius).abs() < eps
+                    && p.y.abs() < cylinder.half_height + eps;
                 let cap_normal = Vector::new(0.0, p.y.signum(), 0.0);
                 let side_normal = Vector::new(p.x, 0.0, p.z) / radial(p);
                 let ok = |e: Vector| (n - e).length() < 1e-4;
-                assert!((on_cap && ok(cap_normal)) || (on_side && ok(side_normal)), "{ray:?}: {n:?}");
+                assert!(
+                    (on_cap && ok(cap_normal)) || (on_side && ok(side_normal)),
+                    "{ray:?}: {n:?}"
+                );
                 cylinder_hits += 1;
             }
         }
@@ -650,8 +807,19 @@ mod tests {
         q[1] += 0.3;
         q[3] += 0.5;
         let mut scene = Scene::new(&HOME_Q, &q).unwrap();
-        scene.add_box("box", [0.03, 0.05, 0.04], &Isometry3::translation(0.4, -0.1, 0.04), 500.0, [0.9, 0.2, 0.1], true);
-        let cfg = CameraConfig { width: 64, height: 48, ..CameraConfig::default() };
+        scene.add_box(
+            "box",
+            [0.03, 0.05, 0.04],
+            &Isometry3::translation(0.4, -0.1, 0.04),
+            500.0,
+            [0.9, 0.2, 0.1],
+            true,
+        );
+        let cfg = CameraConfig {
+            width: 64,
+            height: 48,
+            ..CameraConfig::default()
+        };
         let cameras = scene_cameras(&scene, &cfg).unwrap();
         let primitives = visible_primitives(&scene);
         for img in render(&scene, &cameras).unwrap() {
@@ -664,14 +832,21 @@ mod tests {
                 let ray = Ray::new(pose.translation, pose.rotation * d);
                 let nearest = primitives
                     .iter()
-                    .filter_map(|p| p.cast_local(&ray.inverse_transform_by(&p.pose), f32::MAX).map(|h| (h.0, p.appearance.segment)))
+                    .filter_map(|p| {
+                        p.cast_local(&ray.inverse_transform_by(&p.pose), f32::MAX)
+                            .map(|h| (h.0, p.appearance.segment))
+                    })
                     .min_by(|a, b| a.0.total_cmp(&b.0));
                 let (t, s) = nearest.unwrap_or((0.0, 0));
                 if s != img.segmentation[i] || (t - img.depth[i]).abs() > 1e-5 {
                     mismatches += 1;
                 }
             }
-            assert_eq!(mismatches, 0, "{}: {mismatches} pixels differ", img.camera.name);
+            assert_eq!(
+                mismatches, 0,
+                "{}: {mismatches} pixels differ",
+                img.camera.name
+            );
         }
     }
 }

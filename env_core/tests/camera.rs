@@ -3,11 +3,13 @@
 
 use env_core::arm::Side;
 use env_core::camera::{
-    hand_from_wrist_camera, render, scene_cameras, Camera, CameraConfig, CameraImage, Intrinsics, AMBIENT,
-    CAMERA_NAMES, DIFFUSE, LIGHT_DIRECTION,
+    hand_from_wrist_camera, render, scene_cameras, Camera, CameraConfig, CameraImage, Intrinsics,
+    AMBIENT, CAMERA_NAMES, DIFFUSE, LIGHT_DIRECTION,
 };
 use env_core::robot::HOME_Q;
-use env_core::scene::{Scene, SEGMENT_FIRST_OBJECT, SEGMENT_LEFT_ARM, SEGMENT_RIGHT_ARM, SEGMENT_TABLE};
+use env_core::scene::{
+    Scene, SEGMENT_FIRST_OBJECT, SEGMENT_LEFT_ARM, SEGMENT_RIGHT_ARM, SEGMENT_TABLE,
+};
 use env_core::SimError;
 use nalgebra::{Isometry3, Point3};
 
@@ -17,12 +19,26 @@ const BOX_COLOR: [f32; 3] = [0.8, 0.5, 0.2];
 /// face is at z = 0.15, away from both arms.
 fn scene_with_box() -> (Scene, u16) {
     let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
-    let i = scene.add_box("box", [0.05; 3], &Isometry3::translation(0.4, 0.0, 0.1), 500.0, BOX_COLOR, true);
+    let i = scene.add_box(
+        "box",
+        [0.05; 3],
+        &Isometry3::translation(0.4, 0.0, 0.1),
+        500.0,
+        BOX_COLOR,
+        true,
+    );
     (scene, SEGMENT_FIRST_OBJECT + i as u16)
 }
 
 fn camera(eye: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Camera {
-    Camera::look_at("test", Intrinsics::from_fov(64, 48, 70.0).unwrap(), eye, target, up).unwrap()
+    Camera::look_at(
+        "test",
+        Intrinsics::from_fov(64, 48, 70.0).unwrap(),
+        eye,
+        target,
+        up,
+    )
+    .unwrap()
 }
 
 fn render_one(scene: &Scene, camera: Camera) -> CameraImage {
@@ -34,7 +50,10 @@ fn depth_is_z_depth_and_exact() {
     let (scene, id) = scene_with_box();
     // Straight down from 0.5 m above the table: the box top is 0.35 m away, the
     // table 0.5 m, for every pixel (z-depth, not range).
-    let img = render_one(&scene, camera([0.4, 0.0, 0.5], [0.4, 0.0, 0.0], [1.0, 0.0, 0.0]));
+    let img = render_one(
+        &scene,
+        camera([0.4, 0.0, 0.5], [0.4, 0.0, 0.0], [1.0, 0.0, 0.0]),
+    );
     let (mut on_box, mut on_table) = (0, 0);
     for (&d, &s) in img.depth.iter().zip(&img.segmentation) {
         if s == id {
@@ -46,9 +65,15 @@ fn depth_is_z_depth_and_exact() {
             on_table += 1;
         }
     }
-    assert!(on_box > 100 && on_table > 100, "{on_box} box / {on_table} table pixels");
+    assert!(
+        on_box > 100 && on_table > 100,
+        "{on_box} box / {on_table} table pixels"
+    );
     // Looking away from everything: all background.
-    let sky = render_one(&scene, camera([0.4, 0.0, 0.5], [0.4, 0.0, 2.0], [1.0, 0.0, 0.0]));
+    let sky = render_one(
+        &scene,
+        camera([0.4, 0.0, 0.5], [0.4, 0.0, 2.0], [1.0, 0.0, 0.0]),
+    );
     assert!(sky.depth.iter().all(|&d| d == 0.0) && sky.segmentation.iter().all(|&s| s == 0));
     assert!(sky.rgb.iter().all(|&c| c == 0));
 }
@@ -62,7 +87,10 @@ fn point_cloud_lies_on_the_surfaces() {
         let cloud = img.point_cloud();
         let hits = img.depth.iter().filter(|&&d| d > 0.0).count();
         assert_eq!(cloud.points.len(), hits);
-        assert_eq!((cloud.rgb.len(), cloud.segment.len(), cloud.pixel.len()), (hits, hits, hits));
+        assert_eq!(
+            (cloud.rgb.len(), cloud.segment.len(), cloud.pixel.len()),
+            (hits, hits, hits)
+        );
         let k = img.camera.intrinsics;
         let camera_from_world = img.camera.world_from_camera.inverse();
         let kk = k.k();
@@ -72,7 +100,11 @@ fn point_cloud_lies_on_the_surfaces() {
             assert_eq!(cloud.segment[i], img.segmentation[px]);
             assert_eq!(cloud.rgb[i][1], img.rgb[3 * px + 1] as f32 / 255.0);
             if cloud.segment[i] == SEGMENT_TABLE && x < 1.04 && x > -0.24 && y.abs() < 0.79 {
-                assert!(z.abs() < 1e-4, "{}: table point at z = {z}", img.camera.name);
+                assert!(
+                    z.abs() < 1e-4,
+                    "{}: table point at z = {z}",
+                    img.camera.name
+                );
             }
             if cloud.segment[i] == id {
                 let d = [x - 0.4, y, z - 0.1];
@@ -82,13 +114,27 @@ fn point_cloud_lies_on_the_surfaces() {
             let p = camera_from_world * Point3::new(x as f64, y as f64, z as f64);
             let u = kk[0][0] * p.x / p.z + kk[0][2];
             let v = kk[1][1] * p.y / p.z + kk[1][2];
-            assert!((u - (px % k.width) as f64).abs() < 1e-2 && (v - (px / k.width) as f64).abs() < 1e-2);
+            assert!(
+                (u - (px % k.width) as f64).abs() < 1e-2
+                    && (v - (px / k.width) as f64).abs() < 1e-2
+            );
         }
     }
     // The front camera sees the table top and the box top.
     let front = images[0].point_cloud();
-    assert!(front.segment.iter().filter(|&&s| s == SEGMENT_TABLE).count() > 1000);
-    assert!(front.points.iter().zip(&front.segment).any(|(p, &s)| s == id && (p[2] - 0.15).abs() < 1e-4));
+    assert!(
+        front
+            .segment
+            .iter()
+            .filter(|&&s| s == SEGMENT_TABLE)
+            .count()
+            > 1000
+    );
+    assert!(front
+        .points
+        .iter()
+        .zip(&front.segment)
+        .any(|(p, &s)| s == id && (p[2] - 0.15).abs() < 1e-4));
 }
 
 #[test]
@@ -97,7 +143,10 @@ fn segmentation_ids_match_segment_names() {
     let names = scene.segment_names();
     assert_eq!(names[id as usize], "box");
     let cameras = scene_cameras(&scene, &CameraConfig::default()).unwrap();
-    assert_eq!(cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), CAMERA_NAMES);
+    assert_eq!(
+        cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(),
+        CAMERA_NAMES
+    );
     let images = render(&scene, &cameras).unwrap();
     let count = |img: &CameraImage, s: u16| img.segmentation.iter().filter(|&&x| x == s).count();
     for img in &images {
@@ -105,21 +154,40 @@ fn segmentation_ids_match_segment_names() {
     }
     let front = &images[0];
     for s in [0, SEGMENT_TABLE, SEGMENT_LEFT_ARM, SEGMENT_RIGHT_ARM, id] {
-        assert!(count(front, s) > 20, "front camera: {} pixels of {}", count(front, s), names[s as usize]);
+        assert!(
+            count(front, s) > 20,
+            "front camera: {} pixels of {}",
+            count(front, s),
+            names[s as usize]
+        );
     }
     // The robots' left (+y) is on the right of the front image: it faces them.
     let mean_column = |s: u16| {
         let w = front.camera.intrinsics.width;
-        let cols: Vec<usize> = (0..front.segmentation.len()).filter(|&i| front.segmentation[i] == s).map(|i| i % w).collect();
+        let cols: Vec<usize> = (0..front.segmentation.len())
+            .filter(|&i| front.segmentation[i] == s)
+            .map(|i| i % w)
+            .collect();
         cols.iter().sum::<usize>() as f64 / cols.len() as f64
     };
     assert!(mean_column(SEGMENT_LEFT_ARM) > mean_column(SEGMENT_RIGHT_ARM));
     // Each wrist camera sees its own fingers at the bottom of the image, and the table.
-    for (img, own) in [(&images[1], SEGMENT_LEFT_ARM), (&images[2], SEGMENT_RIGHT_ARM)] {
+    for (img, own) in [
+        (&images[1], SEGMENT_LEFT_ARM),
+        (&images[2], SEGMENT_RIGHT_ARM),
+    ] {
         let w = img.camera.intrinsics.width;
         let bottom = &img.segmentation[img.segmentation.len() - 8 * w..];
-        assert!(bottom.iter().filter(|&&s| s == own).count() > 50, "{}", img.camera.name);
-        assert!(count(img, SEGMENT_TABLE) > img.segmentation.len() / 2, "{}", img.camera.name);
+        assert!(
+            bottom.iter().filter(|&&s| s == own).count() > 50,
+            "{}",
+            img.camera.name
+        );
+        assert!(
+            count(img, SEGMENT_TABLE) > img.segmentation.len() / 2,
+            "{}",
+            img.camera.name
+        );
     }
 }
 
@@ -136,20 +204,41 @@ fn shading_is_lambertian() {
     };
     let close = |a: [u8; 3], b: [u8; 3]| a.iter().zip(b).all(|(&x, y)| x.abs_diff(y) <= 1);
     // Top face, normal +z: lit by the light's z component.
-    let top = render_one(&scene, camera([0.4, 0.0, 0.5], [0.4, 0.0, 0.0], [1.0, 0.0, 0.0]));
+    let top = render_one(
+        &scene,
+        camera([0.4, 0.0, 0.5], [0.4, 0.0, 0.0], [1.0, 0.0, 0.0]),
+    );
     let lit = expected(AMBIENT + DIFFUSE * light[2]);
     let px = box_pixels(&top);
-    assert!(!px.is_empty() && px.iter().all(|&p| close(p, lit)), "{:?} vs {lit:?}", px[0]);
+    assert!(
+        !px.is_empty() && px.iter().all(|&p| close(p, lit)),
+        "{:?} vs {lit:?}",
+        px[0]
+    );
     // Face toward the robots, normal -x, turned away from the light: ambient only.
-    let back = render_one(&scene, camera([0.1, 0.0, 0.1], [0.4, 0.0, 0.1], [0.0, 0.0, 1.0]));
+    let back = render_one(
+        &scene,
+        camera([0.1, 0.0, 0.1], [0.4, 0.0, 0.1], [0.0, 0.0, 1.0]),
+    );
     let unlit = expected(AMBIENT);
     let px = box_pixels(&back);
-    assert!(!px.is_empty() && px.iter().all(|&p| close(p, unlit)), "{:?} vs {unlit:?}", px[0]);
+    assert!(
+        !px.is_empty() && px.iter().all(|&p| close(p, unlit)),
+        "{:?} vs {unlit:?}",
+        px[0]
+    );
     // Face toward the front camera, normal +x: cos = light x.
-    let front = render_one(&scene, camera([0.8, 0.0, 0.1], [0.4, 0.0, 0.1], [0.0, 0.0, 1.0]));
+    let front = render_one(
+        &scene,
+        camera([0.8, 0.0, 0.1], [0.4, 0.0, 0.1], [0.0, 0.0, 1.0]),
+    );
     let side = expected(AMBIENT + DIFFUSE * light[0]);
     let px = box_pixels(&front);
-    assert!(!px.is_empty() && px.iter().all(|&p| close(p, side)), "{:?} vs {side:?}", px[0]);
+    assert!(
+        !px.is_empty() && px.iter().all(|&p| close(p, side)),
+        "{:?} vs {side:?}",
+        px[0]
+    );
 }
 
 #[test]
@@ -168,7 +257,9 @@ fn wrist_cameras_follow_the_hands() {
     let moved = &after[1].world_from_camera;
     assert!((moved.translation.vector - expected.translation.vector).norm() < 1e-9);
     assert!(moved.rotation.angle_to(&expected.rotation) < 1e-9);
-    assert!((moved.translation.vector - before[1].world_from_camera.translation.vector).norm() > 0.05);
+    assert!(
+        (moved.translation.vector - before[1].world_from_camera.translation.vector).norm() > 0.05
+    );
     // The rendering follows too: the fingers are still at the bottom of the image.
     let img = render_one(&scene, after[1].clone());
     let w = img.camera.intrinsics.width;
@@ -180,7 +271,10 @@ fn wrist_cameras_follow_the_hands() {
 fn rendering_is_deterministic() {
     let (scene, _) = scene_with_box();
     let cameras = scene_cameras(&scene, &CameraConfig::default()).unwrap();
-    assert_eq!(render(&scene, &cameras).unwrap(), render(&scene, &cameras).unwrap());
+    assert_eq!(
+        render(&scene, &cameras).unwrap(),
+        render(&scene, &cameras).unwrap()
+    );
 }
 
 fn invalid<T>(r: Result<T, SimError>) -> bool {
@@ -194,29 +288,73 @@ fn bad_configurations_are_errors() {
     for cfg in [
         CameraConfig { width: 0, ..base },
         CameraConfig { height: 0, ..base },
-        CameraConfig { width: 1 << 20, ..base },
-        CameraConfig { front_fov_deg: 0.0, ..base },
-        CameraConfig { wrist_fov_deg: 180.0, ..base },
-        CameraConfig { front_fov_deg: f64::NAN, ..base },
-        CameraConfig { wrist_fov_deg: -30.0, ..base },
+        CameraConfig {
+            width: 1 << 20,
+            ..base
+        },
+        CameraConfig {
+            front_fov_deg: 0.0,
+            ..base
+        },
+        CameraConfig {
+            wrist_fov_deg: 180.0,
+            ..base
+        },
+        CameraConfig {
+            front_fov_deg: f64::NAN,
+            ..base
+        },
+        CameraConfig {
+            wrist_fov_deg: -30.0,
+            ..base
+        },
     ] {
         assert!(invalid(scene_cameras(&scene, &cfg)), "{cfg:?}");
     }
     let good = Intrinsics::from_fov(32, 32, 60.0).unwrap();
-    assert_eq!(good.k(), [[good.fx, 0.0, 15.5], [0.0, good.fy, 15.5], [0.0, 0.0, 1.0]]);
+    assert_eq!(
+        good.k(),
+        [[good.fx, 0.0, 15.5], [0.0, good.fy, 15.5], [0.0, 0.0, 1.0]]
+    );
     for k in [
         Intrinsics { fx: 0.0, ..good },
-        Intrinsics { fy: f64::INFINITY, ..good },
-        Intrinsics { cx: f64::NAN, ..good },
+        Intrinsics {
+            fy: f64::INFINITY,
+            ..good
+        },
+        Intrinsics {
+            cx: f64::NAN,
+            ..good
+        },
         Intrinsics { width: 0, ..good },
     ] {
-        let cam = Camera { name: "bad".into(), intrinsics: k, world_from_camera: Isometry3::identity() };
+        let cam = Camera {
+            name: "bad".into(),
+            intrinsics: k,
+            world_from_camera: Isometry3::identity(),
+        };
         assert!(invalid(render(&scene, &[cam])), "{k:?}");
     }
-    let mut nan_pose = Camera { name: "bad".into(), intrinsics: good, world_from_camera: Isometry3::identity() };
+    let mut nan_pose = Camera {
+        name: "bad".into(),
+        intrinsics: good,
+        world_from_camera: Isometry3::identity(),
+    };
     nan_pose.world_from_camera.translation.x = f64::NAN;
     assert!(invalid(render(&scene, &[nan_pose])));
-    assert!(invalid(Camera::look_at("bad", good, [0.0; 3], [0.0; 3], [0.0, 0.0, 1.0])));
-    assert!(invalid(Camera::look_at("bad", good, [0.0; 3], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0])));
+    assert!(invalid(Camera::look_at(
+        "bad",
+        good,
+        [0.0; 3],
+        [0.0; 3],
+        [0.0, 0.0, 1.0]
+    )));
+    assert!(invalid(Camera::look_at(
+        "bad",
+        good,
+        [0.0; 3],
+        [0.0, 0.0, -1.0],
+        [0.0, 0.0, 1.0]
+    )));
     assert!(render(&scene, &[]).unwrap().is_empty());
 }
