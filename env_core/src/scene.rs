@@ -100,6 +100,13 @@ pub struct Scene {
     pub record_every: usize,
     pub frames: Vec<Frame>,
     pub keyframe_index: i32,
+    /// Frames recorded since reset (the ordinal of the next recorded frame).
+    pub frames_recorded: usize,
+    /// Camera capture at chosen recorded frames (by ordinal, sorted), for
+    /// demonstrations: the images of frames a policy will learn from.
+    pub capture_frames: Vec<usize>,
+    pub capture_cameras: crate::camera::CameraConfig,
+    pub captures: Vec<(usize, Vec<crate::camera::CameraImage>)>,
 }
 
 impl Scene {
@@ -147,6 +154,10 @@ impl Scene {
             record_every: 0,
             frames: Vec::new(),
             keyframe_index: -1,
+            frames_recorded: 0,
+            capture_frames: Vec::new(),
+            capture_cameras: crate::camera::CameraConfig::default(),
+            captures: Vec::new(),
         })
     }
 
@@ -264,6 +275,16 @@ impl Scene {
         if self.record_every > 0 && self.steps % self.record_every as u64 == 0 {
             let frame = self.frame();
             self.frames.push(frame);
+            let ordinal = self.frames_recorded;
+            self.frames_recorded += 1;
+            if self.capture_frames.binary_search(&ordinal).is_ok() {
+                // Cameras were validated when the capture was set: rendering cannot fail here.
+                if let Ok(images) =
+                    crate::camera::scene_cameras(self, &self.capture_cameras).and_then(|c| crate::camera::render(self, &c))
+                {
+                    self.captures.push((ordinal, images));
+                }
+            }
         }
     }
 

@@ -273,6 +273,24 @@ impl Sim {
         self.scene.record_every = n;
     }
 
+    /// Renders the cameras (at the observer's image size) whenever the
+    /// recorded frame with one of these ordinals (0 = the first recorded
+    /// frame after reset) is recorded. Set after `reset`; `take_captures`
+    /// collects the images.
+    pub fn set_capture_frames(&mut self, mut ordinals: Vec<usize>) -> Result<()> {
+        crate::camera::Intrinsics::from_fov(self.observer.cameras.width, self.observer.cameras.height, 60.0)?;
+        ordinals.sort_unstable();
+        ordinals.dedup();
+        self.scene.capture_frames = ordinals;
+        self.scene.capture_cameras = self.observer.cameras;
+        Ok(())
+    }
+
+    /// The images captured since the last call, with their frame ordinals.
+    pub fn take_captures(&mut self) -> Vec<(usize, Vec<crate::camera::CameraImage>)> {
+        std::mem::take(&mut self.scene.captures)
+    }
+
     /// The frames recorded since the last call (or reset).
     pub fn take_frames(&mut self) -> Vec<crate::scene::Frame> {
         std::mem::take(&mut self.scene.frames)

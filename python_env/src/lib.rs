@@ -266,6 +266,32 @@ impl PySim {
         Ok((out, bounds))
     }
 
+    /// Renders the cameras whenever the recorded frame with one of these ordinals
+    /// (0 = the first frame recorded after reset) is recorded. Call after reset.
+    fn set_capture_frames(&mut self, ordinals: Vec<usize>) -> PyResult<()> {
+        self.inner.set_capture_frames(ordinals).map_err(to_py)
+    }
+
+    /// The captured images since the last call: frame (M,) int64 ordinals, rgb
+    /// (M, 3, H, W, 3) uint8, depth (M, 3, H, W) float32, segmentation (M, 3, H, W) uint16.
+    fn take_captures<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let caps = self.inner.take_captures();
+        let m = caps.len();
+        let (w, h) = (self.inner.observer.cameras.width, self.inner.observer.cameras.height);
+        let n = env_core::camera::CAMERA_NAMES.len();
+        let d = PyDict::new(py);
+        let frames: Vec<i64> = caps.iter().map(|(f, _)| *f as i64).collect();
+        d.set_item("frame", PyArray1::from_vec(py, frames))?;
+        let rgb: Vec<u8> = caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.rgb.iter().copied())).collect();
+        d.set_item("rgb", PyArray1::from_vec(py, rgb).reshape([m, n, h, w, 3])?)?;
+        let depth: Vec<f32> = caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.depth.iter().copied())).collect();
+        d.set_item("depth", PyArray1::from_vec(py, depth).reshape([m, n, h, w])?)?;
+        let seg: Vec<u16> =
+            caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.segmentation.iter().copied())).collect();
+        d.set_item("segmentation", PyArray1::from_vec(py, seg).reshape([m, n, h, w])?)?;
+        Ok(d)
+    }
+
     /// Advances the physics `n` steps with the current motor targets.
     fn step_physics(&mut self, py: Python<'_>, n: usize) {
         let inner = &mut self.inner;

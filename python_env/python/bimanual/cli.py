@@ -111,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-consecutive-failures", type=int, default=10)
     p.add_argument("--commit-every", type=int, default=10, help="demos per atomic commit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-images", action="store_true", help="store no camera images")
     p = sub.add_parser("replay", help="replay a stored demo and check it is bit-identical")
     p.add_argument("path", help="dataset file")
     p.add_argument("--demo", type=int, default=0, help="demo index")

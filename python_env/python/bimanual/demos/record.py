@@ -33,7 +33,8 @@ from bimanual.demos.dataset import (
     DatasetWriter,
     Demo,
 )
-from bimanual.demos.keyframes import bimanual_keyframes, stop_buffers
+from bimanual.demos.keyframes import bimanual_keyframes, observation_frames, stop_buffers
+from bimanual.envs import CAMERAS as CAMERA_NAMES
 from bimanual.envs import MAX_EPISODE_STEPS, TASKS
 
 #: Physics steps between recorded frames: 240 Hz / 12 = 20 Hz, RLBench's control rate.
@@ -202,6 +203,7 @@ class EpisodeRun:
     truncated: bool
     failure_reason: str
     info: dict[str, Any] = field(default_factory=dict)
+    obs: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
 
 def run_episode(
@@ -212,6 +214,7 @@ def run_episode(
     record_every: int = DEFAULT_RECORD_EVERY,
     acting_arm: str | None = None,
     max_steps: int = MAX_EPISODE_STEPS,
+    capture: Sequence[int] | None = None,
 ) -> EpisodeRun:
     """Resets to ``seed`` and steps ``policy``'s actions while recording frames.
 
@@ -219,6 +222,10 @@ def run_episode(
     recorder already delivers a frame at that time; the recorder then adds a frame every
     ``record_every`` physics steps. Every action is rounded to float32 before it is sent,
     so the stored actions are exactly the ones executed.
+
+    ``capture``: demo frame indices whose three camera images are rendered during the run
+    (frame 0 right after the reset, frame f >= 1 when the recorder records it), returned
+    in ``EpisodeRun.obs`` in the dataset's ``obs/<camera>`` layout.
     """
     sim = env.unwrapped.sim
     _require_recorder(sim)
@@ -230,6 +237,14 @@ def run_episode(
     try:
         sim.take_frames()  # whatever the recorder held before this episode
         start = snapshot_frame(sim)
+        first_images = None
+        if capture is not None:
+            wanted = sorted({int(f) for f in capture})
+            # The recorder's ordinal o is demo frame o + 1 (frame 0 is the reset snapshot).
+            sim.set_capture_frames([f - 1 for f in wanted if f > 0])
+            sim.take_captures()
+            if wanted and wanted[0] == 0:
+                first_images = sim.render_cameras()
         chunks: list[dict[str, np.ndarray]] = []
         actions: list[np.ndarray] = []
         reports: list[dict[str, Any]] = []
@@ -254,6 +269,7 @@ def run_episode(
     recorded = concat_frames(chunks)
     if recorded["time"].size == 0 or recorded["time"][0] > start["time"][0]:
         recorded = concat_frames([start, recorded])
+    obs = _captured_obs(sim, first_images) if capture is not None else {}
     success = bool(sim.success)
     reason = ""
     if not success:
@@ -277,7 +293,22 @@ def run_episode(
         truncated=bool(truncated),
         failure_reason=reason,
         info=dict(info),
+        obs=obs,
     )
+
+
+def _captured_obs(sim: Any, first: dict[str, np.ndarray] | None) -> dict[str, dict[str, np.ndarray]]:
+    """The captured camera images as ``{camera: {frame_index, rgb, depth, segmentation}}``."""
+    caps = sim.take_captures()
+    frame = caps["frame"].astype(np.int32) + 1
+    parts = {key: caps[key] for key in ("rgb", "depth", "segmentation")}
+    if first is not None:
+        frame = np.r_[np.int32(0), frame].astype(np.int32)
+        parts = {key: np.concatenate([first[key][None], parts[key]]) for key in parts}
+    return {
+        name: {"frame_index": frame, **{key: np.ascontiguousarray(v[:, c]) for key, v in parts.items()}}
+        for c, name in enumerate(CAMERA_NAMES)
+    }
 
 
 def record_episode(
@@ -288,16 +319,36 @@ def record_episode(
     record_every: int = DEFAULT_RECORD_EVERY,
     acting_arm: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
+    images: bool = True,
 ) -> Demo:
     """Runs one episode and returns it as a :class:`Demo` (successful or not).
 
     ``acting_arm`` None keeps the env's default (derived from the seed); an explicit arm
-    is stored (``acting_arm_option``) so that replay resets the same way.
+    is stored (``acting_arm_option``) so that replay resets the same way. With ``images``
+    the three cameras are stored at frame 0, every 10th frame and every keyframe.
     """
     run = run_episode(env, seed, policy, record_every=record_every, acting_arm=acting_arm)
     sim = env.unwrapped.sim
     acting = str(sim.acting_arm)
     kf = bimanual_keyframes(run.frames["joint_velocities"], run.frames["gripper_open"], acting)
+    obs: dict[str, dict[str, np.ndarray]] = {}
+    if images and run.success:
+        # Which frames need images is known only afterwards (keyframes); the simulator is
+        # deterministic, so the episode is run again with those frames captured, and the
+        # second run must reproduce the first bit for bit.
+        wanted = observation_frames(int(run.frames["time"].shape[0]), kf.values())
+        again = run_episode(
+            env,
+            seed,
+            action_sequence_policy(run.actions),
+            record_every=record_every,
+            acting_arm=acting_arm,
+            capture=wanted,
+        )
+        for key, value in run.frames.items():
+            if not np.array_equal(value, again.frames[key]):
+                raise DemoRecordingError(f"seed {seed}: the capture run diverged from the recording ({key})")
+        obs = again.obs
     task = str(sim.task)
     return Demo(
         task=task,
@@ -314,6 +365,7 @@ def record_episode(
         env_kwargs=dict(env_kwargs or {}),
         record_every=int(record_every),
         segment_names=list(sim.segment_names()) if hasattr(sim, "segment_names") else [],
+        obs=obs,
         extra_attrs={
             "acting_arm_option": acting_arm or "",
             "failure_reason": run.failure_reason,
@@ -375,6 +427,7 @@ def record_dataset(
     commit_every: int = DEFAULT_COMMIT_EVERY,
     progress: bool = True,
     episode_fn: EpisodeFn | None = None,
+    images: bool = True,
 ) -> RecordSummary:
     """Records ``episodes`` successful demos of ``task`` into ``out`` (HDF5).
 
@@ -406,7 +459,9 @@ def record_dataset(
 
         def episode_fn(s: int) -> Demo:
             assert env is not None
-            return record_episode(env, s, policy=policy, record_every=record_every, env_kwargs=kwargs)
+            return record_episode(
+                env, s, policy=policy, record_every=record_every, env_kwargs=kwargs, images=images
+            )
 
     attrs = {
         "task": name,
@@ -515,6 +570,7 @@ def demos_command(args: Any) -> int:
             max_consecutive_failures=args.max_consecutive_failures,
             commit_every=args.commit_every,
             progress=not args.no_progress,
+            images=not getattr(args, "no_images", False),
         )
     except (DemoRecordingError, RecorderUnavailableError, DatasetError) as e:
         print(f"error: {e}")
