@@ -31,6 +31,7 @@ VALID_KWARGS: tuple[str, ...] = (
     "voxel_size",
     "crop",
     "attention_input_size",
+    "attention_precision",
 )
 #: DINOv2 ViT-S/14 has six heads in its last block.
 NUM_HEADS: int = 6
@@ -77,7 +78,9 @@ class BimanualEnv(gym.Env):
     10-channel RGB-only grid and loads no model), ``dinov2`` (weights: a Hugging Face id,
     default ``facebook/dinov2-small``, a local directory or official ``.pth`` checkpoint, or
     the explicit ``"random-init"``), ``attention_input_size`` (224; the paper's 1036 is ~20x
-    slower on a CPU), ``image_size`` (128), ``voxel_size`` (50), ``crop`` (True).
+    slower on a CPU), ``attention_precision`` (``"auto"``: bfloat16 on CPUs with native
+    bfloat16, else float32; or ``"float32"`` / ``"bfloat16"``), ``image_size`` (128),
+    ``voxel_size`` (50), ``crop`` (True).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -93,6 +96,7 @@ class BimanualEnv(gym.Env):
         voxel_size: int = 50,
         crop: bool = True,
         attention_input_size: int = 224,
+        attention_precision: str = "auto",
         **kwargs: Any,
     ):
         unknown = sorted(set(kwargs) - set(VALID_KWARGS))
@@ -131,7 +135,7 @@ class BimanualEnv(gym.Env):
         if heads and obs_mode != "state":
             from bimanual.perception.attention import shared_featuriser
 
-            self.featuriser = shared_featuriser(dinov2, heads, attention_input_size)
+            self.featuriser = shared_featuriser(dinov2, heads, attention_input_size, attention_precision)
         self._images: dict[str, np.ndarray] | None = None
         self._attention: np.ndarray | None = None
         self._bounds: np.ndarray | None = None

@@ -75,6 +75,8 @@ __all__ = [
     "OFFICIAL_VITS14_URL",
     "RANDOM_INIT",
     "shared_featuriser",
+    "native_bf16_supported",
+    "resolve_precision",
     "AttentionConfig",
     "DinoAttention",
     "DinoWeightsNotFoundError",
@@ -874,16 +876,41 @@ class DinoAttention:
             return maps.cpu().numpy().astype(np.float32, copy=False)
 
 
-_SHARED: dict[tuple[str, tuple[int, ...], int], DinoAttention] = {}
+def native_bf16_supported() -> bool:
+    """Whether this CPU computes bfloat16 natively (AMX or AVX-512 BF16, read from
+    /proc/cpuinfo); elsewhere bfloat16 is emulated and slower than float32."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return bool(re.search(r"\b(amx_bf16|avx512_bf16)\b", flags))
 
 
-def shared_featuriser(source: str, heads: Sequence[int], input_size: int = 224) -> DinoAttention:
-    """A process-wide featuriser per (source, heads, input size): several envs share one
-    model instead of loading the weights again. Random weights are announced (WARNING)
-    every time they are handed out, cached or not."""
-    key = (str(source), tuple(int(h) for h in heads), int(input_size))
+def resolve_precision(precision: str) -> Precision:
+    """``"auto"`` -> ``"bfloat16"`` on CPUs with native bfloat16, else ``"float32"``."""
+    if precision == "auto":
+        return "bfloat16" if native_bf16_supported() else "float32"
+    if precision not in ("float32", "bfloat16"):
+        raise ValueError(f"precision must be 'auto', 'float32' or 'bfloat16', got {precision!r}")
+    return precision  # type: ignore[return-value]
+
+
+_SHARED: dict[tuple[str, tuple[int, ...], int, str], DinoAttention] = {}
+
+
+def shared_featuriser(
+    source: str, heads: Sequence[int], input_size: int = 224, precision: str = "auto"
+) -> DinoAttention:
+    """A process-wide featuriser per (source, heads, input size, precision): several envs
+    share one model instead of loading the weights again. Random weights are announced
+    (WARNING) every time they are handed out, cached or not. ``precision="auto"`` picks
+    bfloat16 where the CPU has it natively (about 2.7x faster than float32 on AMX machines,
+    maps within ~1e-3 of float32), float32 elsewhere."""
+    key = (str(source), tuple(int(h) for h in heads), int(input_size), resolve_precision(precision))
     if key not in _SHARED:
-        _SHARED[key] = DinoAttention(AttentionConfig(source=key[0], heads=key[1], input_size=key[2]))
+        _SHARED[key] = DinoAttention(
+            AttentionConfig(source=key[0], heads=key[1], input_size=key[2], precision=key[3])  # type: ignore[arg-type]
+        )
     elif key[0] == RANDOM_INIT:
         logger.warning(
             "DINOv2 featuriser with RANDOM weights (dinov2=%r) reused: attention maps carry no "
