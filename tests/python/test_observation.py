@@ -105,3 +105,15 @@ def test_state_mode_renders_nothing_and_loads_no_model():
     assert env.featuriser is None
     obs, info = env.reset(seed=0)
     assert "voxels" not in obs and "voxel_bounds" not in info
+
+
+def test_auto_precision_follows_the_cpu(monkeypatch):
+    from bimanual.perception import attention
+
+    monkeypatch.setattr(attention, "native_bf16_supported", lambda: False)
+    assert attention.resolve_precision("auto") == "float32"
+    monkeypatch.setattr(attention, "native_bf16_supported", lambda: True)
+    assert attention.resolve_precision("auto") == "bfloat16"
+    assert attention.resolve_precision("float32") == "float32"
+    with pytest.raises(ValueError, match="precision"):
+        attention.resolve_precision("fp8")
