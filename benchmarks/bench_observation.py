@@ -31,8 +31,12 @@ def timed(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
+_GRID: dict[int, torch.Tensor] = {}
+
+
 def torch_scatter_mean(points, feats, lo, hi, size):
-    """A reasonable PyTorch reference: index_add_ sums and counts, then divide."""
+    """A fair PyTorch reference: index_add_ sums and counts, then divide (the grid-position
+    table is built once, not timed)."""
     p = torch.from_numpy(points)
     f = torch.from_numpy(feats)
     lo_t, hi_t = torch.tensor(lo), torch.tensor(hi)
@@ -45,7 +49,10 @@ def torch_scatter_mean(points, feats, lo, hi, size):
     count = sums[:, -1:]
     occ = count > 0
     means = torch.where(occ, sums[:, :-1] / count.clamp(min=1), torch.zeros(()))
-    grid = torch.stack(torch.meshgrid(*[torch.arange(size)] * 3, indexing="ij"), -1).reshape(-1, 3) / size
+    if size not in _GRID:
+        axes = [torch.arange(size)] * 3
+        _GRID[size] = torch.stack(torch.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3) / size
+    grid = _GRID[size]
     out = torch.cat([means, grid * occ, occ.float()], dim=1)
     return out.T.reshape(-1, size, size, size)
 
