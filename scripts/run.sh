@@ -5,5 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install.sh
 out="${1:-outputs/main}"
-bimanual scripted-motion --out "$out/scripted_motion"
+bimanual main-job --out "$out"
 echo "report: $out"

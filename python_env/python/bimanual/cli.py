@@ -115,12 +115,22 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("replay", help="replay a stored demo and check it is bit-identical")
     p.add_argument("path", help="dataset file")
     p.add_argument("--demo", type=int, default=0, help="demo index")
+    from bimanual.pipeline import MainJobConfig
     from bimanual.viz_observation import VizConfig
+
+    p = sub.add_parser("main-job", help="the main job: motion, demos, replay, observation, report")
+    for f, default in asdict(MainJobConfig()).items():
+        p.add_argument(f"--{f}", type=type(default), default=default)
 
     p = sub.add_parser("viz", help="picture of the observation: cameras, attention, voxels")
     for f, default in asdict(VizConfig()).items():
         p.add_argument(f"--{f.replace('_', '-')}", dest=f, type=type(default), default=default)
     args = parser.parse_args(argv)
+    if args.command == "main-job":
+        from bimanual.pipeline import main_job
+
+        main_job(MainJobConfig(**{k: v for k, v in vars(args).items() if k != "command"}))
+        return 0
     if args.command == "viz":
         from bimanual.viz_observation import viz_command
 
