@@ -254,6 +254,8 @@ impl Sim {
                 }
                 outcomes[side.index()] = out;
             }
+            // Task state that changes with the world (the jar's thread lets go).
+            self.task_impl.after_keyframe(&mut self.scene);
         }
         let arms = Side::BOTH.map(|side| {
             let target = action.arms[side.index()].pose();

@@ -1,8 +1,15 @@
 //! The four VoxAct-B tasks. This module names them and owns their fixed
 //! parameters (instruction templates, voxel-crop half-widths); the scene
-//! builders, experts and success checks live in one submodule per task.
+//! builders, experts and success checks live in one submodule per task
+//! (`docs/tasks.md` describes each), with shared helpers in `common`.
 
 use rand_chacha::ChaCha8Rng;
+
+pub mod common;
+pub mod hand_over_item;
+pub mod open_drawer;
+pub mod open_jar;
+pub mod put_item_in_drawer;
 
 use crate::arm::Side;
 use crate::error::{Result, SimError};
@@ -26,37 +33,21 @@ pub trait Task: Send + Sync {
 
     /// The scripted expert's next keyframe, `None` once its plan is done.
     fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction>;
-}
 
-/// The empty table shared by all four ids until their task modules exist:
-/// no objects, never solved, no expert.
-pub struct EmptyTable(pub TaskKind);
-
-impl Task for EmptyTable {
-    fn kind(&self) -> TaskKind {
-        self.0
-    }
-
-    fn build(&mut self, _scene: &mut Scene, _acting: Side, _rng: &mut ChaCha8Rng) -> Result<()> {
-        Ok(())
-    }
-
-    fn success(&self, _scene: &Scene, _acting: Side) -> bool {
-        false
-    }
-
-    fn task_object(&self) -> &str {
-        "table"
-    }
-
-    fn expert_action(&mut self, _scene: &Scene, _acting: Side, _step: usize) -> Option<KeyframeAction> {
-        None
-    }
+    /// Task-level physics that joints cannot express, run after every keyframe
+    /// step: the jar's thread letting go of its lid once it has been turned far
+    /// enough. Idempotent; the default does nothing.
+    fn after_keyframe(&mut self, _scene: &mut Scene) {}
 }
 
 /// The implementation of `kind`.
 pub fn make(kind: TaskKind) -> Box<dyn Task> {
-    Box::new(EmptyTable(kind))
+    match kind {
+        TaskKind::OpenJar => Box::new(open_jar::OpenJar::default()),
+        TaskKind::OpenDrawer => Box::new(open_drawer::OpenDrawer::default()),
+        TaskKind::PutItemInDrawer => Box::new(put_item_in_drawer::PutItemInDrawer::default()),
+        TaskKind::HandOverItem => Box::new(hand_over_item::HandOverItem::default()),
+    }
 }
 
 /// One of the four benchmark tasks.

@@ -1,0 +1,85 @@
+//! Runs every task's scripted expert on a range of seeds (the acting arm
+//! alternates with the seed) and prints, as a markdown table, the success rate
+//! and the wall time per episode. Failed episodes are listed on stderr.
+//!
+//! `cargo run --release -p env_core --example expert_bench [-- SEEDS [TASK]]`
+//! (default: 50 seeds, all four tasks).
+
+use std::time::Instant;
+
+use env_core::sim::Sim;
+use env_core::tasks::TaskKind;
+
+struct Row {
+    task: TaskKind,
+    successes: usize,
+    episodes: usize,
+    keyframes: usize,
+    times: Vec<f64>,
+}
+
+/// Runs one expert episode; returns (success, keyframes, why it stopped early).
+fn episode(sim: &mut Sim, seed: u64) -> env_core::Result<(bool, usize, Option<String>)> {
+    sim.reset(seed, None)?;
+    while let Some(action) = sim.expert_action() {
+        let report = sim.step(&action);
+        if let Some(why) = report.failure() {
+            return Ok((false, sim.episode_step(), Some(why)));
+        }
+    }
+    Ok((sim.success(), sim.episode_step(), None))
+}
+
+fn main() -> env_core::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seeds: u64 = match args.first() {
+        Some(n) => n
+            .parse()
+            .map_err(|_| env_core::SimError::InvalidArgument(format!("SEEDS must be a count, got '{n}'")))?,
+        None => 50,
+    };
+    let tasks = match args.get(1) {
+        Some(name) => vec![TaskKind::parse(name)?],
+        None => TaskKind::ALL.to_vec(),
+    };
+    let mut rows = Vec::new();
+    for task in tasks {
+        let mut sim = Sim::new(task)?;
+        let mut row = Row { task, successes: 0, episodes: 0, keyframes: 0, times: Vec::new() };
+        for seed in 0..seeds {
+            let start = Instant::now();
+            let (ok, keyframes, why) = episode(&mut sim, seed)?;
+            row.times.push(start.elapsed().as_secs_f64());
+            row.episodes += 1;
+            row.keyframes += keyframes;
+            if ok {
+                row.successes += 1;
+            } else {
+                eprintln!(
+                    "{} seed {seed} ({} acting) failed: {}",
+                    task.name(),
+                    sim.acting_arm().name(),
+                    why.unwrap_or_else(|| "goal not reached".into())
+                );
+            }
+        }
+        rows.push(row);
+    }
+    println!("| task | success | episodes | keyframes (mean) | wall s / episode (mean) | wall s (max) |");
+    println!("|---|---|---|---|---|---|");
+    for r in &rows {
+        let n = r.episodes.max(1) as f64;
+        let mean = r.times.iter().sum::<f64>() / n;
+        let max = r.times.iter().copied().fold(0.0, f64::max);
+        println!(
+            "| {} | {:.0}% | {} | {:.1} | {:.3} | {:.3} |",
+            r.task.name(),
+            100.0 * r.successes as f64 / n,
+            r.episodes,
+            r.keyframes as f64 / n,
+            mean,
+            max
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,495 @@
+//! Helpers the four tasks share: the variation palette, placement by rejection
+//! sampling, compound bodies, grasp orientations, and the bookkeeping that turns
+//! one-arm expert waypoints into bimanual keyframe actions.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::math::Pose;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
+use rapier3d::parry::query;
+use rapier3d::prelude::{ColliderBuilder, ColliderHandle, RigidBodyBuilder, RigidBodyHandle, SharedShape};
+
+use crate::arm::{top_down, Arm, Side};
+use crate::convert::to_pose;
+use crate::error::{Result, SimError};
+use crate::kinematics::{IkOptions, JointVector};
+use crate::motion::{self, CollisionChecker, MotionConfig};
+use crate::scene::{base_pose, Scene};
+use crate::sim::{ArmAction, KeyframeAction};
+
+/// RLBench's 20 variation colours (`rlbench/const.py`), name and RGB.
+pub const COLORS: [(&str, [f32; 3]); 20] = [
+    ("red", [1.0, 0.0, 0.0]),
+    ("maroon", [0.5, 0.0, 0.0]),
+    ("lime", [0.0, 1.0, 0.0]),
+    ("green", [0.0, 0.5, 0.0]),
+    ("blue", [0.0, 0.0, 1.0]),
+    ("navy", [0.0, 0.0, 0.5]),
+    ("yellow", [1.0, 1.0, 0.0]),
+    ("cyan", [0.0, 1.0, 1.0]),
+    ("magenta", [1.0, 0.0, 1.0]),
+    ("silver", [0.75, 0.75, 0.75]),
+    ("gray", [0.5, 0.5, 0.5]),
+    ("orange", [1.0, 0.5, 0.0]),
+    ("olive", [0.5, 0.5, 0.0]),
+    ("purple", [0.5, 0.0, 0.5]),
+    ("teal", [0.0, 0.5, 0.5]),
+    ("azure", [0.0, 0.5, 1.0]),
+    ("violet", [0.5, 0.0, 1.0]),
+    ("rose", [1.0, 0.0, 0.5]),
+    ("black", [0.0, 0.0, 0.0]),
+    ("white", [1.0, 1.0, 1.0]),
+];
+
+/// The reference's object scale variation: uniform(0.9, 1.01).
+pub const SCALE_RANGE: [f64; 2] = [0.9, 1.01];
+
+/// Draws one of the 20 colours.
+pub fn sample_color(rng: &mut ChaCha8Rng) -> [f32; 3] {
+    COLORS[rng.random_range(0..COLORS.len())].1
+}
+
+pub fn sample_scale(rng: &mut ChaCha8Rng) -> f64 {
+    rng.random_range(SCALE_RANGE[0]..SCALE_RANGE[1])
+}
+
+/// Rejection attempts before placement gives up. The accepted regions used
+/// here cover at least a tenth of their sampling boxes, so 200 failures in a
+/// row (odds below 1e-9) do not happen; the bound only keeps the loop finite.
+const PLACEMENT_ATTEMPTS: usize = 200;
+
+/// Samples a table position (x, y) in the box `x` x `y` that is nearer the base
+/// of `near` than the other arm's base, by at least `margin` (m), and that
+/// satisfies `accept` (task-specific clearance). Rejection sampling, as the
+/// reference does, so that the distribution is uniform over the accepted region.
+pub fn sample_position(
+    rng: &mut ChaCha8Rng,
+    near: Side,
+    x: [f64; 2],
+    y: [f64; 2],
+    margin: f64,
+    accept: impl Fn(f64, f64) -> bool,
+) -> Result<[f64; 2]> {
+    let (b_near, b_far) = (base_pose(near).translation.vector, base_pose(near.other()).translation.vector);
+    for _ in 0..PLACEMENT_ATTEMPTS {
+        let p = Vector3::new(rng.random_range(x[0]..x[1]), rng.random_range(y[0]..y[1]), 0.0);
+        if (p - b_near).norm() + margin < (p - b_far).norm() && accept(p.x, p.y) {
+            return Ok([p.x, p.y]);
+        }
+    }
+    Err(SimError::InvalidArgument(format!(
+        "no object placement nearer the {} arm found in x {x:?}, y {y:?} after {PLACEMENT_ATTEMPTS} draws",
+        near.name()
+    )))
+}
+
+/// A uniform offset in [-half, half] per axis: the reference's start-state noise.
+pub fn sample_offset(rng: &mut ChaCha8Rng, half: [f64; 3]) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| if half[i] > 0.0 { rng.random_range(-half[i]..half[i]) } else { 0.0 })
+}
+
+/// Start-state noise of the reference's demos: jar xy +-5 cm.
+pub const JAR_NOISE: [f64; 3] = [0.05, 0.05, 0.0];
+/// Start-state noise of the reference's drawer demos: xy +-2 cm, z +-1.75 cm
+/// (also used for the hand-over, for which the reference gives none).
+pub const DRAWER_NOISE: [f64; 3] = [0.02, 0.02, 0.0175];
+
+/// One primitive of a compound body, in the body frame.
+#[derive(Debug, Clone, Copy)]
+pub enum Shape {
+    Cuboid {
+        half: [f64; 3],
+    },
+    /// A cylinder whose axis is the body frame's z axis (Rapier's are along y).
+    Cylinder {
+        radius: f64,
+        half_height: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Part {
+    pub shape: Shape,
+    pub centre: [f64; 3],
+}
+
+impl Part {
+    pub fn cuboid(centre: [f64; 3], half: [f64; 3]) -> Self {
+        Self { shape: Shape::Cuboid { half }, centre }
+    }
+
+    /// A box given by its min and max corners (body frame), the natural way
+    /// to write furniture panels.
+    pub fn slab(min: [f64; 3], max: [f64; 3]) -> Self {
+        Self::cuboid(
+            std::array::from_fn(|i| (min[i] + max[i]) / 2.0),
+            std::array::from_fn(|i| (max[i] - min[i]) / 2.0),
+        )
+    }
+
+    pub fn cylinder(centre: [f64; 3], radius: f64, half_height: f64) -> Self {
+        Self { shape: Shape::Cylinder { radius, half_height }, centre }
+    }
+}
+
+/// What a compound body is made of.
+#[derive(Debug, Clone, Copy)]
+pub struct Material {
+    /// kg/m^3, applied to every part.
+    pub density: f64,
+    pub friction: f64,
+}
+
+impl Scene {
+    /// Adds a dynamic body made of `parts` at `pose`, registers it as the
+    /// object `name` and returns its body handle.
+    pub fn add_compound(
+        &mut self,
+        name: &str,
+        pose: &Isometry3<f64>,
+        parts: &[Part],
+        material: Material,
+        color: [f32; 3],
+        graspable: bool,
+    ) -> RigidBodyHandle {
+        let body = RigidBodyBuilder::dynamic().pose(to_pose(pose)).can_sleep(false).build();
+        let body = self.world.bodies.insert(body);
+        let colliders = parts
+            .iter()
+            .map(|part| {
+                let [x, y, z] = part.centre;
+                let (builder, rotation) = match part.shape {
+                    Shape::Cuboid { half: [hx, hy, hz] } => {
+                        (ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32), UnitQuaternion::identity())
+                    }
+                    Shape::Cylinder { radius, half_height } => (
+                        ColliderBuilder::cylinder(half_height as f32, radius as f32),
+                        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+                    ),
+                };
+                let local = Isometry3::from_parts(Translation3::new(x, y, z), rotation);
+                let collider = builder
+                    .position(to_pose(&local))
+                    .density(material.density as f32)
+                    .friction(material.friction as f32)
+                    .build();
+                self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies)
+            })
+            .collect();
+        self.register_object(name, body, colliders, color, graspable);
+        body
+    }
+
+    /// World pose of a rigid body.
+    pub fn body_pose(&self, body: RigidBodyHandle) -> Isometry3<f64> {
+        crate::convert::from_pose(self.world.bodies[body].position())
+    }
+}
+
+/// A hand orientation pointing horizontally along `approach_yaw` (world yaw of
+/// the hand's z axis), fingers closing horizontally; `knuckle_up` picks which
+/// way the hand's x axis points (up or down), the two mirror-image wrists.
+pub fn horizontal_pinch(approach_yaw: f64, knuckle_up: bool) -> UnitQuaternion<f64> {
+    let z = Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0);
+    let x = Vector3::new(0.0, 0.0, if knuckle_up { 1.0 } else { -1.0 });
+    let y = z.cross(&x);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
+pub fn at(p: Vector3<f64>, rotation: UnitQuaternion<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::from(p), rotation)
+}
+
+/// Top-down hand at `p`, fingers closing perpendicular to world yaw `yaw`.
+pub fn top_down_at(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
+    at(p, top_down(yaw))
+}
+
+/// Where the motion layer would put `side`'s joints for each waypoint of
+/// `plan`, in turn, mirroring `motion::move_to`: the straight TCP line when IK
+/// follows it (and, for a collision-checked move, it is free), else the IK
+/// goal seeded by the previous configuration (the solver's first attempt,
+/// which does not depend on its random restarts), which must then be
+/// collision-free. A move that ignores collisions must not reach anything
+/// but the objects it `touches`. Returns the summed joint motion, `None` when
+/// a waypoint is unreachable that way or would collide. Collisions are checked
+/// against the scene as it is now (objects do not move while an expert plans
+/// one arm's phase). A plan that passes reaches every waypoint on the branch
+/// predicted here; one that needs IK restarts could swing the arm anywhere.
+pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
+    let Some(side) = plan.first().map(|w| w.side) else { return Some(0.0) };
+    let arm = scene.arm(side);
+    let checker = CollisionChecker::new(scene, side);
+    let resolution = MotionConfig::default().check_resolution;
+    let seeded_only = IkOptions { restarts: 0, ..IkOptions::default() };
+    let mut q = arm.q(&scene.world);
+    let mut cost = 0.0;
+    for wp in plan {
+        let current = arm.base * arm.kin.fk(&q);
+        let free = |line: &Vec<JointVector>| {
+            wp.ignore_collisions || line.windows(2).all(|w| checker.segment_free(&w[0], &w[1], resolution))
+        };
+        let path = match motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose).filter(free) {
+            Some(line) => line,
+            None => {
+                let goal = arm.kin.ik(&(arm.base.inverse() * wp.pose), &q, &seeded_only).ok()?;
+                if !wp.ignore_collisions && checker.collision_at(&goal).is_some() {
+                    return None;
+                }
+                vec![q, goal]
+            }
+        };
+        if wp.ignore_collisions {
+            let contact = ContactChecker::new(scene, side, wp.touches);
+            if path.windows(2).any(|w| !contact.segment_clear(&w[0], &w[1], resolution)) {
+                return None;
+            }
+        }
+        let next = *path.last().expect("paths start at the current configuration");
+        cost += next.iter().zip(&q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+        q = next;
+    }
+    Some(cost)
+}
+
+/// Overlap queries for moves that ignore collisions: the arm may touch the
+/// objects it is meant to (and what it holds), nothing else: not the table,
+/// other objects or the other arm.
+struct ContactChecker<'a> {
+    /// (link index, shape, pose in the link frame) of the arm's moving colliders.
+    shapes: Vec<(usize, SharedShape, Pose)>,
+    obstacles: Vec<(Pose, SharedShape, Aabb)>,
+    arm: &'a Arm,
+    finger: f64,
+}
+
+impl<'a> ContactChecker<'a> {
+    fn new(scene: &'a Scene, side: Side, touches: &[&str]) -> Self {
+        let arm = scene.arm(side);
+        let world = &scene.world;
+        let mut excluded: Vec<ColliderHandle> = arm.colliders.iter().map(|c| c.handle).collect();
+        for o in &scene.objects {
+            if touches.contains(&o.name.as_str()) || arm.holds() == Some(o.body) {
+                excluded.extend(&o.colliders);
+            }
+        }
+        let shapes = arm
+            .colliders
+            .iter()
+            .filter(|c| c.link > 0)
+            .map(|c| {
+                let co = &world.colliders[c.handle];
+                (c.link, co.shared_shape().clone(), co.position_wrt_parent().copied().unwrap_or_default())
+            })
+            .collect();
+        let obstacles = world
+            .colliders
+            .iter()
+            .filter(|(h, _)| !excluded.contains(h))
+            .map(|(_, co)| (*co.position(), co.shared_shape().clone(), co.compute_aabb()))
+            .collect();
+        let finger = arm.fingers(world).iter().sum::<f64>() / 2.0;
+        Self { shapes, obstacles, arm, finger }
+    }
+
+    fn clear_at(&self, q: &JointVector) -> bool {
+        let poses = self.arm.link_poses_at(q, self.finger);
+        self.shapes.iter().all(|(link, shape, local)| {
+            let pose = to_pose(&poses[*link]) * *local;
+            let aabb = shape.compute_aabb(&pose);
+            self.obstacles.iter().all(|(obstacle_pose, obstacle, obstacle_aabb)| {
+                !aabb.intersects(obstacle_aabb)
+                    || !query::intersection_test(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref())
+                        .is_ok_and(|h| h.intersecting)
+            })
+        })
+    }
+
+    /// Whether the joint-space segment a -> b stays clear (checked every `resolution` rad).
+    fn segment_clear(&self, a: &JointVector, b: &JointVector, resolution: f64) -> bool {
+        let span = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let n = (span / resolution).ceil().max(1.0) as usize;
+        (1..=n).all(|k| {
+            let t = k as f64 / n as f64;
+            self.clear_at(&std::array::from_fn(|i| a[i] + (b[i] - a[i]) * t))
+        })
+    }
+}
+
+/// Height (m) of the alternative lead-in: the start-state-noise waypoint
+/// raised this much above the pre-grasp, for when the direct one lands the
+/// arm on an awkward IK branch.
+pub const LEAD_IN_RAISE: f64 = 0.15;
+
+/// Candidate plans for a grasp approach followed by `rest`: the start-state
+/// noise waypoint `noise` away from the pre-grasp `pre`, then `pre`, then
+/// `rest`; or the same with the noise waypoint raised by `LEAD_IN_RAISE`.
+pub fn approaches(
+    side: Side,
+    pre: &Isometry3<f64>,
+    noise: Vector3<f64>,
+    rest: Vec<Waypoint>,
+) -> Vec<Vec<Waypoint>> {
+    [0.0, LEAD_IN_RAISE]
+        .iter()
+        .map(|&raise| {
+            let mut plan = vec![
+                Waypoint::free(side, shifted(pre, noise + Vector3::z() * raise), true),
+                Waypoint::free(side, *pre, true),
+            ];
+            plan.extend(rest.iter().cloned());
+            plan
+        })
+        .collect()
+}
+
+/// The candidate plan its arm executes with the least joint motion; the first
+/// one when none is feasible (its failing move then reports why, as any
+/// unreachable keyframe does). Candidates differ in choices that are
+/// equivalent for the object: mirror-image wrists, symmetric grasp yaws.
+pub fn cheapest(scene: &Scene, candidates: Vec<Vec<Waypoint>>) -> Vec<Waypoint> {
+    let costs: Vec<Option<f64>> = candidates.iter().map(|c| plan_cost(scene, c)).collect();
+    let best = (0..candidates.len())
+        .filter_map(|i| costs[i].map(|c| (c, i)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or(0, |(_, i)| i);
+    candidates.into_iter().nth(best).unwrap_or_default()
+}
+
+/// A scripted expert: phases of one arm's waypoints, each phase planned from
+/// the scene when it starts (the stabilizing arm's phases first, then the
+/// acting arm's, as VoxAct-B's demos).
+#[derive(Debug, Default)]
+pub struct Script {
+    phases: Vec<Vec<Waypoint>>,
+}
+
+impl Script {
+    /// The bimanual action of keyframe `step`. When the planned phases are
+    /// used up, `next_phase(index, scene)` gives the candidate plans of the
+    /// next phase (`None`: the script is over).
+    pub fn action(
+        &mut self,
+        scene: &Scene,
+        step: usize,
+        mut next_phase: impl FnMut(usize, &Scene) -> Option<Vec<Vec<Waypoint>>>,
+    ) -> Option<KeyframeAction> {
+        loop {
+            if let Some(wp) = self.phases.iter().flatten().nth(step) {
+                return Some(wp.action(scene));
+            }
+            let candidates = next_phase(self.phases.len(), scene)?;
+            let phase = cheapest(scene, candidates);
+            if phase.is_empty() {
+                return None;
+            }
+            self.phases.push(phase);
+        }
+    }
+}
+
+/// One expert waypoint: a target for one arm while the other holds still.
+#[derive(Debug, Clone)]
+pub struct Waypoint {
+    pub side: Side,
+    pub pose: Isometry3<f64>,
+    pub gripper_open: bool,
+    pub ignore_collisions: bool,
+    /// The objects a move that ignores collisions is meant to touch; the
+    /// expert's planning rejects one that would reach anything else.
+    pub touches: &'static [&'static str],
+}
+
+impl Waypoint {
+    /// A collision-checked move.
+    pub fn free(side: Side, pose: Isometry3<f64>, gripper_open: bool) -> Self {
+        Self { side, pose, gripper_open, ignore_collisions: false, touches: &[] }
+    }
+
+    /// A move that ignores collisions, touching only the objects named in
+    /// `touches`: the final approach of a grasp and moves of grasped
+    /// (articulated) parts, as in PerAct's demos.
+    pub fn contact(
+        side: Side,
+        pose: Isometry3<f64>,
+        gripper_open: bool,
+        touches: &'static [&'static str],
+    ) -> Self {
+        Self { side, pose, gripper_open, ignore_collisions: true, touches }
+    }
+
+    /// The bimanual action: this waypoint for its arm, the other arm's current
+    /// TCP pose and gripper state (so that it does not move). The holding arm
+    /// ignores collisions: when a load has pushed it more than the "already
+    /// there" tolerance it only corrects in place, and what it holds may rest
+    /// on the table (a collision-checked plan would refuse that goal).
+    pub fn action(&self, scene: &Scene) -> KeyframeAction {
+        let other = self.side.other();
+        let hold = ArmAction::from_pose(&tcp(scene, other), scene.arm(other).gripper_open, true);
+        let this = ArmAction::from_pose(&self.pose, self.gripper_open, self.ignore_collisions);
+        let arms = match self.side {
+            Side::Left => [this, hold],
+            Side::Right => [hold, this],
+        };
+        KeyframeAction { arms }
+    }
+}
+
+/// The TCP pose of `side`, measured.
+pub fn tcp(scene: &Scene, side: Side) -> Isometry3<f64> {
+    scene.arm(side).tcp_world(&scene.world)
+}
+
+/// The same pose moved by `d` (world frame).
+pub fn shifted(pose: &Isometry3<f64>, d: Vector3<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::from(pose.translation.vector + d), pose.rotation)
+}
+
+/// Signed rotation angle of `rel` about the z axis, in [-pi, pi); exact when
+/// `rel` is a rotation about z.
+pub fn yaw_of(rel: &UnitQuaternion<f64>) -> f64 {
+    let q = rel.quaternion();
+    let a = 2.0 * q.k.atan2(q.w);
+    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn placement_is_nearer_the_requested_arm() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for side in Side::BOTH {
+            for _ in 0..50 {
+                let [_, y] =
+                    sample_position(&mut rng, side, [0.3, 0.5], [-0.3, 0.3], 0.02, |_, _| true).unwrap();
+                assert_eq!(y > 0.0, side == Side::Left, "y = {y}");
+            }
+        }
+        let e =
+            sample_position(&mut rng, Side::Left, [0.3, 0.5], [-0.3, -0.1], 0.0, |_, _| true).unwrap_err();
+        assert!(e.to_string().contains("nearer the left arm"), "{e}");
+    }
+
+    #[test]
+    fn horizontal_pinch_points_along_its_yaw_with_level_fingers() {
+        for (yaw, up) in [(0.3, true), (-2.0, false)] {
+            let r = horizontal_pinch(yaw, up);
+            let z = r * Vector3::z();
+            assert!((z - Vector3::new(yaw.cos(), yaw.sin(), 0.0)).norm() < 1e-12);
+            assert!((r * Vector3::y()).z.abs() < 1e-12);
+            assert!(((r * Vector3::x()).z - if up { 1.0 } else { -1.0 }).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn yaw_of_recovers_rotations_about_z() {
+        for a in [-3.0, -1.0, 0.0, 0.5, 3.1] {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+            assert!((yaw_of(&q) - a).abs() < 1e-12, "{a}");
+        }
+    }
+}
