@@ -849,6 +849,10 @@ class DatasetWriter:
             self._discard_temp()
             raise DatasetError(f"{self.path}: refusing to commit an invalid file: {e}") from e
         _fsync_path(tmp)
+        # mkstemp makes the file private (0600); give it the mode a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, self.path)
         self._tmp = None
         _fsync_path(self.path.parent, directory=True)
