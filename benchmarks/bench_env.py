@@ -22,7 +22,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--task", default="BimanualOpenJar-v0")
     args = parser.parse_args()
-    env = gym.make(args.task)
+    env = gym.make(args.task, obs_mode="state")
     resets, steps = [], []
     for k in range(args.repeats):
         t0 = time.perf_counter()
