@@ -1,8 +1,9 @@
 """Pictures of the scene, drawn with matplotlib from the simulator's state.
 
-Until the camera renderer lands, ``render_scene`` draws the arms as skeletons
-(link frames from the simulator's forward kinematics) over the table, seen from
-the front camera's side, plus a top view.
+A diagram, not a rendering: the arms as skeletons (link frames from the
+simulator's forward kinematics) over the table and the objects' positions, in 3-D
+and from the top, used by ``bimanual scripted-motion``. The camera images are in
+``bimanual.viz_observation``.
 """
 
 from __future__ import annotations
