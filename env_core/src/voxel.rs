@@ -1427,3 +1427,144 @@ mod tests {
         ));
     }
 }
+
+/// Scratch of [`voxelize_into_zeroed`], kept between calls.
+#[derive(Debug, Default, Clone)]
+pub struct SparseScratch {
+    voxel_of: Vec<u32>,
+    start: Vec<u32>,
+    order: Vec<u32>,
+}
+
+/// Scatter-mean into an output that is **already all zero** (a freshly allocated,
+/// zero-filled array such as `numpy.zeros`), writing only the occupied voxels.
+///
+/// Why: an observation is a new array every step, and a fresh zeroed allocation
+/// comes from the OS as zero pages. Writing every voxel (as [`Voxelizer`] does,
+/// which accepts any buffer) then costs a full pass over the 5.5 MB of a 50³ grid
+/// with 11 channels; camera points lie on surfaces and occupy a few thousand of
+/// the 125,000 voxels, so writing only those is several times cheaper. Same
+/// channels, rule and accuracy as [`voxelize`] (a test checks they agree bit for
+/// bit); `out` holding anything but zeros gives wrong empty voxels.
+pub fn voxelize_into_zeroed(
+    spec: &VoxelGridSpec,
+    points: &[[f32; 3]],
+    rgb: &[[f32; 3]],
+    attention: &[f32],
+    k: usize,
+    scratch: &mut SparseScratch,
+    out: &mut [f32],
+) -> Result<VoxelStats, VoxelError> {
+    spec.validate()?;
+    check_inputs(points, rgb, attention, k)?;
+    let ch = Channels::for_k(k);
+    let s = spec.size;
+    let voxels = spec.voxel_count();
+    if out.len() != ch.total * voxels {
+        return Err(VoxelError::OutputLength { got: out.len(), expected: ch.total * voxels, channels: ch.total, size: s });
+    }
+    let ax = AxisMap::new(spec);
+    // 1. The voxel of every point (u32::MAX: dropped), and a counting sort by voxel.
+    let SparseScratch { voxel_of, start, order } = scratch;
+    voxel_of.clear();
+    voxel_of.extend(points.iter().map(|p| match ax.index(*p) {
+        Some((ix, iy, iz)) => ((ix * s + iy) * s + iz) as u32,
+        None => u32::MAX,
+    }));
+    start.clear();
+    start.resize(voxels + 1, 0);
+    for &v in voxel_of.iter() {
+        if v != u32::MAX {
+            start[v as usize + 1] += 1;
+        }
+    }
+    for i in 0..voxels {
+        start[i + 1] += start[i];
+    }
+    let used = start[voxels] as usize;
+    order.clear();
+    order.resize(used, 0);
+    {
+        let mut fill = start[..voxels].to_vec();
+        for (j, &v) in voxel_of.iter().enumerate() {
+            if v != u32::MAX {
+                let slot = &mut fill[v as usize];
+                order[*slot as usize] = j as u32;
+                *slot += 1;
+            }
+        }
+    }
+    // 2. Means of the occupied voxels only, summed in f64 like the dense path.
+    let inv_size = 1.0 / s as f64;
+    let mut occupied = 0;
+    let mut sums = vec![0.0f64; 6 + k];
+    for v in 0..voxels {
+        let (a, b) = (start[v] as usize, start[v + 1] as usize);
+        if a == b {
+            continue;
+        }
+        occupied += 1;
+        sums.iter_mut().for_each(|x| *x = 0.0);
+        for &j in &order[a..b] {
+            let j = j as usize;
+            for c in 0..3 {
+                sums[c] += rgb[j][c] as f64;
+                sums[3 + k + c] += points[j][c] as f64;
+            }
+            for h in 0..k {
+                sums[3 + h] += attention[j * k + h] as f64;
+            }
+        }
+        let inv = 1.0 / (b - a) as f64;
+        for (c, sum) in sums.iter().enumerate() {
+            out[c * voxels + v] = (sum * inv) as f32;
+        }
+        let (ix, iy, iz) = (v / (s * s), (v / s) % s, v % s);
+        for (a, i) in [ix, iy, iz].into_iter().enumerate() {
+            out[(ch.grid_pos + a) * voxels + v] = (i as f64 * inv_size) as f32;
+        }
+        out[ch.occupancy * voxels + v] = 1.0;
+    }
+    Ok(VoxelStats { points_used: used, points_dropped: points.len() - used, voxels_occupied: occupied })
+}
+
+#[cfg(test)]
+mod sparse_tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn sparse_path_matches_the_dense_voxeliser_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut scratch = SparseScratch::default();
+        for (size, k, n) in [(50, 1, 20_000), (13, 3, 500), (8, 0, 3000), (50, 2, 0)] {
+            let spec = VoxelGridSpec::cube([0.1, -0.2, 0.3], 0.4, size).unwrap();
+            // Points on a few planes (surface-like) plus some outside and a NaN.
+            let mut points: Vec<[f32; 3]> = (0..n)
+                .map(|i| {
+                    let z = 0.3 + 0.05 * (i % 3) as f32;
+                    [rng.random_range(-0.35..0.55), rng.random_range(-0.65..0.25), z]
+                })
+                .collect();
+            if n > 0 {
+                points[0] = [f32::NAN, 0.0, 0.0];
+            }
+            let rgb: Vec<[f32; 3]> = (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect();
+            let att: Vec<f32> = (0..n * k).map(|_| rng.random()).collect();
+            let dense = voxelize(&spec, &points, &rgb, &att, k).unwrap();
+            let mut out = vec![0.0f32; dense.data.len()];
+            let stats = voxelize_into_zeroed(&spec, &points, &rgb, &att, k, &mut scratch, &mut out).unwrap();
+            assert_eq!(stats.points_used, dense.points_used);
+            assert_eq!(stats.voxels_occupied, dense.voxels_occupied);
+            assert!(out.iter().zip(&dense.data).all(|(a, b)| a.to_bits() == b.to_bits()), "size {size} k {k}");
+        }
+    }
+
+    #[test]
+    fn sparse_path_rejects_a_wrong_output_length() {
+        let spec = VoxelGridSpec::cube([0.0; 3], 0.5, 4).unwrap();
+        let e = voxelize_into_zeroed(&spec, &[], &[], &[], 0, &mut SparseScratch::default(), &mut [0.0; 3]);
+        assert!(matches!(e, Err(VoxelError::OutputLength { .. })));
+    }
+}
