@@ -11,7 +11,7 @@
 use crate::camera::{self, CameraConfig, CameraImage, PointCloud};
 use crate::error::{Result, SimError};
 use crate::scene::Scene;
-use crate::voxel::{self, SparseScratch, VoxelGridSpec, VoxelStats};
+use crate::voxel::{VoxelGridSpec, VoxelStats, Voxelizer};
 
 /// The fixed voxel bounds without cropping: a 1 m cube over the table and
 /// both arms' shared workspace.
@@ -24,7 +24,7 @@ pub struct Observer {
     images: Vec<CameraImage>,
     clouds: Vec<PointCloud>,
     crop_centre: Option<[f32; 3]>,
-    scratch: SparseScratch,
+    voxelizer: Option<Voxelizer>,
     /// Scratch: all cameras' points and features, concatenated.
     points: Vec<[f32; 3]>,
     rgb: Vec<[f32; 3]>,
@@ -44,7 +44,7 @@ impl Observer {
             images: Vec::new(),
             clouds: Vec::new(),
             crop_centre: None,
-            scratch: SparseScratch::default(),
+            voxelizer: None,
             points: Vec::new(),
             rgb: Vec::new(),
             attention: Vec::new(),
@@ -110,12 +110,10 @@ impl Observer {
         spec.map_err(|e| SimError::InvalidArgument(e.to_string()))
     }
 
-    /// Voxelises the last render into `out` (channel-first, `10 + k` channels),
-    /// which must be all zeros (a fresh zeroed array: only occupied voxels are
-    /// written, see `voxel::voxelize_into_zeroed`). `attention` holds `k` maps
-    /// per camera, `(cameras, k, height, width)` row-major, values for every
-    /// pixel; empty when `k == 0`.
-    pub fn voxelize_into_zeroed(&mut self, spec: &VoxelGridSpec, attention: &[f32], k: usize, out: &mut [f32]) -> Result<VoxelStats> {
+    /// Voxelises the last render into `out` (channel-first, `10 + k` channels).
+    /// `attention` holds `k` maps per camera, `(cameras, k, height, width)`
+    /// row-major, values for every pixel; empty when `k == 0`.
+    pub fn voxelize_into(&mut self, spec: &VoxelGridSpec, attention: &[f32], k: usize, out: &mut [f32]) -> Result<VoxelStats> {
         let (w, h) = (self.cameras.width, self.cameras.height);
         let per_camera = k * w * h;
         if attention.len() != self.clouds.len() * per_camera {
@@ -144,7 +142,12 @@ impl Observer {
                 }
             }
         }
-        voxel::voxelize_into_zeroed(spec, &self.points, &self.rgb, &self.attention, k, &mut self.scratch, out)
+        let reuse = self.voxelizer.as_ref().is_some_and(|v| v.spec() == spec && v.k() == k);
+        if !reuse {
+            self.voxelizer = Some(Voxelizer::new(*spec, k).map_err(|e| SimError::InvalidArgument(e.to_string()))?);
+        }
+        let vox = self.voxelizer.as_mut().expect("set above");
+        vox.voxelize_to_slice(&self.points, &self.rgb, &self.attention, out)
             .map_err(|e| SimError::InvalidArgument(e.to_string()))
     }
 }

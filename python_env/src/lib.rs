@@ -259,8 +259,7 @@ impl PySim {
             let mut view = out.readwrite();
             let slice = view.as_slice_mut().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             let inner = &mut self.inner;
-            // `zeros` above: the sparse path writes only the occupied voxels.
-            py.detach(|| inner.observer.voxelize_into_zeroed(&spec, maps, k, slice)).map_err(to_py)?;
+            py.detach(|| inner.observer.voxelize_into(&spec, maps, k, slice)).map_err(to_py)?;
         }
         let bounds = numpy::PyArray2::from_vec2(py, &[spec.min.to_vec(), spec.max.to_vec()])
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
