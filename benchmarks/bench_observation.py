@@ -57,6 +57,26 @@ def torch_scatter_mean(points, feats, lo, hi, size):
     return out.T.reshape(-1, size, size, size)
 
 
+def torch_scatter_reduce_mean(points, feats, lo, hi, size):
+    """PyTorch's own scatter-mean op: ``scatter_reduce(reduce="mean")`` per voxel."""
+    p = torch.from_numpy(points)
+    f = torch.from_numpy(feats)
+    lo_t, hi_t = torch.tensor(lo), torch.tensor(hi)
+    inside = ((p >= lo_t) & (p < hi_t)).all(dim=1)
+    p, f = p[inside], f[inside]
+    idx = ((p - lo_t) * (size / (hi_t - lo_t))).floor().long().clamp_(0, size - 1)
+    flat = (idx[:, 0] * size + idx[:, 1]) * size + idx[:, 2]
+    data = torch.cat([f, p], dim=1)
+    index = flat[:, None].expand(-1, data.shape[1])
+    means = torch.zeros(size**3, data.shape[1]).scatter_reduce_(0, index, data, "mean", include_self=False)
+    occ = torch.zeros(size**3, 1).index_fill_(0, flat, 1.0)
+    if size not in _GRID:
+        axes = [torch.arange(size)] * 3
+        _GRID[size] = torch.stack(torch.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3) / size
+    out = torch.cat([means, _GRID[size] * occ, occ], dim=1)
+    return out.T.reshape(-1, size, size, size)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=20)
@@ -86,6 +106,12 @@ def main() -> None:
     _, bounds = sim.voxelize(50, True, att)
     torch_t = timed(lambda: torch_scatter_mean(points, feats, bounds[0], bounds[1], 50), r)
     rows.append((f"voxelise, PyTorch index_add_ scatter-mean ({len(points)} points)", torch_t))
+    reduce_t = timed(lambda: torch_scatter_reduce_mean(points, feats, bounds[0], bounds[1], 50), r)
+    rows.append(("voxelise, PyTorch scatter_reduce(mean)", reduce_t))
+    ours = torch.from_numpy(sim.voxelize(50, True, att)[0])
+    for ref in (torch_scatter_mean, torch_scatter_reduce_mean):
+        got = ref(points, feats, bounds[0], bounds[1], 50)
+        assert torch.allclose(got, ours, atol=1e-5), f"{ref.__name__} disagrees with the Rust voxeliser"
 
     def step_time(e) -> float:
         _, info = e.reset(seed=0)
@@ -103,7 +129,10 @@ def main() -> None:
     for name, t in rows:
         print(f"| {name} | {t * 1e3:.2f} ms |")
     vox = dict(rows)["voxelise all points, 50^3, k=1 (Rust)"]
-    print(f"Rust voxeliser speed-up over PyTorch: {torch_t / vox:.1f}x")
+    print(
+        f"Rust voxeliser speed-up: {reduce_t / vox:.1f}x over PyTorch's scatter_reduce(mean), "
+        f"{torch_t / vox:.1f}x over a hand-written index_add_ scatter-mean"
+    )
 
 
 if __name__ == "__main__":
