@@ -113,9 +113,18 @@ pub struct CollisionChecker<'a> {
 
 impl<'a> CollisionChecker<'a> {
     pub fn new(scene: &'a Scene, side: Side) -> Self {
+        Self::allowing(scene, side, &[])
+    }
+
+    /// A checker that also lets the arm touch the named objects: what a move
+    /// that ignores collisions may touch (the part it grasps), and no more.
+    pub fn allowing(scene: &'a Scene, side: Side, allowed: &[&str]) -> Self {
         let arm = scene.arm(side);
         let world = &scene.world;
         let mut excluded: Vec<ColliderHandle> = arm.colliders.iter().map(|c| c.handle).collect();
+        for o in scene.objects.iter().filter(|o| allowed.contains(&o.name.as_str())) {
+            excluded.extend(&o.colliders);
+        }
         // The base (link 0) never moves and rests on the table: not checked.
         let shapes = arm
             .colliders

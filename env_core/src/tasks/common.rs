@@ -5,12 +5,9 @@
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rapier3d::math::Pose;
-use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
-use rapier3d::parry::query;
-use rapier3d::prelude::{ColliderBuilder, ColliderHandle, RigidBodyBuilder, RigidBodyHandle, SharedShape};
+use rapier3d::prelude::{ColliderBuilder, RigidBodyBuilder, RigidBodyHandle};
 
-use crate::arm::{top_down, Arm, Side};
+use crate::arm::{top_down, Side};
 use crate::convert::to_pose;
 use crate::error::{Result, SimError};
 use crate::kinematics::{IkOptions, JointVector};
@@ -241,8 +238,9 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
             }
         };
         if wp.ignore_collisions {
-            let contact = ContactChecker::new(scene, side, wp.touches);
-            if path.windows(2).any(|w| !contact.segment_clear(&w[0], &w[1], resolution)) {
+            // Such a move may touch what it grasps (and what it holds), nothing else.
+            let contact = CollisionChecker::allowing(scene, side, wp.touches);
+            if path.windows(2).any(|w| !contact.segment_free(&w[0], &w[1], resolution)) {
                 return None;
             }
         }
@@ -251,70 +249,6 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
         q = next;
     }
     Some(cost)
-}
-
-/// Overlap queries for moves that ignore collisions: the arm may touch the
-/// objects it is meant to (and what it holds), nothing else: not the table,
-/// other objects or the other arm.
-struct ContactChecker<'a> {
-    /// (link index, shape, pose in the link frame) of the arm's moving colliders.
-    shapes: Vec<(usize, SharedShape, Pose)>,
-    obstacles: Vec<(Pose, SharedShape, Aabb)>,
-    arm: &'a Arm,
-    finger: f64,
-}
-
-impl<'a> ContactChecker<'a> {
-    fn new(scene: &'a Scene, side: Side, touches: &[&str]) -> Self {
-        let arm = scene.arm(side);
-        let world = &scene.world;
-        let mut excluded: Vec<ColliderHandle> = arm.colliders.iter().map(|c| c.handle).collect();
-        for o in &scene.objects {
-            if touches.contains(&o.name.as_str()) || arm.holds() == Some(o.body) {
-                excluded.extend(&o.colliders);
-            }
-        }
-        let shapes = arm
-            .colliders
-            .iter()
-            .filter(|c| c.link > 0)
-            .map(|c| {
-                let co = &world.colliders[c.handle];
-                (c.link, co.shared_shape().clone(), co.position_wrt_parent().copied().unwrap_or_default())
-            })
-            .collect();
-        let obstacles = world
-            .colliders
-            .iter()
-            .filter(|(h, _)| !excluded.contains(h))
-            .map(|(_, co)| (*co.position(), co.shared_shape().clone(), co.compute_aabb()))
-            .collect();
-        let finger = arm.fingers(world).iter().sum::<f64>() / 2.0;
-        Self { shapes, obstacles, arm, finger }
-    }
-
-    fn clear_at(&self, q: &JointVector) -> bool {
-        let poses = self.arm.link_poses_at(q, self.finger);
-        self.shapes.iter().all(|(link, shape, local)| {
-            let pose = to_pose(&poses[*link]) * *local;
-            let aabb = shape.compute_aabb(&pose);
-            self.obstacles.iter().all(|(obstacle_pose, obstacle, obstacle_aabb)| {
-                !aabb.intersects(obstacle_aabb)
-                    || !query::intersection_test(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref())
-                        .is_ok_and(|h| h.intersecting)
-            })
-        })
-    }
-
-    /// Whether the joint-space segment a -> b stays clear (checked every `resolution` rad).
-    fn segment_clear(&self, a: &JointVector, b: &JointVector, resolution: f64) -> bool {
-        let span = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-        let n = (span / resolution).ceil().max(1.0) as usize;
-        (1..=n).all(|k| {
-            let t = k as f64 / n as f64;
-            self.clear_at(&std::array::from_fn(|i| a[i] + (b[i] - a[i]) * t))
-        })
-    }
 }
 
 /// Height (m) of the alternative lead-in: the start-state-noise waypoint
