@@ -34,46 +34,47 @@ def timed(fn: Callable[[], object], repeats: int) -> float:
 _GRID: dict[int, torch.Tensor] = {}
 
 
-def torch_scatter_mean(points, feats, lo, hi, size):
-    """A fair PyTorch reference: index_add_ sums and counts, then divide (the grid-position
-    table is built once, not timed)."""
+def _grid_positions(size: int) -> torch.Tensor:
+    """(size^3, 3) normalised voxel indices, built once per size (not timed after the warm-up)."""
+    if size not in _GRID:
+        axes = [torch.arange(size)] * 3
+        _GRID[size] = torch.stack(torch.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3) / size
+    return _GRID[size]
+
+
+def _inside_and_flat_index(points, feats, lo, hi, size):
+    """The points inside the bounds, their features and flat voxel indices (shared by both refs)."""
     p = torch.from_numpy(points)
     f = torch.from_numpy(feats)
     lo_t, hi_t = torch.tensor(lo), torch.tensor(hi)
     inside = ((p >= lo_t) & (p < hi_t)).all(dim=1)
     p, f = p[inside], f[inside]
     idx = ((p - lo_t) * (size / (hi_t - lo_t))).floor().long().clamp_(0, size - 1)
-    flat = (idx[:, 0] * size + idx[:, 1]) * size + idx[:, 2]
+    return p, f, (idx[:, 0] * size + idx[:, 1]) * size + idx[:, 2]
+
+
+def torch_scatter_mean(points, feats, lo, hi, size):
+    """A fair PyTorch reference: index_add_ sums and counts, then divide (the grid-position
+    table is built once, not timed)."""
+    p, f, flat = _inside_and_flat_index(points, feats, lo, hi, size)
     data = torch.cat([f, p, torch.ones(len(p), 1)], dim=1)
     sums = torch.zeros(size**3, data.shape[1]).index_add_(0, flat, data)
     count = sums[:, -1:]
     occ = count > 0
     means = torch.where(occ, sums[:, :-1] / count.clamp(min=1), torch.zeros(()))
-    if size not in _GRID:
-        axes = [torch.arange(size)] * 3
-        _GRID[size] = torch.stack(torch.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3) / size
-    grid = _GRID[size]
+    grid = _grid_positions(size)
     out = torch.cat([means, grid * occ, occ.float()], dim=1)
     return out.T.reshape(-1, size, size, size)
 
 
 def torch_scatter_reduce_mean(points, feats, lo, hi, size):
     """PyTorch's own scatter-mean op: ``scatter_reduce(reduce="mean")`` per voxel."""
-    p = torch.from_numpy(points)
-    f = torch.from_numpy(feats)
-    lo_t, hi_t = torch.tensor(lo), torch.tensor(hi)
-    inside = ((p >= lo_t) & (p < hi_t)).all(dim=1)
-    p, f = p[inside], f[inside]
-    idx = ((p - lo_t) * (size / (hi_t - lo_t))).floor().long().clamp_(0, size - 1)
-    flat = (idx[:, 0] * size + idx[:, 1]) * size + idx[:, 2]
+    p, f, flat = _inside_and_flat_index(points, feats, lo, hi, size)
     data = torch.cat([f, p], dim=1)
     index = flat[:, None].expand(-1, data.shape[1])
     means = torch.zeros(size**3, data.shape[1]).scatter_reduce_(0, index, data, "mean", include_self=False)
     occ = torch.zeros(size**3, 1).index_fill_(0, flat, 1.0)
-    if size not in _GRID:
-        axes = [torch.arange(size)] * 3
-        _GRID[size] = torch.stack(torch.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3) / size
-    out = torch.cat([means, _GRID[size] * occ, occ], dim=1)
+    out = torch.cat([means, _grid_positions(size) * occ, occ], dim=1)
     return out.T.reshape(-1, size, size, size)
 
 
