@@ -254,7 +254,10 @@ impl PySim {
         };
         let spec = self.inner.voxel_spec(crop, size).map_err(to_py)?;
         let channels = env_core::voxel::BASE_CHANNELS + k;
-        let out = numpy::PyArray4::<f32>::zeros(py, [channels, size, size, size], false);
+        // SAFETY: the voxeliser overwrites every element of its output (empty voxels
+        // with zeros), and on error the array is dropped without reaching Python; so
+        // no uninitialised value is ever read. Skipping `zeros` saves a 5.5 MB fill.
+        let out = unsafe { numpy::PyArray4::<f32>::new(py, [channels, size, size, size], false) };
         {
             let mut view = out.readwrite();
             let slice = view.as_slice_mut().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
