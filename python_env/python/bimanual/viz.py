@@ -62,24 +62,17 @@ def _figure(sim: _native.Sim, title: str | None = None):
     return fig
 
 
-def render_scene(sim: _native.Sim) -> np.ndarray:
-    """The scene as an RGB image (H, W, 3) uint8."""
-    import matplotlib.pyplot as plt
-
-    fig = _figure(sim)
-    fig.canvas.draw()
-    img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-    plt.close(fig)
-    return img
-
-
-def save_scene(sim: _native.Sim, path: str | Path, title: str | None = None) -> Path:
-    """Writes a PNG of the scene and returns its path."""
+def save_figure(fig, path: str | Path) -> Path:
+    """Writes a matplotlib figure as PNG (creating the folder), closes it, returns the path."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig = _figure(sim, title)
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def save_scene(sim: _native.Sim, path: str | Path, title: str | None = None) -> Path:
+    """Writes a PNG of the scene and returns its path."""
+    return save_figure(_figure(sim, title), path)

@@ -96,14 +96,10 @@ def observation_figure(env, title: str | None = None):
 
 
 def save_observation(env, path: str | Path, title: str | None = None) -> Path:
-    import matplotlib.pyplot as plt
+    """Writes a PNG of the env's current observation and returns its path."""
+    from bimanual.viz import save_figure
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig = observation_figure(env, title)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(observation_figure(env, title), path)
 
 
 def viz_command(cfg: VizConfig) -> Path:

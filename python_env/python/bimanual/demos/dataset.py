@@ -369,24 +369,6 @@ def _encode_attr(v: Any) -> Any:
     return json.dumps(v, sort_keys=True)
 
 
-def _decode_demo_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, v in raw.items():
-        if isinstance(v, bytes):
-            v = v.decode()
-        if key in _JSON_ATTRS and isinstance(v, str):
-            try:
-                v = json.loads(v)
-            except json.JSONDecodeError as e:
-                raise DatasetError(f"attribute '{key}' is not valid JSON: {e}") from e
-        elif isinstance(v, np.bool_):
-            v = bool(v)
-        elif isinstance(v, np.integer):
-            v = int(v)
-        out[key] = v
-    return out
-
-
 def _decode_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
     """Group attributes as Python values (JSON strings stay strings)."""
     out: dict[str, Any] = {}
@@ -400,6 +382,18 @@ def _decode_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
         elif isinstance(v, np.floating):
             v = float(v)
         out[key] = v
+    return out
+
+
+def _decode_demo_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
+    """Demo attributes as Python values, with the JSON-encoded ones decoded."""
+    out = _decode_attrs(raw)
+    for key in _JSON_ATTRS & out.keys():
+        if isinstance(out[key], str):
+            try:
+                out[key] = json.loads(out[key])
+            except json.JSONDecodeError as e:
+                raise DatasetError(f"attribute '{key}' is not valid JSON: {e}") from e
     return out
 
 
