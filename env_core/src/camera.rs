@@ -294,39 +294,63 @@ impl CameraImage {
     /// Back-projects every pixel with depth > 0 to the world frame (in f64,
     /// rounded to f32 at the end), in pixel order.
     pub fn point_cloud(&self) -> PointCloud {
-        let k = &self.camera.intrinsics;
         let pose = &self.camera.world_from_camera;
         let r = pose.rotation.to_rotation_matrix().into_inner();
-        let t = pose.translation.vector;
-        // World point of pixel (u, v) at depth z: t + z (R (x_u, y_v, 1)), split
-        // into a per-column and a per-row term.
-        let columns: Vec<Vector3<f64>> = (0..k.width)
-            .map(|u| r.column(0) * ((u as f64 - k.cx) / k.fx))
-            .collect();
-        let n = self.depth.iter().filter(|&&d| d > 0.0).count();
-        let mut cloud = PointCloud {
-            points: Vec::with_capacity(n),
-            rgb: Vec::with_capacity(n),
-            segment: Vec::with_capacity(n),
-            pixel: Vec::with_capacity(n),
-        };
-        for (v, row) in self.depth.chunks_exact(k.width).enumerate() {
-            let row_term = r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2);
-            for (u, &d) in row.iter().enumerate() {
-                if d <= 0.0 {
-                    continue;
-                }
-                let i = v * k.width + u;
-                let p = t + (columns[u] + row_term) * d as f64;
-                cloud.points.push([p.x as f32, p.y as f32, p.z as f32]);
-                let c = &self.rgb[3 * i..3 * i + 3];
-                cloud.rgb.push([c[0], c[1], c[2]].map(|b| b as f32 / 255.0));
-                cloud.segment.push(self.segmentation[i]);
-                cloud.pixel.push(i as u32);
-            }
-        }
-        cloud
+        back_project(
+            &self.camera.intrinsics,
+            &r,
+            &pose.translation.vector,
+            &self.rgb,
+            &self.depth,
+            &self.segmentation,
+        )
     }
+}
+
+/// Back-projection of one camera's images, given as plain data: the rotation
+/// matrix and translation of `world_from_camera`. [`CameraImage::point_cloud`]
+/// calls it with the matrix of its pose, and a stored image (intrinsics and the
+/// 4 x 4 matrix of `render_cameras`) goes through exactly the same arithmetic,
+/// so a dataset rebuilds the env's points bit for bit. `segmentation` may be
+/// empty (segments are then 0). Image lengths must match the intrinsics.
+pub fn back_project(
+    k: &Intrinsics,
+    r: &Matrix3<f64>,
+    t: &Vector3<f64>,
+    rgb: &[u8],
+    depth: &[f32],
+    segmentation: &[u16],
+) -> PointCloud {
+    // World point of pixel (u, v) at depth z: t + z (R (x_u, y_v, 1)), split
+    // into a per-column and a per-row term.
+    let columns: Vec<Vector3<f64>> = (0..k.width)
+        .map(|u| r.column(0) * ((u as f64 - k.cx) / k.fx))
+        .collect();
+    let n = depth.iter().filter(|&&d| d > 0.0).count();
+    let mut cloud = PointCloud {
+        points: Vec::with_capacity(n),
+        rgb: Vec::with_capacity(n),
+        segment: Vec::with_capacity(n),
+        pixel: Vec::with_capacity(n),
+    };
+    for (v, row) in depth.chunks_exact(k.width).enumerate() {
+        let row_term = r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2);
+        for (u, &d) in row.iter().enumerate() {
+            if d <= 0.0 {
+                continue;
+            }
+            let i = v * k.width + u;
+            let p = t + (columns[u] + row_term) * d as f64;
+            cloud.points.push([p.x as f32, p.y as f32, p.z as f32]);
+            let c = &rgb[3 * i..3 * i + 3];
+            cloud.rgb.push([c[0], c[1], c[2]].map(|b| b as f32 / 255.0));
+            cloud
+                .segment
+                .push(segmentation.get(i).copied().unwrap_or(0));
+            cloud.pixel.push(i as u32);
+        }
+    }
+    cloud
 }
 
 /// How a shape is ray cast. The Panda and the boxes are cuboids, capsules and

@@ -8,6 +8,8 @@
 //! reset), with the task's half-width (0.3 m for open_jar, 0.4 m otherwise).
 //! With `crop = false` the fixed workspace cube below is used instead.
 
+use nalgebra::{Isometry3, Point3};
+
 use crate::camera::{self, CameraConfig, CameraImage, PointCloud};
 use crate::error::{Result, SimError};
 use crate::scene::Scene;
@@ -24,11 +26,7 @@ pub struct Observer {
     images: Vec<CameraImage>,
     clouds: Vec<PointCloud>,
     crop_centre: Option<[f32; 3]>,
-    voxelizer: Option<Voxelizer>,
-    /// Scratch: all cameras' points and features, concatenated.
-    points: Vec<[f32; 3]>,
-    rgb: Vec<[f32; 3]>,
-    attention: Vec<f32>,
+    voxelizer: CloudVoxelizer,
 }
 
 impl Default for Observer {
@@ -44,10 +42,7 @@ impl Observer {
             images: Vec::new(),
             clouds: Vec::new(),
             crop_centre: None,
-            voxelizer: None,
-            points: Vec::new(),
-            rgb: Vec::new(),
-            attention: Vec::new(),
+            voxelizer: CloudVoxelizer::default(),
         }
     }
 
@@ -95,13 +90,25 @@ impl Observer {
     /// `task_segment` (fixed at its first call after a reset), or the
     /// workspace cube. A task object the front camera cannot see falls back
     /// to the workspace centre with the task's half-width.
-    pub fn grid_spec(&mut self, task_segment: Option<u16>, half_width: f32, crop: bool, size: usize) -> Result<VoxelGridSpec> {
+    pub fn grid_spec(
+        &mut self,
+        task_segment: Option<u16>,
+        half_width: f32,
+        crop: bool,
+        size: usize,
+    ) -> Result<VoxelGridSpec> {
         let spec = if crop {
             if self.crop_centre.is_none() {
                 if self.clouds.is_empty() {
-                    return Err(SimError::InvalidArgument("render the cameras before asking for the crop".into()));
+                    return Err(SimError::InvalidArgument(
+                        "render the cameras before asking for the crop".into(),
+                    ));
                 }
-                self.crop_centre = Some(task_segment.and_then(|s| self.front_centre_of(s)).unwrap_or(WORKSPACE_CENTRE));
+                self.crop_centre = Some(
+                    task_segment
+                        .and_then(|s| self.front_centre_of(s))
+                        .unwrap_or(WORKSPACE_CENTRE),
+                );
             }
             VoxelGridSpec::cube(self.crop_centre.expect("set above"), half_width, size)
         } else {
@@ -110,41 +117,105 @@ impl Observer {
         spec.map_err(|e| SimError::InvalidArgument(e.to_string()))
     }
 
+    /// This episode's crop centre, once the first observation after reset fixed it.
+    pub fn crop_centre(&self) -> Option<[f32; 3]> {
+        self.crop_centre
+    }
+
     /// Voxelises the last render into `out` (channel-first, `10 + k` channels).
     /// `attention` holds `k` maps per camera, `(cameras, k, height, width)`
     /// row-major, values for every pixel; empty when `k == 0`.
-    pub fn voxelize_into(&mut self, spec: &VoxelGridSpec, attention: &[f32], k: usize, out: &mut [f32]) -> Result<VoxelStats> {
-        let (w, h) = (self.cameras.width, self.cameras.height);
-        let per_camera = k * w * h;
-        if attention.len() != self.clouds.len() * per_camera {
+    pub fn voxelize_into(
+        &mut self,
+        spec: &VoxelGridSpec,
+        attention: &[f32],
+        k: usize,
+        out: &mut [f32],
+    ) -> Result<VoxelStats> {
+        let pixels = self.cameras.width * self.cameras.height;
+        self.voxelizer
+            .voxelize(&self.clouds, pixels, attention, k, spec, None, out)
+    }
+}
+
+/// Point clouds of several cameras + per-pixel attention maps -> one voxel grid:
+/// the attention lookup (each point takes the map values of the pixel it came
+/// from) and the voxeliser, with their scratch kept between calls. The env's
+/// [`Observer`] and the dataset's observation builder (`bimanual._native.ObservationBuilder`)
+/// both go through this, so training sees what the env shows a policy.
+#[derive(Debug, Default)]
+pub struct CloudVoxelizer {
+    voxelizer: Option<Voxelizer>,
+    points: Vec<[f32; 3]>,
+    rgb: Vec<[f32; 3]>,
+    attention: Vec<f32>,
+}
+
+impl CloudVoxelizer {
+    /// `attention` is `(clouds, k, pixels)` row-major (`pixels` per camera image),
+    /// empty when `k == 0`. `transform`, if given, moves every point (in f64) before
+    /// voxelising: the SE(3) augmentation of PerAct, which perturbs the scene inside
+    /// fixed bounds. Output: `(10 + k) * size^3` floats, every one written.
+    #[allow(clippy::too_many_arguments)]
+    pub fn voxelize(
+        &mut self,
+        clouds: &[PointCloud],
+        pixels: usize,
+        attention: &[f32],
+        k: usize,
+        spec: &VoxelGridSpec,
+        transform: Option<&Isometry3<f64>>,
+        out: &mut [f32],
+    ) -> Result<VoxelStats> {
+        let per_camera = k * pixels;
+        if attention.len() != clouds.len() * per_camera {
             return Err(SimError::InvalidArgument(format!(
-                "attention must have shape ({}, {k}, {h}, {w}) = {} values, got {}",
-                self.clouds.len(),
-                self.clouds.len() * per_camera,
+                "attention must have shape ({}, {k}, pixels = {pixels}) = {} values, got {}",
+                clouds.len(),
+                clouds.len() * per_camera,
                 attention.len()
             )));
         }
         if let Some(i) = attention.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::InvalidArgument(format!("attention value {i} is {}: values must be finite", attention[i])));
+            return Err(SimError::InvalidArgument(format!(
+                "attention value {i} is {}: values must be finite",
+                attention[i]
+            )));
         }
         self.points.clear();
         self.rgb.clear();
         self.attention.clear();
-        for (c, cloud) in self.clouds.iter().enumerate() {
-            self.points.extend_from_slice(&cloud.points);
+        for (c, cloud) in clouds.iter().enumerate() {
+            if let Some(&px) = cloud.pixel.iter().find(|&&px| px as usize >= pixels) {
+                return Err(SimError::InvalidArgument(format!(
+                    "camera {c}: pixel index {px} outside an image of {pixels} pixels"
+                )));
+            }
+            match transform {
+                None => self.points.extend_from_slice(&cloud.points),
+                Some(t) => self.points.extend(cloud.points.iter().map(|p| {
+                    let q = t * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                    [q.x as f32, q.y as f32, q.z as f32]
+                })),
+            }
             self.rgb.extend_from_slice(&cloud.rgb);
             if k > 0 {
                 let maps = &attention[c * per_camera..(c + 1) * per_camera];
                 for &px in &cloud.pixel {
                     for head in 0..k {
-                        self.attention.push(maps[head * w * h + px as usize]);
+                        self.attention.push(maps[head * pixels + px as usize]);
                     }
                 }
             }
         }
-        let reuse = self.voxelizer.as_ref().is_some_and(|v| v.spec() == spec && v.k() == k);
+        let reuse = self
+            .voxelizer
+            .as_ref()
+            .is_some_and(|v| v.spec() == spec && v.k() == k);
         if !reuse {
-            self.voxelizer = Some(Voxelizer::new(*spec, k).map_err(|e| SimError::InvalidArgument(e.to_string()))?);
+            self.voxelizer = Some(
+                Voxelizer::new(*spec, k).map_err(|e| SimError::InvalidArgument(e.to_string()))?,
+            );
         }
         let vox = self.voxelizer.as_mut().expect("set above");
         vox.voxelize_to_slice(&self.points, &self.rgb, &self.attention, out)

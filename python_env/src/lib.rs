@@ -19,6 +19,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+mod observation;
+
 create_exception!(_native, IKError, PyValueError, "Inverse kinematics found no joint configuration for the pose.");
 
 fn to_py(err: SimError) -> PyErr {
@@ -276,7 +278,8 @@ impl PySim {
     }
 
     /// The captured images since the last call: frame (M,) int64 ordinals, rgb
-    /// (M, 3, H, W, 3) uint8, depth (M, 3, H, W) float32, segmentation (M, 3, H, W) uint16.
+    /// (M, 3, H, W, 3) uint8, depth (M, 3, H, W) float32, segmentation (M, 3, H, W) uint16,
+    /// intrinsics (M, 3, 3, 3) and extrinsics (M, 3, 4, 4) world-from-camera, as `render_cameras`.
     fn take_captures<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let caps = self.inner.take_captures();
         let m = caps.len();
@@ -292,7 +295,24 @@ impl PySim {
         let seg: Vec<u16> =
             caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.segmentation.iter().copied())).collect();
         d.set_item("segmentation", PyArray1::from_vec(py, seg).reshape([m, n, h, w])?)?;
+        let k: Vec<f64> = caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.camera.intrinsics.k().concat())).collect();
+        d.set_item("intrinsics", PyArray1::from_vec(py, k).reshape([m, n, 3, 3])?)?;
+        let e: Vec<f64> =
+            caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.camera.world_from_camera_matrix().concat())).collect();
+        d.set_item("extrinsics", PyArray1::from_vec(py, e).reshape([m, n, 4, 4])?)?;
         Ok(d)
+    }
+
+    /// This episode's voxel crop: (centre (3,), half-width) of VoxAct-B's cube around
+    /// the task object, fixed by the first render after reset (renders if none yet).
+    fn crop<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<f32>>, f64)> {
+        if self.inner.observer.images().is_empty() {
+            let inner = &mut self.inner;
+            py.detach(|| inner.observer.render(&inner.scene).map(|_| ())).map_err(to_py)?;
+        }
+        self.inner.voxel_spec(true, env_core::voxel::DEFAULT_GRID_SIZE).map_err(to_py)?;
+        let centre = self.inner.observer.crop_centre().expect("voxel_spec(crop = true) fixes the crop");
+        Ok((PyArray1::from_slice(py, &centre), self.inner.task.crop_half_width()))
     }
 
     /// Advances the physics `n` steps with the current motor targets.
@@ -427,6 +447,9 @@ impl PySim {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PySim>()?;
+    m.add_class::<observation::PyObservationBuilder>()?;
+    m.add_function(wrap_pyfunction!(observation::voxelize, m)?)?;
+    m.add("VOXEL_BASE_CHANNELS", env_core::voxel::BASE_CHANNELS)?;
     m.add_function(wrap_pyfunction!(fk, m)?)?;
     m.add_function(wrap_pyfunction!(ik, m)?)?;
     m.add("IKError", py.get_type::<IKError>())?;

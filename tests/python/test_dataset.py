@@ -71,6 +71,8 @@ def synthetic_demo(seed: int, frames: int = 40, steps: int = 3, obs: bool = Fals
                 "rgb": rng.integers(0, 256, (m, 16, 16, 3), dtype=np.uint8),
                 "depth": rng.random((m, 16, 16)).astype(np.float32),
                 "segmentation": rng.integers(0, 6, (m, 16, 16)).astype(np.uint8),
+                "intrinsics": np.tile([[20.0, 0, 7.5], [0, 20.0, 7.5], [0, 0, 1]], (m, 1, 1)),
+                "extrinsics": np.tile(np.eye(4), (m, 1, 1)),
             }
     return Demo(
         task="open_jar",
@@ -87,6 +89,8 @@ def synthetic_demo(seed: int, frames: int = 40, steps: int = 3, obs: bool = Fals
         record_every=12,
         segment_names=["background", "table", "left_arm", "right_arm", "jar", "lid"],
         obs=cams,
+        crop_centre=[0.4, 0.1, 0.2],
+        crop_half_width=0.3,
         extra_attrs={"failure_reason": "", "stop_buffers": {"left": 4, "right": 12}},
     )
 
@@ -469,12 +473,24 @@ TAMPERS = {
     "missing data": (lambda f: f.__delitem__("data"), "missing group 'data'"),
     "wrong version": (
         lambda f: f.attrs.__setitem__("format_version", 99),
-        "unsupported format version 99 .this reader supports 1",
+        "unsupported format version 99 .this reader supports 2.; format 2 added the camera intrinsics",
     ),
     "missing version": (lambda f: f.attrs.__delitem__("format_version"), "missing format version"),
     "wrong demo version": (
-        lambda f: f["data/demo_1"].attrs.__setitem__("format_version", 2),
-        "unsupported format version 2",
+        lambda f: f["data/demo_1"].attrs.__setitem__("format_version", 1),
+        "unsupported format version 1 .this reader supports 2.; .*regenerate the file",
+    ),
+    "old file version": (
+        lambda f: f.attrs.__setitem__("format_version", 1),
+        "unsupported format version 1 .this reader supports 2.; .*bimanual demos --task",
+    ),
+    "missing extrinsics": (
+        lambda f: f.__delitem__("data/demo_0/obs/wrist_left/extrinsics"),
+        "missing dataset 'obs/wrist_left/extrinsics'",
+    ),
+    "missing crop": (
+        lambda f: f["data/demo_0"].attrs.__delitem__("crop_centre"),
+        "missing attribute 'crop_centre'",
     ),
     "missing attribute": (
         lambda f: f["data/demo_0"].attrs.__delitem__("seed"),

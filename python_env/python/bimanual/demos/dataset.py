@@ -41,7 +41,13 @@ import numpy as np
 
 FORMAT_NAME: str = "bimanual-demos"
 #: Version of the layout described here; the reader accepts exactly this version.
-FORMAT_VERSION: int = 1
+FORMAT_VERSION: int = 2
+#: What to tell a user holding a file of another version.
+REGENERATE_HINT: str = (
+    "format 2 added the camera intrinsics / extrinsics of every captured frame and the crop "
+    "centre that training needs; regenerate the file with this version: "
+    "bimanual demos --task TASK --episodes N --seed S --out NEW.h5"
+)
 ARMS: tuple[str, str] = ("left", "right")
 ACTION_DIM: int = 18
 #: Known camera names (``obs/<camera>``); others are accepted but not expected.
@@ -86,6 +92,12 @@ OBS_FIELDS: dict[str, tuple[np.dtype | str, tuple[int | None, ...]]] = {
     "depth": (np.dtype(np.float32), (None, None)),
     "segmentation": (_INT, (None, None)),
 }
+#: Camera geometry of every captured frame (required with the images): the pinhole matrix
+#: and the world-from-camera transform (OpenCV optical frame), as ``Sim.render_cameras``.
+CAMERA_FIELDS: dict[str, tuple[np.dtype, tuple[int, ...]]] = {
+    "intrinsics": (np.dtype(np.float64), (3, 3)),
+    "extrinsics": (np.dtype(np.float64), (4, 4)),
+}
 
 #: Required demo attributes and their Python types.
 DEMO_ATTRS: dict[str, type] = {
@@ -103,6 +115,8 @@ DEMO_ATTRS: dict[str, type] = {
     "num_frames": int,
     "num_steps": int,
     "segment_names": list,
+    "crop_centre": list,
+    "crop_half_width": float,
 }
 _JSON_ATTRS = frozenset(k for k, t in DEMO_ATTRS.items() if t in (dict, list))
 _DEMO_RE = re.compile(r"^demo_(0|[1-9][0-9]*)$")
@@ -147,6 +161,9 @@ class Demo:
     record_every: int = 0
     segment_names: list[str] = field(default_factory=list)
     obs: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    #: VoxAct-B's voxel crop of the episode (fixed at reset): centre (x, y, z) and half-width (m).
+    crop_centre: list[float] = field(default_factory=list)
+    crop_half_width: float = 0.0
     extra_attrs: dict[str, Any] = field(default_factory=dict)
     #: Set when read from a file.
     name: str = ""
@@ -199,6 +216,8 @@ class Demo:
             "num_frames": self.num_frames,
             "num_steps": self.num_steps,
             "segment_names": list(self.segment_names),
+            "crop_centre": [float(v) for v in self.crop_centre],
+            "crop_half_width": float(self.crop_half_width),
         }
 
 
@@ -309,6 +328,8 @@ def _validate_arrays(where: str, view: _ArrayView) -> None:
                 hw = shape[1:3]
             elif shape[1:3] != hw:
                 raise DatasetError(f"{where}: '{base}/{name}' is {shape[1:3]} pixels, other images are {hw}")
+        for name, (dt, tail) in CAMERA_FIELDS.items():
+            _check(where, view, f"{base}/{name}", dt, (m, *tail))
 
 
 def _validate_attrs(where: str, attrs: Mapping[str, Any]) -> None:
@@ -329,7 +350,7 @@ def _validate_attrs(where: str, attrs: Mapping[str, Any]) -> None:
     if attrs["format_version"] != FORMAT_VERSION:
         raise DatasetError(
             f"{where}: unsupported format version {attrs['format_version']} "
-            f"(this reader supports {FORMAT_VERSION})"
+            f"(this reader supports {FORMAT_VERSION}); {REGENERATE_HINT}"
         )
     if attrs["acting_arm"] not in ARMS:
         raise DatasetError(f"{where}: acting_arm must be 'left' or 'right', got {attrs['acting_arm']!r}")
@@ -456,7 +477,8 @@ class DemoDataset:
         if not isinstance(version, np.integer) or int(version) != FORMAT_VERSION:
             shown = int(version) if isinstance(version, np.integer) else repr(version)
             raise DatasetError(
-                f"{self.path}: unsupported format version {shown} (this reader supports {FORMAT_VERSION})"
+                f"{self.path}: unsupported format version {shown} (this reader supports {FORMAT_VERSION}); "
+                f"{REGENERATE_HINT}"
             )
         name = f.attrs.get("format_name")
         if isinstance(name, bytes):
@@ -570,6 +592,8 @@ class DemoDataset:
             record_every=attrs["record_every"],
             segment_names=list(attrs["segment_names"]),
             obs=obs,
+            crop_centre=[float(v) for v in attrs["crop_centre"]],
+            crop_half_width=float(attrs["crop_half_width"]),
             extra_attrs={k: v for k, v in attrs.items() if k not in known},
             name=name,
             project_version=attrs["project_version"],

@@ -204,6 +204,9 @@ class EpisodeRun:
     failure_reason: str
     info: dict[str, Any] = field(default_factory=dict)
     obs: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    #: VoxAct-B's voxel crop of the episode, fixed at reset: centre (3,) and half-width (m).
+    crop_centre: list[float] = field(default_factory=list)
+    crop_half_width: float = 0.0
 
 
 def run_episode(
@@ -233,6 +236,8 @@ def run_episode(
         raise ValueError(f"record_every must be > 0, got {record_every}")
     options = {"acting_arm": acting_arm} if acting_arm else None
     _, info = env.reset(seed=int(seed), options=options)
+    # The crop the env's voxel observation uses this episode (from the reset's front image).
+    crop_centre, crop_half_width = sim.crop()
     sim.set_record_every(int(record_every))
     try:
         sim.take_frames()  # whatever the recorder held before this episode
@@ -294,14 +299,17 @@ def run_episode(
         failure_reason=reason,
         info=dict(info),
         obs=obs,
+        crop_centre=[float(v) for v in crop_centre],
+        crop_half_width=float(crop_half_width),
     )
 
 
 def _captured_obs(sim: Any, first: dict[str, np.ndarray] | None) -> dict[str, dict[str, np.ndarray]]:
-    """The captured camera images as ``{camera: {frame_index, rgb, depth, segmentation}}``."""
+    """The captured camera images as ``{camera: {frame_index, rgb, depth, segmentation,
+    intrinsics, extrinsics}}``."""
     caps = sim.take_captures()
     frame = caps["frame"].astype(np.int32) + 1
-    parts = {key: caps[key] for key in ("rgb", "depth", "segmentation")}
+    parts = {key: caps[key] for key in ("rgb", "depth", "segmentation", "intrinsics", "extrinsics")}
     if first is not None:
         frame = np.r_[np.int32(0), frame].astype(np.int32)
         parts = {key: np.concatenate([first[key][None], parts[key]]) for key in parts}
@@ -366,6 +374,8 @@ def record_episode(
         record_every=int(record_every),
         segment_names=list(sim.segment_names()) if hasattr(sim, "segment_names") else [],
         obs=obs,
+        crop_centre=run.crop_centre,
+        crop_half_width=run.crop_half_width,
         extra_attrs={
             "acting_arm_option": acting_arm or "",
             "failure_reason": run.failure_reason,
