@@ -7,6 +7,6 @@ bash scripts/install.sh
 echo "== cargo test (env_core)"
 cargo test -p env_core
 echo "== ruff"
-python3 -m ruff check python_env/python tests benchmarks
+python3 -m ruff check python_env/python policies tests benchmarks
 echo "== pytest"
 python3 -m pytest -q tests/python

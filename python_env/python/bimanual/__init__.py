@@ -7,7 +7,8 @@ Importing the package registers the four environments::
     env = gym.make("bimanual:BimanualOpenJar-v0")   # or import bimanual; gym.make("BimanualOpenJar-v0")
 
 Sub-packages: ``bimanual.kinematics`` (Panda FK / IK), ``bimanual.envs`` (the gymnasium
-env), ``bimanual.perception`` (DINOv2 attention), ``bimanual.policies`` (learning code).
+env), ``bimanual.perception`` (DINOv2 attention). The learning code is the separate
+distribution in ``policies/`` (import ``bimanual_policies``).
 """
 
 from bimanual._native import __version__

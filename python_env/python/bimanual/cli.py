@@ -4,6 +4,8 @@
                               happened, writes pictures and a JSON report.
 ``bimanual demos``            record expert demos into an HDF5 dataset (resumable).
 ``bimanual replay``           replay a stored demo; "identical" or the first divergence.
+``bimanual train``            train the acting/stabilizing policy (needs the learning package,
+                              ``pip install -e policies``: ``bimanual_policies``).
 """
 
 from __future__ import annotations
@@ -125,7 +127,26 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("viz", help="picture of the observation: cameras, attention, voxels")
     for f, default in asdict(VizConfig()).items():
         p.add_argument(f"--{f.replace('_', '-')}", dest=f, type=type(default), default=default)
+    p = sub.add_parser("train", help="train the acting and stabilizing policy networks (bimanual_policies)")
+    try:
+        from bimanual_policies.cli import add_train_arguments
+    except ImportError:
+        add_train_arguments = None
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+    else:
+        add_train_arguments(p)
     args = parser.parse_args(argv)
+    if args.command == "train":
+        if add_train_arguments is None:
+            print(
+                "error: 'bimanual train' needs the learning package: pip install -e policies "
+                "(or bash scripts/install.sh)",
+                file=sys.stderr,
+            )
+            return 2
+        from bimanual_policies.cli import train_command
+
+        return train_command(args)
     if args.command == "main-job":
         from bimanual.pipeline import main_job
 

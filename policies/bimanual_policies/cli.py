@@ -1,0 +1,121 @@
+"""Command line of the learning package; ``bimanual train`` is this ``train`` command.
+
+bimanual train --data data/open_drawer_10.h5 --config cpu --steps 3000 --out runs/drawer
+torchrun --nproc-per-node 2 -m bimanual_policies.cli train ...   (DDP: gloo on CPUs, nccl on GPUs)
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from bimanual_policies.config import CONFIGS, get_config
+
+
+def add_train_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", required=True, help="demo dataset (HDF5, format 2) to train on")
+    p.add_argument("--val-data", default=None, help="held-out demos for the validation loss")
+    p.add_argument("--config", default="cpu", choices=sorted(CONFIGS), help="named config (default cpu)")
+    p.add_argument("--out", required=True, help="run folder (runs/NAME)")
+    p.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the config's)")
+    p.add_argument("--batch-size", type=int, default=None)
+    p.add_argument("--lr", type=float, default=None)
+    p.add_argument("--optimizer", choices=("lamb", "adamw"), default=None)
+    p.add_argument("--checkpoint-every", type=int, default=None)
+    p.add_argument("--val-every", type=int, default=None)
+    p.add_argument("--log-every", type=int, default=None)
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--language", default=None, help="minilm (default), learned, or clip:/path/RN50.pt")
+    p.add_argument(
+        "--saliency",
+        choices=("none", "dinov2", "oracle"),
+        default=None,
+        help="saliency channel: none, dinov2 (needs --attention-heads and --dinov2) or oracle (ground truth)",
+    )
+    p.add_argument(
+        "--attention-heads",
+        type=int,
+        nargs="*",
+        default=None,
+        help="DINOv2 heads (implies --saliency dinov2)",
+    )
+    p.add_argument(
+        "--dinov2", default=None, help="DINOv2 weights: HF id, local path, or random-init (a control)"
+    )
+    p.add_argument("--no-augment", action="store_true", help="turn off the SE(3) augmentation")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument(
+        "--workers", type=int, default=1, help="data-loader processes (0: in the training process)"
+    )
+    p.add_argument("--no-progress", action="store_true")
+
+
+def config_from_args(args: argparse.Namespace):
+    cfg = get_config(args.config)
+    changes = {}
+    for name in (
+        "steps",
+        "batch_size",
+        "lr",
+        "optimizer",
+        "checkpoint_every",
+        "val_every",
+        "log_every",
+        "seed",
+        "language",
+        "dinov2",
+    ):
+        v = getattr(args, name)
+        if v is not None:
+            changes[name] = v
+    if args.attention_heads is not None:
+        changes["attention_heads"] = tuple(args.attention_heads)
+        changes.setdefault("saliency", "dinov2" if args.attention_heads else "none")
+    if args.saliency is not None:
+        changes["saliency"] = args.saliency
+        if args.saliency != "dinov2":
+            changes["attention_heads"] = ()
+    if args.no_augment:
+        changes["augment"] = False
+    return cfg.replace(**changes)
+
+
+def train_command(args: argparse.Namespace) -> int:
+    from bimanual.demos.dataset import DatasetError
+    from bimanual_policies.train import train
+
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        cfg = config_from_args(args)
+        metrics = train(
+            cfg,
+            args.data,
+            args.out,
+            val_data=args.val_data,
+            resume=args.resume,
+            device=args.device,
+            workers=args.workers,
+            progress=not args.no_progress,
+        )
+    except (DatasetError, ValueError, FileExistsError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    keys = [k for k in metrics if k.endswith("/loss")]
+    print("done: " + ", ".join(f"{k} {metrics[k]:.3f}" for k in keys) + f"; run in {args.out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="bimanual-policies")
+    sub = ap.add_subparsers(dest="command", required=True)
+    add_train_arguments(sub.add_parser("train", help="train the acting and stabilizing networks"))
+    args = ap.parse_args(argv)
+    if args.command == "train":
+        return train_command(args)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,239 @@
+"""Named configurations (dataclasses, JSON on disk): the model and the training run.
+
+* ``paper``: VoxAct-B's network and hyper-parameters exactly (PerAct's PerceiverIO with its
+  conv encoder/decoder, 2048 x 512 latents, depth 6, patch 5, LAMB 5e-4, batch 1). What a user
+  with a GPU trains.
+* ``cpu``: sized to learn on 2 CPU cores. Differences from ``paper`` (also in docs/policies.md):
+  a linear patch embedding (each 5^3 patch -> one token, ViT-style) instead of the 64-channel
+  1x1x1 conv + strided conv at 50^3; a per-token sub-voxel decoder (each of the 10^3 tokens emits
+  one patch logit and 125 within-patch logits; the Q-map is their log-sum, still one logit per
+  voxel of the full 50^3 grid) instead of PerAct's upsampling conv decoder; 128 latents x 128
+  dims, depth 2, 4 latent heads; batch 8; the rotation / gripper / collision / arm-id heads from
+  the max-pooled tokens and the mean latent instead of 3-D spatial softmax of the conv features;
+  no dropout on the attention weights (the feed-forward dropout 0.1 stays).
+* ``cpu-small`` / ``paper-small``: the same architectures shrunk (tests, smoke runs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+Architecture = Literal["patch", "peract"]
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The network of one role (acting or stabilizing); both roles use the same config."""
+
+    architecture: Architecture = "patch"
+    voxel_size: int = 50
+    patch_size: int = 5
+    #: Channels of PerAct's conv features (``peract``) / per-token feature size before the
+    #: proprio part (``patch``: the token width is ``token_dim``).
+    voxel_feature_dim: int = 64
+    #: Width of the tokens the Perceiver reads (PerAct: 64 voxel + 64 proprio = 128).
+    token_dim: int = 128
+    num_latents: int = 128
+    latent_dim: int = 128
+    depth: int = 2
+    cross_heads: int = 1
+    cross_dim_head: int = 64
+    latent_heads: int = 4
+    latent_dim_head: int = 32
+    dropout: float = 0.1
+    #: Dropout on the attention weights (PerAct: the same 0.1). ``cpu`` keeps the feed-forward
+    #: dropout but none on the 1077 x 128 attention maps, whose masks cost ~15 % of a CPU step.
+    attention_dropout: float = 0.1
+    #: Language tokens the network reads (CLIP's 77; shorter instructions are padded and masked).
+    lang_tokens: int = 77
+    rotation_bins: int = 72
+    #: Width of the MLP of the rotation / gripper / collision / arm-id heads.
+    head_hidden: int = 256
+    #: Channels of PerAct's decoder (``peract`` only).
+    final_dim: int = 64
+
+    def __post_init__(self) -> None:
+        if self.architecture not in ("patch", "peract"):
+            raise ValueError(f"architecture must be 'patch' or 'peract', got {self.architecture!r}")
+        if self.voxel_size % self.patch_size:
+            raise ValueError(
+                f"voxel_size {self.voxel_size} must be a multiple of patch_size {self.patch_size}"
+            )
+        for name in ("voxel_size", "patch_size", "token_dim", "num_latents", "latent_dim", "depth"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run: the model, the optimiser and the data pipeline."""
+
+    name: str = "cpu"
+    model: ModelConfig = field(default_factory=ModelConfig)
+    batch_size: int = 8
+    #: ``lamb`` (timm's LAMB, as PerAct / VoxAct-B) or ``adamw``.
+    optimizer: Literal["lamb", "adamw"] = "lamb"
+    lr: float = 5e-4
+    weight_decay: float = 1e-6
+    grad_clip: float | None = None
+    steps: int = 10_000
+    checkpoint_every: int = 1000
+    log_every: int = 20
+    #: Steps between validation passes (0: never); needs validation data.
+    val_every: int = 200
+    seed: int = 0
+    #: PerAct's SE(3) augmentation: translation U(-f, f) x crop extent per axis, yaw a random
+    #: multiple of ``yaw_step_deg`` in [-yaw_max_deg, yaw_max_deg].
+    augment: bool = True
+    augment_translation: float = 0.125
+    augment_yaw_max_deg: float = 45.0
+    augment_yaw_step_deg: float = 5.0
+    #: Demo augmentation: every n-th frame is also a start observation.
+    demo_augmentation_every: int = 10
+    #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
+    #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).
+    language: str = "minilm"
+    #: Saliency channel: ``none`` (VoxAct-B's 10 channels), ``dinov2`` (the seed paper's
+    #: attention; needs ``dinov2`` weights) or ``oracle`` (ground-truth task-object masks; an
+    #: upper bound, always labelled).
+    saliency: Literal["none", "dinov2", "oracle"] = "none"
+    attention_heads: tuple[int, ...] = ()
+    dinov2: str = "facebook/dinov2-small"
+    attention_input_size: int = 224
+    attention_precision: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.batch_size <= 0 or self.steps < 0 or self.checkpoint_every <= 0:
+            raise ValueError("batch_size and checkpoint_every must be positive and steps >= 0")
+        if self.optimizer not in ("lamb", "adamw"):
+            raise ValueError(f"optimizer must be 'lamb' or 'adamw', got {self.optimizer!r}")
+        if self.saliency not in ("none", "dinov2", "oracle"):
+            raise ValueError(f"saliency must be 'none', 'dinov2' or 'oracle', got {self.saliency!r}")
+        heads = tuple(int(h) for h in self.attention_heads)
+        object.__setattr__(self, "attention_heads", heads)
+        if self.saliency == "dinov2" and not heads:
+            raise ValueError("saliency 'dinov2' needs attention_heads (e.g. (0,))")
+        if self.saliency == "none" and heads:
+            raise ValueError(f"attention_heads {heads} given with saliency 'none'; use saliency 'dinov2'")
+
+    @property
+    def saliency_channels(self) -> int:
+        """Channels between RGB and xyz in the voxel grid (k of the env's 10 + k)."""
+        if self.saliency == "dinov2":
+            return len(self.attention_heads)
+        return 1 if self.saliency == "oracle" else 0
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        model_changes = changes.pop("model", None)
+        cfg = dataclasses.replace(self, **changes)
+        if model_changes:
+            cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, **model_changes))
+        return cfg
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        d = dict(d)
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - fields)
+        if unknown:
+            raise ValueError(f"unknown training config keys {unknown}")
+        model = ModelConfig(**d.pop("model", {}))
+        if "attention_heads" in d:
+            d["attention_heads"] = tuple(d["attention_heads"])
+        return cls(model=model, **d)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> TrainConfig:
+        return cls.from_dict(json.loads(Path(path).read_text()))
+
+
+PAPER_MODEL = ModelConfig(
+    architecture="peract",
+    voxel_feature_dim=64,
+    token_dim=128,
+    num_latents=2048,
+    latent_dim=512,
+    depth=6,
+    cross_heads=1,
+    cross_dim_head=64,
+    latent_heads=8,
+    latent_dim_head=64,
+    dropout=0.1,
+    head_hidden=256,
+    final_dim=64,
+)
+
+CONFIGS: dict[str, TrainConfig] = {
+    "cpu": TrainConfig(name="cpu", model=ModelConfig(attention_dropout=0.0), batch_size=8, steps=20_000),
+    "paper": TrainConfig(
+        name="paper",
+        model=PAPER_MODEL,
+        batch_size=1,
+        steps=1_000_000,
+        checkpoint_every=10_000,
+        val_every=10_000,
+    ),
+    "cpu-small": TrainConfig(
+        name="cpu-small",
+        model=ModelConfig(
+            voxel_size=20,
+            token_dim=32,
+            num_latents=16,
+            latent_dim=32,
+            depth=1,
+            latent_heads=2,
+            latent_dim_head=16,
+            cross_dim_head=16,
+            head_hidden=64,
+            lang_tokens=16,
+            dropout=0.0,
+            attention_dropout=0.0,
+        ),
+        batch_size=4,
+        steps=200,
+        checkpoint_every=50,
+        val_every=50,
+    ),
+    "paper-small": TrainConfig(
+        name="paper-small",
+        model=dataclasses.replace(
+            PAPER_MODEL,
+            voxel_size=20,
+            voxel_feature_dim=8,
+            token_dim=16,
+            num_latents=16,
+            latent_dim=32,
+            depth=1,
+            latent_heads=2,
+            latent_dim_head=16,
+            cross_dim_head=16,
+            head_hidden=32,
+            final_dim=8,
+            lang_tokens=16,
+            dropout=0.0,
+            attention_dropout=0.0,
+        ),
+        batch_size=2,
+        steps=200,
+        checkpoint_every=50,
+        val_every=50,
+    ),
+}
+
+
+def get_config(name: str) -> TrainConfig:
+    if name not in CONFIGS:
+        raise ValueError(f"unknown config {name!r}; named configs: {', '.join(CONFIGS)}")
+    return CONFIGS[name]

@@ -1,0 +1,317 @@
+"""Keyframe datasets per role, rebuilt from the stored camera data with the env's own code.
+
+For each demo and role (``acting`` / ``stabilizing``), the role's physical arm is the demo's
+acting or stabilizing arm. Start observations are frame 0, every keyframe of that arm but its
+last, and every ``demo_augmentation_every``-th frame before its last keyframe (VoxAct-B's demo
+augmentation); the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
+the episode's crop), rotation (3 x 72 Euler bins), gripper open, ignore_collisions (of the env
+step that produced the keyframe), and the physical arm. A label outside the crop is reported
+(``KeyframeDataset.skipped``) and the sample left out, never clipped.
+
+The voxel grid of a sample is built by ``bimanual._native.ObservationBuilder`` from the frame's
+three stored images, intrinsics and extrinsics, the demo's crop and the saliency maps: the same
+back-projection, attention lookup and voxeliser as the env, so an un-augmented sample equals what
+the env showed at that moment. Proprio ``low_dim`` is the env's layout (per arm gripper open and
+the two fingers) with the time entry replaced by the role's keyframe index, PerAct's time feature:
+``(1 - i / 24) * 2 - 1`` where ``i`` counts the role's keyframes before the frame (at evaluation
+the role's i-th call).
+
+PerAct's SE(3) augmentation moves the points (``transform``) and the label together: a
+translation U(-0.125, 0.125) x the crop extent per axis and a yaw about the crop centre by a random
+multiple of 5 degrees in [-45, 45]; a transform that takes the label out of the grid is redrawn.
+Every sample is a pure function of ``(index, seed)``, so training is reproducible and resumable
+without a data-loader state.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from bimanual import _native
+from bimanual.demos.dataset import ARMS, DatasetError, DemoDataset
+from bimanual.envs import CAMERAS, MAX_EPISODE_STEPS
+from bimanual_policies import labels
+from bimanual_policies.config import TrainConfig
+from bimanual_policies.language import LanguageEncoder
+from bimanual_policies.saliency import SaliencySource
+
+logger = logging.getLogger(__name__)
+
+ROLES: tuple[str, str] = ("acting", "stabilizing")
+_ARM_ACTION = int(_native.ARM_ACTION_DIM)
+
+
+def role_arm(role: str, acting_arm: str) -> str:
+    if role not in ROLES:
+        raise ValueError(f"role must be one of {ROLES}, got {role!r}")
+    other = "right" if acting_arm == "left" else "left"
+    return acting_arm if role == "acting" else other
+
+
+def time_feature(i: int) -> float:
+    """PerAct's time feature of the role's i-th keyframe call: 1 at the first, -1 at the 25th."""
+    return float(np.clip((1.0 - i / (MAX_EPISODE_STEPS - 1)) * 2.0 - 1.0, -1.0, 1.0))
+
+
+def low_dim_at(gripper_open: np.ndarray, fingers: np.ndarray, i: int) -> np.ndarray:
+    """The env's ``low_dim`` layout: per arm (left first) gripper open + two fingers, then time."""
+    out = []
+    for a in range(len(ARMS)):
+        out.append(float(gripper_open[a]))
+        out.extend(float(v) for v in fingers[a])
+    out.append(time_feature(i))
+    return np.clip(np.asarray(out, np.float32), -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Sample:
+    demo: int
+    frame: int  # start observation
+    image: int  # row of the demo's camera arrays holding that frame
+    keyframe: int  # label frame
+    arm: str
+    keyframe_number: int  # i: role keyframes before ``frame``
+
+
+@dataclass
+class _DemoData:
+    name: str
+    seed: int
+    instruction: str
+    acting_arm: str
+    bounds: np.ndarray  # (2, 3) float32
+    rgb: np.ndarray  # (M, 3, H, W, 3)
+    depth: np.ndarray
+    intrinsics: np.ndarray
+    extrinsics: np.ndarray
+    saliency: np.ndarray | None  # (M, 3, k, H, W) float32
+    frames: dict[str, np.ndarray]
+    actions: np.ndarray
+    frame_rows: dict[int, int]
+
+
+class KeyframeDataset(torch.utils.data.Dataset):
+    """Samples of one role from a demo file; ``dataset[(index, seed)]`` gives one augmented
+    sample (``seed`` None: no augmentation), as a dict of tensors."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        role: str,
+        cfg: TrainConfig,
+        language: LanguageEncoder,
+        saliency: SaliencySource,
+        *,
+        augment: bool | None = None,
+    ):
+        if role not in ROLES:
+            raise ValueError(f"role must be one of {ROLES}, got {role!r}")
+        self.path, self.role, self.cfg, self.language = Path(path), role, cfg, language
+        self.augment = cfg.augment if augment is None else augment
+        self.size = cfg.model.voxel_size
+        self.samples: list[Sample] = []
+        self.skipped: list[str] = []
+        self.demos: list[_DemoData] = []
+        with DemoDataset(self.path) as ds:
+            if len(ds) == 0:
+                raise DatasetError(f"{self.path}: the file holds no demos")
+            for d, demo in enumerate(ds):
+                self.demos.append(self._load_demo(ds, d, demo, saliency))
+        if not self.samples:
+            raise DatasetError(
+                f"{self.path}: no {role} samples ({len(self.skipped)} skipped: {self.skipped[:3]})"
+            )
+        for msg in self.skipped:
+            logger.warning("skipped %s", msg)
+        # Language features once per instruction (the encoder itself stays out of worker processes).
+        self._lang = {ins: language.encode(ins) for ins in self.instructions()}
+        self._builder: _native.ObservationBuilder | None = None
+
+    def __getstate__(self) -> dict:
+        # For spawned data-loader workers: no encoder model, no native builder (made anew there).
+        return {**self.__dict__, "language": None, "_builder": None}
+
+    # -- loading -------------------------------------------------------------------------
+
+    def _load_demo(self, ds: DemoDataset, d: int, demo, saliency: SaliencySource) -> _DemoData:
+        where = f"{self.path}:{demo.name} (seed {demo.seed})"
+        missing = [c for c in CAMERAS if c not in demo.obs]
+        if missing:
+            raise DatasetError(
+                f"{where}: no camera images for {', '.join(missing)}; record with images (no --no-images)"
+            )
+        for cam in CAMERAS:
+            for key in ("rgb", "depth", "intrinsics", "extrinsics"):
+                if key not in demo.obs[cam]:
+                    raise DatasetError(f"{where}: obs/{cam}/{key} is missing")
+        fi = demo.obs["front"]["frame_index"]
+        for cam in CAMERAS[1:]:
+            if not np.array_equal(demo.obs[cam]["frame_index"], fi):
+                raise DatasetError(f"{where}: cameras were captured at different frames")
+        stack = {
+            key: np.stack([demo.obs[c][key] for c in CAMERAS], axis=1)
+            for key in ("rgb", "depth", "intrinsics", "extrinsics")
+        }
+        rows = {int(f): i for i, f in enumerate(fi)}
+        c = np.asarray(demo.crop_centre, np.float32)
+        hw = np.float32(demo.crop_half_width)
+        bounds = np.stack([c - hw, c + hw])
+        seg = (
+            np.stack([demo.obs[cm]["segmentation"] for cm in CAMERAS], axis=1)
+            if "segmentation" in demo.obs["front"]
+            else None
+        )
+        sal = saliency.maps(ds, demo, stack["rgb"], seg)
+        data = _DemoData(
+            name=demo.name,
+            seed=demo.seed,
+            instruction=demo.instruction,
+            acting_arm=demo.acting_arm,
+            bounds=bounds,
+            rgb=stack["rgb"],
+            depth=stack["depth"],
+            intrinsics=stack["intrinsics"],
+            extrinsics=stack["extrinsics"],
+            saliency=sal,
+            frames=demo.frames,
+            actions=demo.actions,
+            frame_rows=rows,
+        )
+        arm = role_arm(self.role, demo.acting_arm)
+        kfs = [int(k) for k in demo.keyframes[arm]]
+        if not kfs:
+            self.skipped.append(f"{where}: the {arm} arm has no keyframes")
+            return data
+        every = self.cfg.demo_augmentation_every
+        starts = sorted({0, *kfs[:-1], *range(0, kfs[-1], every)} if every > 0 else {0, *kfs[:-1]})
+        for f in starts:
+            i = int(np.searchsorted(kfs, f, side="right"))  # keyframes at or before f
+            k = kfs[i]
+            if f not in rows:
+                raise DatasetError(
+                    f"{where}: frame {f} has no camera images "
+                    "(the recorder captures frame 0, every 10th and every keyframe)"
+                )
+            a = ARMS.index(arm)
+            pos = demo.frames["tcp_pose"][k, a, :3]
+            if labels.voxel_index(pos, bounds, self.size) is None:
+                self.skipped.append(
+                    f"{where}: {arm} keyframe {k} at {np.round(pos, 3).tolist()} lies outside the crop "
+                    f"{np.round(bounds, 3).tolist()}"
+                )
+                continue
+            self.samples.append(Sample(d, f, rows[f], k, arm, i))
+        return data
+
+    # -- samples -------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def instructions(self) -> list[str]:
+        return sorted({d.instruction for d in self.demos})
+
+    def label(self, s: Sample) -> dict[str, np.ndarray]:
+        """The un-augmented label of sample ``s``: position (3,), quaternion (4,), classes."""
+        demo = self.demos[s.demo]
+        a = ARMS.index(s.arm)
+        pose = demo.frames["tcp_pose"][s.keyframe, a]
+        step = int(demo.frames["keyframe_index"][s.keyframe])
+        ignore = bool(demo.actions[step, a * _ARM_ACTION + 8] > 0.5) if step >= 0 else False
+        return {
+            "position": pose[:3].astype(np.float64),
+            "quaternion": labels.normalise_quaternion(pose[3:7]),
+            "gripper": np.int64(bool(demo.frames["gripper_open"][s.keyframe, a])),
+            "collision": np.int64(ignore),
+            "arm": np.int64(labels.ARM_IDS[s.arm]),
+        }
+
+    def _transform(
+        self, demo: _DemoData, position: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray | None:
+        cfg = self.cfg
+        extent = demo.bounds[1].astype(np.float64) - demo.bounds[0]
+        centre = demo.bounds.mean(0).astype(np.float64)
+        steps = int(round(cfg.augment_yaw_max_deg / cfg.augment_yaw_step_deg))
+        for _ in range(20):
+            t = rng.uniform(-cfg.augment_translation, cfg.augment_translation, 3) * extent
+            yaw = np.radians(cfg.augment_yaw_step_deg * rng.integers(-steps, steps + 1))
+            r = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+            m = np.eye(4)
+            m[:3, :3] = r
+            m[:3, 3] = centre - r @ centre + t
+            if labels.voxel_index(m[:3, :3] @ position + m[:3, 3], demo.bounds, self.size) is not None:
+                return m
+        return None
+
+    def augmentation(self, index: int, seed: int | None) -> np.ndarray | None:
+        """The rigid transform (4, 4) of sample ``index`` drawn from ``seed`` (None: none)."""
+        if not self.augment or seed is None:
+            return None
+        s = self.samples[index]
+        return self._transform(self.demos[s.demo], self.label(s)["position"], np.random.default_rng(seed))
+
+    def __getitem__(self, key: int | tuple[int, int | None]) -> dict[str, torch.Tensor]:
+        index, seed = key if isinstance(key, tuple) else (key, None)
+        s = self.samples[index]
+        demo = self.demos[s.demo]
+        lab = self.label(s)
+        transform = self.augmentation(index, seed)
+        position, quat = lab["position"], lab["quaternion"]
+        if transform is not None:
+            position = transform[:3, :3] @ position + transform[:3, 3]
+            quat = labels.matrix_to_quaternion(transform[:3, :3] @ labels.quaternion_to_matrix(quat))
+        vox_idx = labels.voxel_index(position, demo.bounds, self.size)
+        assert vox_idx is not None  # checked at load (no transform) or by _transform
+        if self._builder is None:
+            self._builder = _native.ObservationBuilder()
+        m = s.image
+        att = None if demo.saliency is None else demo.saliency[m]
+        voxels = self._builder.build(
+            demo.rgb[m],
+            demo.depth[m],
+            demo.intrinsics[m],
+            demo.extrinsics[m],
+            demo.bounds,
+            self.size,
+            attention=att,
+            transform=transform,
+        )
+        a_frames = demo.frames
+        low = low_dim_at(
+            a_frames["gripper_open"][s.frame], a_frames["finger_positions"][s.frame], s.keyframe_number
+        )
+        lang, mask = self._lang[demo.instruction]
+        return {
+            "voxels": torch.from_numpy(voxels),
+            "low_dim": torch.from_numpy(low),
+            "lang": torch.from_numpy(lang),
+            "lang_mask": torch.from_numpy(mask),
+            "translation": torch.from_numpy(vox_idx),
+            "translation_flat": torch.tensor(labels.flat_voxel(vox_idx, self.size)),
+            "rotation": torch.from_numpy(labels.quaternion_to_bins(quat)),
+            "gripper": torch.tensor(lab["gripper"]),
+            "collision": torch.tensor(lab["collision"]),
+            "arm": torch.tensor(lab["arm"]),
+        }
+
+
+def collate(items: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    return {k: torch.stack([it[k] for it in items]) for k in items[0]}
+
+
+def sample_seed(seed: int, step: int, rank: int, role: int, j: int) -> int:
+    """The seed of the j-th sample of a step (a pure function: resume needs no loader state)."""
+    return int(np.random.SeedSequence([seed, step, rank, role, j]).generate_state(1)[0])
+
+
+def batch_keys(n: int, batch: int, seed: int, step: int, rank: int, role: int) -> list[tuple[int, int]]:
+    """(sample index, augmentation seed) of each item of a step's batch."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, step, rank, role, 1 << 20]))
+    idx = rng.integers(0, n, batch)
+    return [(int(i), sample_seed(seed, step, rank, role, j)) for j, i in enumerate(idx)]

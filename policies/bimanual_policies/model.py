@@ -1,0 +1,272 @@
+"""The PerceiverIO policy network of PerAct / VoxAct-B (one network per role).
+
+Inputs: the voxel grid ``(B, C, S, S, S)``, proprio ``low_dim`` ``(B, 7)`` and language token
+features ``(B, L, E)`` with a mask ``(B, L)``. Outputs (:class:`PolicyOutput`): the translation
+Q-map, one logit per voxel of the full ``S^3`` grid, and logits of the rotation (3 x 72),
+gripper (2), ignore_collisions (2) and arm-id (2) heads.
+
+Two encoders/decoders around the same Perceiver core (:class:`PerceiverCore`):
+
+* ``peract`` (config ``paper``): PerAct's. A 1x1x1 conv to 64 channels at full resolution
+  (``d0``), a k5 s5 conv to 10^3 patch tokens, proprio through a dense layer tiled onto every
+  token (64 + 64 = 128), language tokens projected to 128 and prepended, a learned positional
+  encoding; the Perceiver (2048 x 512 latents, depth 6); the tokens cross-attend back to the
+  latents, are upsampled (conv, trilinear x5, conv), joined with ``d0`` (skip connection) and
+  decoded to one logit per voxel. The other heads read 3-D spatial-softmax + max-pool features of
+  ``d0`` and of the decoder's features through an MLP.
+* ``patch`` (config ``cpu``): each 5^3 patch is one token through a linear layer, proprio through
+  a linear layer added to every token, and each decoded token emits a patch logit plus 125
+  within-patch logits: ``Q(voxel) = patch_logit + log_softmax(within)``. The cross-entropy of that
+  Q-map over all voxels is the sum of a 1000-way patch term and a 125-way within-patch term,
+  which learns far faster on a CPU budget than a flat 125,000-way map from a conv decoder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from bimanual_policies.config import ModelConfig
+
+LOW_DIM: int = 7
+
+
+@dataclass
+class PolicyOutput:
+    #: (B, S, S, S) translation logits (the Q-map).
+    translation: torch.Tensor
+    #: (B, 3, bins) rotation logits per Euler axis.
+    rotation: torch.Tensor
+    gripper: torch.Tensor  # (B, 2)
+    collision: torch.Tensor  # (B, 2)
+    arm: torch.Tensor  # (B, 2)
+
+
+class GEGLU(nn.Module):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x, gates = x.chunk(2, dim=-1)
+        return x * F.gelu(gates)
+
+
+class FeedForward(nn.Module):
+    def __init__(self, dim: int, mult: int = 4, dropout: float = 0.0):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.LayerNorm(dim),
+            nn.Linear(dim, dim * mult * 2),
+            GEGLU(),
+            nn.Dropout(dropout),
+            nn.Linear(dim * mult, dim),
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.net(x)
+
+
+class Attention(nn.Module):
+    """Pre-norm multi-head attention of ``x`` (queries) over ``context`` with a residual."""
+
+    def __init__(
+        self, query_dim: int, context_dim: int | None, heads: int, dim_head: int, dropout: float = 0.0
+    ):
+        """``context_dim`` None: self-attention."""
+        super().__init__()
+        inner = heads * dim_head
+        self.heads, self.dropout = heads, dropout
+        self.norm_q = nn.LayerNorm(query_dim)
+        self.norm_kv = nn.LayerNorm(context_dim) if context_dim is not None else None
+        self.to_q = nn.Linear(query_dim, inner, bias=False)
+        self.to_kv = nn.Linear(context_dim or query_dim, inner * 2, bias=False)
+        self.to_out = nn.Linear(inner, query_dim)
+
+    def forward(self, x: torch.Tensor, context: torch.Tensor | None = None, mask: torch.Tensor | None = None):
+        """``mask`` (B, N_context) bool: True where the context token may be attended to."""
+        q_in = self.norm_q(x)
+        ctx = q_in if self.norm_kv is None or context is None else self.norm_kv(context)
+        b, n, _ = x.shape
+        q = self.to_q(q_in).view(b, n, self.heads, -1).transpose(1, 2)
+        k, v = self.to_kv(ctx).chunk(2, dim=-1)
+        m = ctx.shape[1]
+        k = k.view(b, m, self.heads, -1).transpose(1, 2)
+        v = v.view(b, m, self.heads, -1).transpose(1, 2)
+        attn_mask = None if mask is None else mask[:, None, None, :]
+        out = F.scaled_dot_product_attention(
+            q, k, v, attn_mask=attn_mask, dropout_p=self.dropout if self.training else 0.0
+        )
+        return x + self.to_out(out.transpose(1, 2).reshape(b, n, -1))
+
+
+class PerceiverCore(nn.Module):
+    """Latents read the tokens (cross-attention), think (self-attention x depth), and the
+    tokens read the latents back (the decoder's cross-attention)."""
+
+    def __init__(self, cfg: ModelConfig, token_dim: int):
+        super().__init__()
+        self.latents = nn.Parameter(torch.randn(cfg.num_latents, cfg.latent_dim) * 0.02)
+        ad = cfg.attention_dropout
+        self.cross = Attention(cfg.latent_dim, token_dim, cfg.cross_heads, cfg.cross_dim_head, ad)
+        self.cross_ff = FeedForward(cfg.latent_dim, dropout=cfg.dropout)
+        self.layers = nn.ModuleList()
+        for _ in range(cfg.depth):
+            self.layers.append(
+                nn.ModuleList(
+                    [
+                        Attention(cfg.latent_dim, None, cfg.latent_heads, cfg.latent_dim_head, ad),
+                        FeedForward(cfg.latent_dim, dropout=cfg.dropout),
+                    ]
+                )
+            )
+        self.decoder = Attention(token_dim, cfg.latent_dim, cfg.cross_heads, cfg.cross_dim_head, ad)
+
+    def forward(self, tokens: torch.Tensor, mask: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        lat = self.latents.expand(tokens.shape[0], -1, -1)
+        lat = self.cross_ff(self.cross(lat, tokens, mask))
+        for attn, ff in self.layers:
+            lat = ff(attn(lat))
+        return self.decoder(tokens, lat), lat
+
+
+class SpatialSoftmax3D(nn.Module):
+    """Expected normalised (x, y, z) position per channel under a softmax over the grid."""
+
+    def __init__(self, size: int):
+        super().__init__()
+        lin = torch.linspace(-1.0, 1.0, size)
+        gx, gy, gz = torch.meshgrid(lin, lin, lin, indexing="ij")
+        self.register_buffer("grid", torch.stack([gx, gy, gz]).reshape(3, -1), persistent=False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        p = torch.softmax(x.flatten(2), dim=-1)  # (B, C, V)
+        return torch.einsum("bcv,kv->bck", p, self.grid).flatten(1)  # (B, 3C)
+
+
+class BimanualPerceiver(nn.Module):
+    def __init__(self, cfg: ModelConfig, in_channels: int, lang_dim: int):
+        super().__init__()
+        self.cfg, self.in_channels, self.lang_dim = cfg, in_channels, lang_dim
+        s, p = cfg.voxel_size, cfg.patch_size
+        self.spatial = s // p
+        n_vox = self.spatial**3
+        d = cfg.token_dim
+        if cfg.architecture == "peract":
+            f = cfg.voxel_feature_dim
+            self.preprocess = nn.Sequential(nn.Conv3d(in_channels, f, 1), nn.LeakyReLU(0.02))
+            self.patchify = nn.Sequential(nn.Conv3d(f, d - f, p, stride=p), nn.LeakyReLU(0.02))
+            self.proprio = nn.Sequential(nn.Linear(LOW_DIM, f), nn.LeakyReLU(0.02))
+            self.up = nn.Sequential(
+                nn.Conv3d(d, cfg.final_dim, 3, padding=1),
+                nn.LeakyReLU(0.02),
+                nn.Upsample(scale_factor=p, mode="trilinear", align_corners=False),
+                nn.Conv3d(cfg.final_dim, cfg.final_dim, 3, padding=1),
+                nn.LeakyReLU(0.02),
+            )
+            self.final = nn.Sequential(
+                nn.Conv3d(f + cfg.final_dim, cfg.final_dim, 3, padding=1), nn.LeakyReLU(0.02)
+            )
+            self.trans_out = nn.Conv3d(cfg.final_dim, 1, 3, padding=1)
+            self.ss0, self.ss1 = SpatialSoftmax3D(s), SpatialSoftmax3D(s)
+            pooled = 4 * f + 4 * cfg.final_dim
+        else:
+            self.patch_embed = nn.Linear(in_channels * p**3, d)
+            self.proprio = nn.Linear(LOW_DIM, d)
+            self.trans_out = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, 1 + p**3))
+            pooled = d + cfg.latent_dim
+        self.lang_proj = nn.Linear(lang_dim, d)
+        self.pos = nn.Parameter(torch.randn(1, cfg.lang_tokens + n_vox, d) * 0.02)
+        self.core = PerceiverCore(cfg, d)
+        n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
+        self.heads = nn.Sequential(
+            nn.Linear(pooled, cfg.head_hidden),
+            nn.LeakyReLU(0.02),
+            nn.Linear(cfg.head_hidden, cfg.head_hidden),
+            nn.LeakyReLU(0.02),
+            nn.Linear(cfg.head_hidden, n_out),
+        )
+
+    def _tokens_patch(self, voxels: torch.Tensor, low_dim: torch.Tensor) -> torch.Tensor:
+        b, c = voxels.shape[:2]
+        p, n = self.cfg.patch_size, self.spatial
+        x = voxels.reshape(b, c, n, p, n, p, n, p).permute(0, 2, 4, 6, 1, 3, 5, 7).reshape(b, n**3, c * p**3)
+        return self.patch_embed(x) + self.proprio(low_dim)[:, None, :]
+
+    def forward(
+        self, voxels: torch.Tensor, low_dim: torch.Tensor, lang: torch.Tensor, lang_mask: torch.Tensor
+    ) -> PolicyOutput:
+        cfg = self.cfg
+        b = voxels.shape[0]
+        if voxels.shape[1:] != (self.in_channels, cfg.voxel_size, cfg.voxel_size, cfg.voxel_size):
+            raise ValueError(
+                f"voxels must have shape (B, {self.in_channels}, {cfg.voxel_size}, {cfg.voxel_size}, "
+                f"{cfg.voxel_size}), got {tuple(voxels.shape)}"
+            )
+        n, p = self.spatial, cfg.patch_size
+        if cfg.architecture == "peract":
+            d0 = self.preprocess(voxels)
+            x = self.patchify(d0)  # (B, d - f, n, n, n)
+            prop = self.proprio(low_dim)[:, :, None, None, None].expand(-1, -1, n, n, n)
+            x = torch.cat([x, prop], dim=1).flatten(2).transpose(1, 2)  # (B, n^3, d)
+        else:
+            x = self._tokens_patch(voxels, low_dim)
+        lang_tokens = self.lang_proj(lang)
+        tokens = torch.cat([lang_tokens, x], dim=1) + self.pos
+        mask = torch.cat([lang_mask, torch.ones(b, n**3, dtype=torch.bool, device=voxels.device)], dim=1)
+        out, lat = self.core(tokens, mask)
+        vox_out = out[:, cfg.lang_tokens :]  # (B, n^3, d)
+        if cfg.architecture == "peract":
+            u = vox_out.transpose(1, 2).reshape(b, -1, n, n, n)
+            u0 = self.up(u)
+            feat = self.final(torch.cat([d0, u0], dim=1))
+            q = self.trans_out(feat)[:, 0]
+            pooled = torch.cat(
+                [self.ss0(d0), d0.flatten(2).amax(-1), self.ss1(feat), feat.flatten(2).amax(-1)], dim=1
+            )
+        else:
+            t = self.trans_out(vox_out)  # (B, n^3, 1 + p^3)
+            q = t[..., :1] + F.log_softmax(t[..., 1:], dim=-1)
+            q = q.reshape(b, n, n, n, p, p, p).permute(0, 1, 4, 2, 5, 3, 6).reshape(b, n * p, n * p, n * p)
+            pooled = torch.cat([vox_out.amax(1), lat.mean(1)], dim=1)
+        h = self.heads(pooled)
+        r = 3 * cfg.rotation_bins
+        return PolicyOutput(
+            translation=q,
+            rotation=h[:, :r].reshape(b, 3, cfg.rotation_bins),
+            gripper=h[:, r : r + 2],
+            collision=h[:, r + 2 : r + 4],
+            arm=h[:, r + 4 : r + 6],
+        )
+
+
+def policy_loss(
+    out: PolicyOutput, batch: dict[str, torch.Tensor]
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """Cross-entropy on every head, weight 1, summed (PerAct / VoxAct-B); means over the batch."""
+    b = out.translation.shape[0]
+    terms = {
+        "translation": F.cross_entropy(out.translation.reshape(b, -1), batch["translation_flat"]),
+        "rotation": F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1)) * 3,
+        "gripper": F.cross_entropy(out.gripper, batch["gripper"]),
+        "collision": F.cross_entropy(out.collision, batch["collision"]),
+        "arm": F.cross_entropy(out.arm, batch["arm"]),
+    }
+    return sum(terms.values()), terms  # type: ignore[return-value]
+
+
+@torch.no_grad()
+def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+    """Training-time metrics: translation argmax within 0 / 3 voxels (L-inf), rotation bins
+    all exact, gripper / collision correct."""
+    b, s = out.translation.shape[0], out.translation.shape[-1]
+    flat = out.translation.reshape(b, -1).argmax(-1)
+    idx = torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1)
+    err = (idx - batch["translation"]).abs().amax(-1)
+    return {
+        "trans_exact": (err == 0).float().mean().item(),
+        "trans_within3": (err <= 3).float().mean().item(),
+        "trans_err_vox": err.float().mean().item(),
+        "rot_exact": (out.rotation.argmax(-1) == batch["rotation"]).all(-1).float().mean().item(),
+        "gripper_acc": (out.gripper.argmax(-1) == batch["gripper"]).float().mean().item(),
+        "collision_acc": (out.collision.argmax(-1) == batch["collision"]).float().mean().item(),
+    }

@@ -1,0 +1,153 @@
+"""A trained run as a policy for the env: ``BimanualPolicy.load(run).act(obs, info) -> (18,)``.
+
+The reference protocol alternates the roles: even env steps the stabilizing network moves its
+arm, odd steps the acting network (the other arm holds its pose). ``act`` follows it from
+``info["episode_step"]`` unless ``role=`` is given. The role's physical arm comes from
+``info["acting_arm"]`` (as VoxAct-B, whose arm-id head is an auxiliary loss dropped at
+evaluation); without it, from the arm-id head. The role's time feature is its own call count
+(``episode_step // 2`` under the protocol), as in training.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from bimanual import _native
+from bimanual_policies import checkpoint as ckpt
+from bimanual_policies import labels
+from bimanual_policies.config import TrainConfig
+from bimanual_policies.data import ROLES, role_arm, time_feature
+from bimanual_policies.language import encoder_from_state
+from bimanual_policies.model import BimanualPerceiver
+from bimanual_policies.train import build_models
+
+ARMS: tuple[str, ...] = tuple(_native.ARMS)
+_ARM_ACTION = int(_native.ARM_ACTION_DIM)
+
+
+@dataclass
+class Prediction:
+    role: str
+    arm: str
+    voxel: np.ndarray
+    position: np.ndarray
+    quaternion: np.ndarray
+    gripper_open: bool
+    ignore_collisions: bool
+    arm_id: str
+    q_map: np.ndarray  # (S, S, S) translation logits
+
+
+class BimanualPolicy:
+    """Both roles' networks of a run at chosen checkpoints."""
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        models: dict[str, BimanualPerceiver],
+        language,
+        run: Path,
+        steps: dict[str, int],
+        device: str = "cpu",
+    ):
+        self.cfg, self.models, self.language, self.run, self.steps = cfg, models, language, run, steps
+        self.device = torch.device(device)
+        for m in models.values():
+            m.to(self.device).eval()
+        self.channels = 10 + cfg.saliency_channels
+
+    @classmethod
+    def load(
+        cls,
+        run: str | Path,
+        step: int | None = None,
+        *,
+        acting_step: int | None = None,
+        stabilizing_step: int | None = None,
+        device: str = "cpu",
+    ) -> BimanualPolicy:
+        """The run's networks at ``step`` (default: the last checkpoint); ``acting_step`` /
+        ``stabilizing_step`` pick each role's checkpoint separately (checkpoint selection)."""
+        run = Path(run)
+        if not (run / "config.json").is_file():
+            raise FileNotFoundError(f"{run} is not a training run (no config.json)")
+        cfg = TrainConfig.load(run / "config.json")
+        language = encoder_from_state(json.loads((run / "language.json").read_text()))
+        available = ckpt.list_checkpoints(run)
+        if not available:
+            raise FileNotFoundError(f"{run} has no checkpoints yet")
+        default = available[-1] if step is None else step
+        steps = {"acting": acting_step or default, "stabilizing": stabilizing_step or default}
+        models = build_models(cfg, language.dim)
+        for role, m in models.items():
+            if steps[role] not in available:
+                raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")
+            ckpt.load_weights(ckpt.step_dir(run, steps[role]) / f"{role}.safetensors", m)
+        return cls(cfg, models, language, run, steps, device)
+
+    def describe(self) -> str:
+        return f"{self.run} (config {self.cfg.name}, saliency {self.cfg.saliency}, steps {self.steps})"
+
+    @torch.no_grad()
+    def predict(
+        self, obs: dict[str, np.ndarray], info: dict[str, Any], role: str, keyframe_number: int
+    ) -> Prediction:
+        if role not in ROLES:
+            raise ValueError(f"role must be one of {ROLES}, got {role!r}")
+        vox = np.asarray(obs["voxels"], dtype=np.float32)
+        s = self.cfg.model.voxel_size
+        if vox.shape != (self.channels, s, s, s):
+            raise ValueError(
+                f"obs['voxels'] has shape {vox.shape}; this run was trained on "
+                f"({self.channels}, {s}, {s}, {s}) "
+                f"(saliency {self.cfg.saliency}, heads {list(self.cfg.attention_heads)}): make the env with "
+                f"attention_heads={tuple(self.cfg.attention_heads)} and voxel_size={s}"
+            )
+        low = np.asarray(obs["low_dim"], dtype=np.float32).copy()
+        low[-1] = time_feature(keyframe_number)
+        lang, mask = self.language.encode(info["instruction"])
+        t = lambda a: torch.from_numpy(np.ascontiguousarray(a))[None].to(self.device)  # noqa: E731
+        out = self.models[role](t(vox), t(low), t(lang), t(mask))
+        q = out.translation[0]
+        flat = int(q.reshape(-1).argmax())
+        idx = labels.unflat_voxel(flat, s)
+        bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
+        arm_id = ARMS[int(out.arm[0].argmax())]
+        arm = role_arm(role, info["acting_arm"]) if "acting_arm" in info else arm_id
+        return Prediction(
+            role=role,
+            arm=arm,
+            voxel=idx,
+            position=labels.voxel_centre(idx, bounds, s),
+            quaternion=labels.bins_to_quaternion(out.rotation[0].argmax(-1).cpu().numpy()),
+            gripper_open=bool(out.gripper[0].argmax()),
+            ignore_collisions=bool(out.collision[0].argmax()),
+            arm_id=arm_id,
+            q_map=q.cpu().numpy(),
+        )
+
+    def act(self, obs: dict[str, np.ndarray], info: dict[str, Any], role: str | None = None) -> np.ndarray:
+        """The env action (18,) float32: the role's arm to the predicted keyframe, the other arm
+        held at its current pose and gripper state."""
+        step = int(info.get("episode_step", 0))
+        if role is None:
+            role = "stabilizing" if step % 2 == 0 else "acting"
+        p = self.predict(obs, info, role, step // 2)
+        action = np.zeros(len(ARMS) * _ARM_ACTION, np.float32)
+        low = np.asarray(obs["low_dim"])
+        for a, arm in enumerate(ARMS):
+            part = action[a * _ARM_ACTION : (a + 1) * _ARM_ACTION]
+            if arm == p.arm:
+                part[:3], part[3:7] = p.position, p.quaternion
+                part[7], part[8] = float(p.gripper_open), float(p.ignore_collisions)
+            else:
+                part[:7] = np.asarray(info["ee_pose"][arm], dtype=np.float32)
+                part[7] = low[3 * a]  # its gripper stays as it is
+                part[8] = 0.0
+        return action

@@ -1,0 +1,341 @@
+"""Training both roles' networks (acting and stabilizing) by behaviour cloning.
+
+Each step draws one batch per role (``batch_keys``: a pure function of seed, step and rank),
+sums the two networks' losses (cross-entropy on every head, as the paper), and takes one
+optimiser step. LAMB is timm's (maintained, PerAct's choice); ``adamw`` is torch's. Dropout draws
+from a generator seeded by the step, so a resumed run continues exactly.
+
+Several processes: launch with ``torchrun --nproc-per-node N -m bimanual_policies.cli train ...``;
+each rank draws its own batches and DDP averages the gradients (nccl on GPUs, gloo on CPUs).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
+
+from bimanual_policies import checkpoint as ckpt
+from bimanual_policies.config import TrainConfig
+from bimanual_policies.data import ROLES, KeyframeDataset, batch_keys, collate, sample_seed
+from bimanual_policies.language import LanguageEncoder, encoder_from_state, make_encoder
+from bimanual_policies.model import BimanualPerceiver, accuracy, policy_loss
+from bimanual_policies.saliency import SaliencySource, make_saliency
+
+logger = logging.getLogger(__name__)
+
+_BATCH_KEYS = ("voxels", "low_dim", "lang", "lang_mask")
+
+
+def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, BimanualPerceiver]:
+    in_ch = 10 + cfg.saliency_channels
+    return {role: BimanualPerceiver(cfg.model, in_ch, lang_dim) for role in ROLES}
+
+
+def make_optimizer(cfg: TrainConfig, params) -> torch.optim.Optimizer:
+    params = list(params)
+    if cfg.optimizer == "lamb":
+        from timm.optim import Lamb
+
+        return Lamb(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    return torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+
+
+def forward(model: torch.nn.Module, batch: dict[str, torch.Tensor]):
+    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"])
+
+
+@dataclass
+class Distributed:
+    rank: int = 0
+    world: int = 1
+    device: torch.device = torch.device("cpu")
+
+    @classmethod
+    def from_env(cls, device: str) -> Distributed:
+        world = int(os.environ.get("WORLD_SIZE", "1"))
+        if world == 1:
+            return cls(0, 1, torch.device(device))
+        rank = int(os.environ["RANK"])
+        local = int(os.environ.get("LOCAL_RANK", rank))
+        if device.startswith("cuda"):
+            torch.cuda.set_device(local)
+            dev = torch.device("cuda", local)
+            backend = "nccl"
+        else:
+            dev, backend = torch.device("cpu"), "gloo"
+        if not dist.is_initialized():
+            dist.init_process_group(backend)
+        return cls(rank, world, dev)
+
+
+class StepBatches(torch.utils.data.Dataset):
+    """Item ``s``: the batches of step ``s`` for both roles (so a DataLoader's workers prefetch
+    whole steps while the networks train)."""
+
+    def __init__(
+        self, datasets: dict[str, KeyframeDataset], cfg: TrainConfig, rank: int, first: int, last: int
+    ):
+        self.datasets, self.cfg, self.rank, self.first, self.last = datasets, cfg, rank, first, last
+
+    def __len__(self) -> int:
+        return max(0, self.last - self.first)
+
+    def __getitem__(self, i: int) -> dict[str, dict[str, torch.Tensor]]:
+        step = self.first + i
+        out = {}
+        for r, role in enumerate(ROLES):
+            ds = self.datasets[role]
+            keys = batch_keys(len(ds), self.cfg.batch_size, self.cfg.seed, step, self.rank, r)
+            out[role] = collate([ds[k] for k in keys])
+        return out
+
+
+def _loader(batches: StepBatches, workers: int):
+    # Workers are spawned, not forked: a forked child inherits the parent's rayon (voxeliser)
+    # and OpenMP pools without their threads and deadlocks on first use.
+    return torch.utils.data.DataLoader(
+        batches,
+        batch_size=None,
+        shuffle=False,
+        num_workers=workers,
+        persistent_workers=False,
+        prefetch_factor=2 if workers > 0 else None,
+        multiprocessing_context="spawn" if workers > 0 else None,
+    )
+
+
+def validation_batches(
+    datasets: dict[str, KeyframeDataset], batch: int
+) -> dict[str, list[dict[str, torch.Tensor]]]:
+    """Every validation sample once, un-augmented, in fixed batches."""
+    out = {}
+    for role, ds in datasets.items():
+        items = [ds[(i, None)] for i in range(len(ds))]
+        out[role] = [collate(items[i : i + batch]) for i in range(0, len(items), batch)]
+    return out
+
+
+@torch.no_grad()
+def evaluate(
+    models: dict[str, torch.nn.Module], val: dict[str, list[dict[str, torch.Tensor]]], device
+) -> dict[str, float]:
+    metrics: dict[str, float] = {}
+    for role, batches in val.items():
+        m = models[role]
+        was = m.training
+        m.eval()
+        tot, n = {}, 0
+        for b in batches:
+            b = {k: v.to(device) for k, v in b.items()}
+            out = forward(m, b)
+            loss, terms = policy_loss(out, b)
+            acc = accuracy(out, b)
+            k = b["voxels"].shape[0]
+            for name, v in {
+                "loss": loss.item(),
+                **{f"{t}": x.item() for t, x in terms.items()},
+                **acc,
+            }.items():
+                tot[name] = tot.get(name, 0.0) + v * k
+            n += k
+        m.train(was)
+        metrics.update({f"val/{role}/{name}": v / max(n, 1) for name, v in tot.items()})
+    return metrics
+
+
+def plot_losses(log_csv: Path, out_png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(log_csv.open()))
+    if not rows:
+        return
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, role in zip(axes, ROLES, strict=True):
+        tr = [(int(r["step"]), float(r[f"train/{role}/loss"])) for r in rows if r.get(f"train/{role}/loss")]
+        va = [(int(r["step"]), float(r[f"val/{role}/loss"])) for r in rows if r.get(f"val/{role}/loss")]
+        if tr:
+            ax.plot(*zip(*tr, strict=True), label="train", lw=1)
+        if va:
+            ax.plot(*zip(*va, strict=True), "o-", label="validation", ms=3)
+        ax.set_title(f"{role} network: total loss (sum of heads)")
+        ax.set_xlabel("step")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
+
+
+def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:
+    keys: list[str] = []
+    for r in rows:
+        keys.extend(k for k in r if k not in keys)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def train(
+    cfg: TrainConfig,
+    data: str | Path,
+    out: str | Path,
+    *,
+    val_data: str | Path | None = None,
+    resume: bool = False,
+    device: str = "cpu",
+    workers: int = 0,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Trains both roles on ``data`` into the run folder ``out``; returns the last metrics."""
+    run = Path(out)
+    env = Distributed.from_env(device)
+    main = env.rank == 0
+    existing = ckpt.list_checkpoints(run)
+    if (run / "config.json").exists() and not resume:
+        raise FileExistsError(
+            f"{run} already holds a run; pass --resume to continue it or choose another --out"
+        )
+    if resume:
+        if not (run / "config.json").exists():
+            raise FileNotFoundError(f"--resume: {run} holds no run (no config.json)")
+        saved = TrainConfig.load(run / "config.json")
+        if saved.replace(steps=cfg.steps) != cfg.replace(steps=cfg.steps):
+            raise ValueError(
+                f"--resume: the config differs from the run's {run / 'config.json'} (only --steps may change)"
+            )
+    torch.manual_seed(cfg.seed)
+    saliency: SaliencySource = make_saliency(
+        cfg.saliency, cfg.attention_heads, cfg.dinov2, cfg.attention_input_size, cfg.attention_precision
+    )
+    language: LanguageEncoder
+    if resume and (run / "language.json").exists():
+        language = encoder_from_state(json.loads((run / "language.json").read_text()))
+        datasets = {r: KeyframeDataset(data, r, cfg, language, saliency) for r in ROLES}
+    else:
+        from bimanual.demos.dataset import DemoDataset
+
+        with DemoDataset(data) as ds:
+            instructions = sorted({d.instruction for d in ds})
+        language = make_encoder(cfg.language, cfg.model.lang_tokens, instructions)
+        datasets = {r: KeyframeDataset(data, r, cfg, language, saliency) for r in ROLES}
+    val = None
+    if val_data is not None:
+        val_sets = {r: KeyframeDataset(val_data, r, cfg, language, saliency, augment=False) for r in ROLES}
+        val = validation_batches(val_sets, cfg.batch_size)
+    models = build_models(cfg, language.dim)
+    for m in models.values():
+        m.to(env.device).train()
+    optim = make_optimizer(cfg, [p for m in models.values() for p in m.parameters()])
+    start = 0
+    rows: list[dict[str, Any]] = []
+    if resume and existing:
+        start = existing[-1]
+        d = ckpt.step_dir(run, start)
+        for role, m in models.items():
+            ckpt.load_weights(d / f"{role}.safetensors", m)
+        ckpt.load_optimizer(d / "optimizer.safetensors", optim)
+        if (run / "log.csv").exists():
+            rows = [r for r in csv.DictReader((run / "log.csv").open()) if int(r["step"]) <= start]
+    if main:
+        run.mkdir(parents=True, exist_ok=True)
+        cfg.save(run / "config.json")
+        (run / "language.json").write_text(json.dumps(language.state(), indent=2) + "\n")
+        info = {
+            "data": str(Path(data).resolve()),
+            "val_data": str(Path(val_data).resolve()) if val_data else None,
+            "saliency": saliency.describe(),
+            "language": language.name,
+            "world_size": env.world,
+            "samples": {r: len(ds) for r, ds in datasets.items()},
+            "skipped": {r: ds.skipped for r, ds in datasets.items()},
+            "parameters": {r: sum(p.numel() for p in m.parameters()) for r, m in models.items()},
+        }
+        (run / "run.json").write_text(json.dumps(info, indent=2) + "\n")
+        logger.info("run %s: saliency %s; %s samples", run, saliency.describe(), info["samples"])
+    nets = {r: DistributedDataParallel(m) if env.world > 1 else m for r, m in models.items()}
+    writer = None
+    if main:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(run / "tb"), purge_step=start + 1 if start else None)
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=cfg.steps, initial=start, disable=not (progress and main), unit="step", dynamic_ncols=True
+    )
+    loader = _loader(StepBatches(datasets, cfg, env.rank, start + 1, cfg.steps + 1), workers)
+    params = [p for m in models.values() for p in m.parameters()]
+    t0, seen = time.perf_counter(), 0
+    agg: dict[str, float] = {}
+    n_agg = 0
+    metrics: dict[str, Any] = {}
+    for i, batches in enumerate(loader):
+        step = start + 1 + i
+        torch.manual_seed(sample_seed(cfg.seed, step, env.rank, 7, 0))  # dropout of this step
+        optim.zero_grad(set_to_none=True)
+        total = torch.zeros((), device=env.device)
+        for role in ROLES:
+            b = {k: v.to(env.device, non_blocking=True) for k, v in batches[role].items()}
+            out = forward(nets[role], b)
+            loss, terms = policy_loss(out, b)
+            total = total + loss
+            agg[f"train/{role}/loss"] = agg.get(f"train/{role}/loss", 0.0) + loss.item()
+            for t, v in terms.items():
+                agg[f"train/{role}/{t}"] = agg.get(f"train/{role}/{t}", 0.0) + v.item()
+            for t, v in accuracy(out, b).items():
+                agg[f"train/{role}/{t}"] = agg.get(f"train/{role}/{t}", 0.0) + v
+        total.backward()
+        if cfg.grad_clip:
+            torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
+        optim.step()
+        n_agg += 1
+        seen += cfg.batch_size * len(ROLES) * env.world
+        if step % cfg.log_every == 0 or step == cfg.steps:
+            dt = time.perf_counter() - t0
+            metrics = {k: v / n_agg for k, v in agg.items()}
+            metrics["samples_per_s"] = seen / max(dt, 1e-9)
+            if val is not None and cfg.val_every and (step % cfg.val_every == 0 or step == cfg.steps):
+                metrics.update(evaluate(models, val, env.device))
+            if main:
+                row = {"step": step, "time_s": round(dt, 2), **{k: round(v, 6) for k, v in metrics.items()}}
+                rows.append(row)
+                _write_log(run / "log.csv", rows)
+                for k, v in metrics.items():
+                    writer.add_scalar(k, v, step)
+                bar.set_postfix(
+                    loss=f"{metrics['train/acting/loss']:.2f}/{metrics['train/stabilizing/loss']:.2f}",
+                    sps=f"{metrics['samples_per_s']:.1f}",
+                )
+            agg, n_agg = {}, 0
+            t0, seen = time.perf_counter(), 0
+        if main and (step % cfg.checkpoint_every == 0 or step == cfg.steps):
+            ckpt.save_checkpoint(run, step, models, optim, metrics)
+            plot_losses(run / "log.csv", run / "loss.png")
+        bar.update(1)
+    bar.close()
+    if writer is not None:
+        writer.close()
+    if env.world > 1:
+        dist.barrier()
+    return metrics
+
+
+def seed_everything(seed: int) -> None:
+    np.random.seed(seed)
+    torch.manual_seed(seed)
