@@ -219,25 +219,30 @@ def train(
             raise ValueError(
                 f"--resume: the config differs from the run's {run / 'config.json'} (only --steps may change)"
             )
+    if env.world > 1:
+        dist.barrier()  # every rank has checked the folder before rank 0 writes into it
     torch.manual_seed(cfg.seed)
     saliency: SaliencySource = make_saliency(
         cfg.saliency, cfg.attention_heads, cfg.dinov2, cfg.attention_input_size, cfg.attention_precision
     )
     language: LanguageEncoder
+    if env.world > 1 and not main:
+        dist.barrier()  # rank 0 fills the attention cache first; the others then read it
     if resume and (run / "language.json").exists():
         language = encoder_from_state(json.loads((run / "language.json").read_text()))
-        datasets = {r: KeyframeDataset(data, r, cfg, language, saliency) for r in ROLES}
     else:
         from bimanual.demos.dataset import DemoDataset
 
         with DemoDataset(data) as ds:
             instructions = sorted({d.instruction for d in ds})
         language = make_encoder(cfg.language, cfg.model.lang_tokens, instructions)
-        datasets = {r: KeyframeDataset(data, r, cfg, language, saliency) for r in ROLES}
+    datasets = {r: KeyframeDataset(data, r, cfg, language, saliency) for r in ROLES}
     val = None
     if val_data is not None:
         val_sets = {r: KeyframeDataset(val_data, r, cfg, language, saliency, augment=False) for r in ROLES}
         val = validation_batches(val_sets, cfg.batch_size)
+    if env.world > 1 and main:
+        dist.barrier()
     models = build_models(cfg, language.dim)
     for m in models.values():
         m.to(env.device).train()

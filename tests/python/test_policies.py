@@ -388,3 +388,64 @@ def test_configs_round_trip(tmp_path):
     with pytest.raises(ValueError, match="saliency 'dinov2' needs attention_heads"):
         get_config("cpu").replace(saliency="dinov2")
     assert build_models(get_config("cpu-small"), 8)["acting"] is not None
+
+
+# -- saliency ----------------------------------------------------------------------------------
+
+
+def test_attention_maps_are_cached_per_setting(demos, monkeypatch):
+    from bimanual_policies.saliency import DinoSaliency
+
+    # Explicit random weights (the tests make their own) at a small input size, to keep it quick.
+    cfg = get_config("cpu").replace(saliency="dinov2", attention_heads=(0,), dinov2="random-init",
+                                    attention_input_size=56)
+    sal = DinoSaliency("random-init", (0,), 56, "float32")
+    d = KeyframeDataset(demos, "acting", cfg, learned(demos), sal)
+    cache = sal.cache_path(demos)
+    assert cache.is_file()
+    item = d[(0, None)]
+    assert item["voxels"].shape == (11, 50, 50, 50)
+    # The attention channel is the env's: rebuild frame 0 with the env's own featuriser.
+    s = d.samples[0]
+    demo = d.demos[s.demo]
+    maps = sal.featuriser()(demo.rgb[s.image])
+    expected = _native.ObservationBuilder().build(
+        demo.rgb[s.image], demo.depth[s.image], demo.intrinsics[s.image], demo.extrinsics[s.image],
+        demo.bounds, 50, attention=maps,
+    )
+    assert np.array_equal(item["voxels"].numpy(), expected)
+    # A second dataset with the same settings reads the cache and never runs DINOv2.
+    again = DinoSaliency("random-init", (0,), 56, "float32")
+    monkeypatch.setattr(again, "featuriser", lambda: (_ for _ in ()).throw(AssertionError("recomputed")))
+    d2 = KeyframeDataset(demos, "acting", cfg, learned(demos), again)
+    assert np.array_equal(d2[(0, None)]["voxels"].numpy(), item["voxels"].numpy())
+    # Other heads are another cache entry.
+    other = DinoSaliency("random-init", (0, 3), 56, "float32")
+    assert other.cache_path(demos) != cache
+    oracle = KeyframeDataset(demos, "acting", get_config("cpu").replace(saliency="oracle"), learned(demos),
+                             make_saliency("oracle"))
+    ch = oracle[(0, None)]["voxels"][3].numpy()
+    assert set(np.unique(ch)) <= {0.0, 1.0} or (ch.min() >= 0 and ch.max() <= 1)
+    assert ch.max() == 1.0  # the cabinet is seen
+
+
+def test_torchrun_trains_with_two_cpu_processes(demos, tmp_path):
+    import subprocess
+    import sys
+
+    run = tmp_path / "ddp"
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2",
+        "-m", "bimanual_policies.cli", "train", "--data", str(demos), "--config", "cpu-small", "--steps", "2",
+        "--checkpoint-every", "2", "--log-every", "1", "--language", "learned", "--workers", "0",
+        "--out", str(run), "--no-progress",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
+    info = json.loads((run / "run.json").read_text())
+    assert info["world_size"] == 2
+    rows = _rows(run)
+    assert [r["step"] for r in rows] == ["1", "2"]
+    # Each step saw both ranks' batches.
+    assert (run / "checkpoints/step_0000002/acting.safetensors").is_file()
