@@ -1,7 +1,7 @@
 """Command line of the learning package; ``bimanual train`` is this ``train`` command.
 
 bimanual train --data data/open_drawer_10.h5 --config cpu --steps 3000 --out runs/drawer
-torchrun --standalone --nproc-per-node 2 -m bimanual_policies.cli train ...   (DDP: gloo on CPUs, nccl on GPUs)
+torchrun --standalone --nproc-per-node 2 -m bimanual_policies.cli train ...  (DDP: gloo on CPU, nccl on GPU)
 """
 
 from __future__ import annotations

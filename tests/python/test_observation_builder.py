@@ -22,8 +22,14 @@ def env_and_obs():
 
 def build(images, bounds, size=50, attention=None, transform=None):
     return _native.ObservationBuilder().build(
-        images["rgb"], images["depth"], images["intrinsics"], images["extrinsics"], bounds, size,
-        attention=attention, transform=transform,
+        images["rgb"],
+        images["depth"],
+        images["intrinsics"],
+        images["extrinsics"],
+        bounds,
+        size,
+        attention=attention,
+        transform=transform,
     )
 
 

@@ -16,6 +16,9 @@ import torch
 
 pytest.importorskip("bimanual_policies")
 
+from bimanual import _native  # noqa: E402
+from bimanual.demos.dataset import DatasetError, DemoDataset  # noqa: E402
+from bimanual.demos.record import record_dataset  # noqa: E402
 from bimanual_policies import labels  # noqa: E402
 from bimanual_policies.config import CONFIGS, TrainConfig, get_config  # noqa: E402
 from bimanual_policies.data import ROLES, KeyframeDataset, collate, role_arm  # noqa: E402
@@ -24,10 +27,6 @@ from bimanual_policies.model import BimanualPerceiver, policy_loss  # noqa: E402
 from bimanual_policies.policy import BimanualPolicy  # noqa: E402
 from bimanual_policies.saliency import make_saliency  # noqa: E402
 from bimanual_policies.train import build_models, forward, make_optimizer, train  # noqa: E402
-
-from bimanual import _native  # noqa: E402
-from bimanual.demos.dataset import DatasetError, DemoDataset  # noqa: E402
-from bimanual.demos.record import record_dataset  # noqa: E402
 
 TASK = "open_drawer"
 
