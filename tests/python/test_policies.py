@@ -448,3 +448,16 @@ def test_torchrun_trains_with_two_cpu_processes(demos, tmp_path):
     assert [r["step"] for r in rows] == ["1", "2"]
     # Each step saw both ranks' batches.
     assert (run / "checkpoints/step_0000002/acting.safetensors").is_file()
+
+
+def test_clip_text_encoder_loads_a_checkpoint_by_path(tmp_path):
+    open_clip = pytest.importorskip("open_clip")
+    torch.manual_seed(0)
+    model = open_clip.create_model("RN50")  # random weights the test makes itself, saved as a checkpoint
+    path = tmp_path / "RN50.pt"
+    torch.save(model.state_dict(), path)
+    enc = make_encoder(f"clip:{path}", 77)
+    assert torch.equal(enc.model.token_embedding.weight, model.token_embedding.weight)
+    f, mask = enc.encode("hold the drawer with left hand and open the bottom drawer with right hand")
+    assert f.shape == (77, 512) and 10 < mask.sum() < 30
+    assert enc.state()["path"] == str(path)
