@@ -4,6 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install.sh
+source scripts/env.sh
 out="${1:-outputs/main}"
 bimanual main-job --out "$out"
 echo "report: $out"

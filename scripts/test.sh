@@ -4,9 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install.sh
+source scripts/env.sh
 echo "== cargo test (env_core)"
 cargo test -p env_core
 echo "== ruff"
-python3 -m ruff check python_env/python policies tests benchmarks
+"$PY" -m ruff check python_env/python policies tests benchmarks
 echo "== pytest"
-python3 -m pytest -q tests/python
+"$PY" -m pytest -q tests/python
