@@ -461,3 +461,25 @@ def test_clip_text_encoder_loads_a_checkpoint_by_path(tmp_path):
     f, mask = enc.encode("hold the drawer with left hand and open the bottom drawer with right hand")
     assert f.shape == (77, 512) and 10 < mask.sum() < 30
     assert enc.state()["path"] == str(path)
+
+
+def test_train_cli_reports_bad_input(demos, tmp_path, capsys):
+    from bimanual.cli import main
+
+    old = tmp_path / "old.h5"
+    old.write_bytes(demos.read_bytes())
+    with h5py.File(old, "a") as f:
+        f.attrs["format_version"] = 1
+    assert main(["train", "--data", str(old), "--config", "cpu-small", "--out", str(tmp_path / "r")]) == 2
+    assert "unsupported format version 1" in capsys.readouterr().err
+    assert main(["train", "--data", str(tmp_path / "missing.h5"), "--out", str(tmp_path / "r2")]) == 2
+    assert "error:" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--data", str(demos), "--config", "nope", "--out", str(tmp_path / "r3")])
+    run = tmp_path / "ok"
+    args = ["train", "--data", str(demos), "--config", "cpu-small", "--steps", "1", "--language", "learned",
+            "--workers", "0", "--no-progress", "--out", str(run)]
+    assert main(args) == 0
+    assert "done:" in capsys.readouterr().out
+    assert main(args) == 2  # the run exists: no silent overwrite
+    assert "--resume" in capsys.readouterr().err
