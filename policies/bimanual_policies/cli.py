@@ -107,14 +107,66 @@ def train_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_eval_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--run", required=True, help="training run folder")
+    p.add_argument("--task", required=True, help="task name or gymnasium id")
+    p.add_argument("--episodes", type=int, default=25)
+    p.add_argument("--seed", type=int, default=88, help="88: the reference's test seed, 43: validation")
+    p.add_argument(
+        "--workers", type=int, default=1, help="episode processes (the result does not depend on it)"
+    )
+    p.add_argument("--step", type=int, default=None, help="checkpoint of both roles (default: the last)")
+    p.add_argument("--acting-step", type=int, default=None)
+    p.add_argument("--stabilizing-step", type=int, default=None)
+    p.add_argument("--video", action="store_true", help="an MP4 of the front camera per episode")
+    p.add_argument("--out", default=None, help="output folder (default: RUN/eval_TASK_seedSEED)")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def eval_command(args: argparse.Namespace) -> int:
+    from bimanual_policies.evaluate import evaluate
+
+    try:
+        s = evaluate(
+            args.run,
+            args.task,
+            episodes=args.episodes,
+            seed=args.seed,
+            workers=args.workers,
+            video=args.video,
+            out=args.out,
+            step=args.step,
+            acting_step=args.acting_step,
+            stabilizing_step=args.stabilizing_step,
+            progress=not args.no_progress,
+        )
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    lo, hi = s["wilson95"]
+    print(
+        f"{s['task']}: success {s['successes']}/{s['episodes']} = {100 * s['success_rate']:.1f} % "
+        f"(95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %), seed {s['seed']}, "
+        f"checkpoints {s['checkpoints']}, "
+        f"saliency {s['saliency']}; {s['wall_s']:.0f} s"
+    )
+    return 0
+
+
+#: name -> (help, add arguments, run): what ``bimanual`` delegates to this package.
+COMMANDS = {
+    "train": ("train the acting and stabilizing policy networks", add_train_arguments, train_command),
+    "eval": ("evaluate a trained run with the reference protocol", add_eval_arguments, eval_command),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="bimanual-policies")
     sub = ap.add_subparsers(dest="command", required=True)
-    add_train_arguments(sub.add_parser("train", help="train the acting and stabilizing networks"))
+    for name, (help_, add, _) in COMMANDS.items():
+        add(sub.add_parser(name, help=help_))
     args = ap.parse_args(argv)
-    if args.command == "train":
-        return train_command(args)
-    return 2
+    return COMMANDS[args.command][2](args)
 
 
 if __name__ == "__main__":

@@ -483,3 +483,34 @@ def test_train_cli_reports_bad_input(demos, tmp_path, capsys):
     assert "done:" in capsys.readouterr().out
     assert main(args) == 2  # the run exists: no silent overwrite
     assert "--resume" in capsys.readouterr().err
+
+
+# -- evaluation --------------------------------------------------------------------------------
+
+
+def test_wilson_interval():
+    from bimanual_policies.evaluate import episode_arm, wilson_interval
+
+    lo, hi = wilson_interval(20, 25)
+    assert 0.60 < lo < 0.62 and 0.91 < hi < 0.92  # the textbook 95 % interval of 20/25
+    assert wilson_interval(0, 25)[0] == 0.0 and wilson_interval(25, 25)[1] == 1.0
+    arms = [episode_arm(e, 25) for e in range(25)]
+    assert arms[:12] == ["left"] * 12 and arms[12:] == ["right"] * 13
+
+
+def test_evaluation_does_not_depend_on_workers(demos, tmp_path):
+    from bimanual_policies.evaluate import evaluate
+
+    run = tmp_path / "run"
+    train(_small(2), demos, run, progress=False)
+    one = evaluate(run, TASK, episodes=3, seed=5, workers=1, out=tmp_path / "e1", progress=False, video=True)
+    two = evaluate(run, TASK, episodes=3, seed=5, workers=2, out=tmp_path / "e2", progress=False)
+    strip = lambda p: [{k: v for k, v in json.loads(line).items() if k != "wall_s"} for line in p.open()]  # noqa: E731
+    assert strip(tmp_path / "e1" / "episodes.jsonl") == strip(tmp_path / "e2" / "episodes.jsonl")
+    assert one["successes"] == two["successes"] and one["episodes"] == 3
+    rows = strip(tmp_path / "e1" / "episodes.jsonl")
+    assert [r["acting_arm"] for r in rows] == ["left", "right", "right"]
+    assert all(r["outcome"] in ("success", "failure", "timeout") for r in rows)
+    assert len(list((tmp_path / "e1" / "videos").glob("*.mp4"))) == 3
+    summary = json.loads((tmp_path / "e1" / "summary.json").read_text())
+    assert summary["saliency"] == "none" and 0.0 <= summary["wilson95"][0] <= summary["wilson95"][1] <= 1.0

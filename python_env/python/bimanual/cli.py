@@ -6,6 +6,7 @@
 ``bimanual replay``           replay a stored demo; "identical" or the first divergence.
 ``bimanual train``            train the acting/stabilizing policy (needs the learning package,
                               ``pip install -e policies``: ``bimanual_policies``).
+``bimanual eval``             evaluate a trained run (reference protocol, Wilson interval).
 """
 
 from __future__ import annotations
@@ -127,26 +128,26 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("viz", help="picture of the observation: cameras, attention, voxels")
     for f, default in asdict(VizConfig()).items():
         p.add_argument(f"--{f.replace('_', '-')}", dest=f, type=type(default), default=default)
-    p = sub.add_parser("train", help="train the acting and stabilizing policy networks (bimanual_policies)")
-    try:
-        from bimanual_policies.cli import add_train_arguments
+    try:  # the learning package's commands (train, eval), when it is installed
+        from bimanual_policies.cli import COMMANDS as learning
     except ImportError:
-        add_train_arguments = None
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-    else:
-        add_train_arguments(p)
+        learning = {}
+        for name in ("train", "eval"):
+            sub.add_parser(name, help="needs the learning package (pip install -e policies)").add_argument(
+                "rest", nargs=argparse.REMAINDER
+            )
+    for name, (help_, add, _) in learning.items():
+        add(sub.add_parser(name, help=help_))
     args = parser.parse_args(argv)
-    if args.command == "train":
-        if add_train_arguments is None:
+    if args.command in ("train", "eval"):
+        if not learning:
             print(
-                "error: 'bimanual train' needs the learning package: pip install -e policies "
+                f"error: 'bimanual {args.command}' needs the learning package: pip install -e policies "
                 "(or bash scripts/install.sh)",
                 file=sys.stderr,
             )
             return 2
-        from bimanual_policies.cli import train_command
-
-        return train_command(args)
+        return learning[args.command][2](args)
     if args.command == "main-job":
         from bimanual.pipeline import main_job
 

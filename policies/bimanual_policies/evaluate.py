@@ -1,0 +1,224 @@
+"""Evaluation of a trained run with the reference protocol (VoxAct-B).
+
+``episodes`` episodes (25), the first half left-acting (0-11 of 25) and the rest right-acting;
+at most 25 env steps per episode shared by both arms, the stabilizing network moving its arm on
+even steps and the acting network on odd ones (the other arm holds its pose). A failed move
+(unreachable pose, failed plan, invalid action) ends the episode as a failure. Episode ``e`` of
+``--seed S`` resets the env with seed ``S * 1_000_000 + e``, so test episodes never coincide with
+demo seeds (which count up from small numbers). Episodes run in worker processes; each is a pure
+function of its seed and the checkpoint, so the result does not depend on the number of workers.
+
+Output: the success rate with its 95 % Wilson interval, ``episodes.jsonl`` (one line per episode:
+seed, arm, steps, outcome, failure reason), ``summary.json``, and with ``video`` one MP4 of the
+front camera per episode.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SEED_STRIDE = 1_000_000
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
+
+def episode_arm(e: int, episodes: int) -> str:
+    """The reference split: episodes 0 .. n//2 - 1 left-acting, the rest right-acting."""
+    return "left" if e < episodes // 2 else "right"
+
+
+@dataclass
+class EpisodeResult:
+    episode: int
+    seed: int
+    acting_arm: str
+    steps: int
+    success: bool
+    outcome: str  # success | failure | timeout
+    failure_reason: str
+    wall_s: float
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _env_kwargs(cfg) -> dict[str, Any]:
+    kw: dict[str, Any] = {"voxel_size": cfg.model.voxel_size, "attention_heads": ()}
+    if cfg.saliency == "dinov2":
+        kw.update(
+            attention_heads=tuple(cfg.attention_heads),
+            dinov2=cfg.dinov2,
+            attention_input_size=cfg.attention_input_size,
+            attention_precision=cfg.attention_precision,
+        )
+    return kw
+
+
+def _init(run: str, steps: dict[str, int | None], task: str, video: bool) -> None:
+    import gymnasium as gym
+    import torch
+
+    import bimanual  # noqa: F401  (registers the envs)
+    from bimanual.envs import TASKS
+    from bimanual_policies.policy import BimanualPolicy
+
+    torch.set_num_threads(1)
+    policy = BimanualPolicy.load(run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"])
+    kw = _env_kwargs(policy.cfg)
+    env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
+    _WORKER.update(policy=policy, env=env, video=video)
+
+
+def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
+    """The oracle saliency observation: the env's grid with the ground-truth task-object mask in
+    the saliency channel, built by the same observation builder as training."""
+    from bimanual import _native
+    from bimanual_policies.saliency import NON_TASK_SEGMENTS
+
+    sim = env.unwrapped.sim
+    im = sim.render_cameras()
+    ids = [i for i, n in enumerate(sim.segment_names()) if n not in NON_TASK_SEGMENTS]
+    mask = np.isin(im["segmentation"], ids).astype(np.float32)[:, None]
+    return _native.ObservationBuilder().build(
+        im["rgb"],
+        im["depth"],
+        im["intrinsics"],
+        im["extrinsics"],
+        np.asarray(info["voxel_bounds"]),
+        size,
+        attention=np.ascontiguousarray(mask),
+    )
+
+
+def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult, list[np.ndarray]]:
+    e, seed, arm, video_dir = args
+    policy, env = _WORKER["policy"], _WORKER["env"]
+    t0 = time.perf_counter()
+    obs, info = env.reset(seed=seed, options={"acting_arm": arm})
+    frames = [env.render()] if video_dir else []
+    steps, outcome, reason = 0, "timeout", ""
+    while True:
+        if policy.cfg.saliency == "oracle":
+            obs = {**obs, "voxels": _oracle_voxels(env, info, policy.cfg.model.voxel_size)}
+        action = policy.act(obs, info)
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        if video_dir:
+            frames.append(env.render())
+        if info["success"]:
+            outcome = "success"
+            break
+        if terminated:
+            outcome = "failure"
+            reason = str(info.get("invalid_action") or info.get("failure") or "terminated")
+            break
+        if truncated:
+            reason = f"not solved within {steps} steps"
+            break
+    res = EpisodeResult(e, seed, arm, steps, outcome == "success", outcome, reason, time.perf_counter() - t0)
+    return res, frames
+
+
+def evaluate(
+    run: str | Path,
+    task: str,
+    *,
+    episodes: int = 25,
+    seed: int = 88,
+    workers: int = 1,
+    video: bool = False,
+    out: str | Path | None = None,
+    step: int | None = None,
+    acting_step: int | None = None,
+    stabilizing_step: int | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    from bimanual_policies import checkpoint as ckpt
+    from bimanual_policies.config import TrainConfig
+
+    run = Path(run)
+    cfg = TrainConfig.load(run / "config.json")
+    available = ckpt.list_checkpoints(run)
+    if not available:
+        raise FileNotFoundError(f"{run} has no checkpoints")
+    default = step or available[-1]
+    steps = {"acting": acting_step or default, "stabilizing": stabilizing_step or default}
+    out = Path(out) if out else run / f"eval_{task}_seed{seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    video_dir = str(out / "videos") if video else None
+    if video:
+        (out / "videos").mkdir(exist_ok=True)
+        try:
+            import imageio.v2 as imageio
+        except ImportError as e:
+            raise RuntimeError('--video needs imageio: pip install "bimanual-policies[video]"') from e
+    jobs = [(e, seed * SEED_STRIDE + e, episode_arm(e, episodes), video_dir) for e in range(episodes)]
+    t0 = time.perf_counter()
+    results: list[EpisodeResult] = []
+    from tqdm import tqdm
+
+    bar = tqdm(total=episodes, disable=not progress, unit="episode")
+    if workers <= 1:
+        _init(str(run), steps, task, video)
+        done = map(_run_episode, jobs)
+    else:
+        pool = ProcessPoolExecutor(
+            workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init,
+            initargs=(str(run), steps, task, video),
+        )
+        done = pool.map(_run_episode, jobs)
+    for res, frames in done:
+        results.append(res)
+        if video and frames:
+            imageio.mimsave(out / "videos" / f"episode_{res.episode:03d}.mp4", frames, fps=2)
+        bar.update(1)
+        bar.set_postfix(success=f"{sum(r.success for r in results)}/{len(results)}")
+    bar.close()
+    if workers > 1:
+        pool.shutdown()
+    results.sort(key=lambda r: r.episode)
+    k = sum(r.success for r in results)
+    lo, hi = wilson_interval(k, len(results))
+    with (out / "episodes.jsonl").open("w") as f:
+        for r in results:
+            f.write(json.dumps(asdict(r)) + "\n")
+    summary = {
+        "run": str(run),
+        "task": task,
+        "seed": seed,
+        "episodes": len(results),
+        "successes": k,
+        "success_rate": k / max(len(results), 1),
+        "wilson95": [lo, hi],
+        "checkpoints": steps,
+        "config": cfg.name,
+        "saliency": cfg.saliency,
+        "attention_heads": list(cfg.attention_heads),
+        "dinov2": cfg.dinov2 if cfg.saliency == "dinov2" else None,
+        "language": json.loads((run / "language.json").read_text())["name"],
+        "outcomes": {o: sum(r.outcome == o for r in results) for o in ("success", "failure", "timeout")},
+        "wall_s": time.perf_counter() - t0,
+        "workers": workers,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
