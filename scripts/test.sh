@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 bash scripts/install.sh
 source scripts/env.sh
 echo "== cargo test (env_core)"
-cargo test -p env_core
+# The release profile, as the extension that install.sh just built: the dependencies compile once.
+cargo test --release -p env_core
 echo "== ruff"
 "$PY" -m ruff check python_env/python policies tests benchmarks
 echo "== pytest"
