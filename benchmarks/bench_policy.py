@@ -31,7 +31,7 @@ from bimanual.demos.record import record_dataset
 from bimanual_policies.config import get_config
 from bimanual_policies.data import KeyframeDataset
 from bimanual_policies.language import make_encoder
-from bimanual_policies.model import BimanualPerceiver, policy_loss
+from bimanual_policies.model import BimanualPerceiver, policy_loss, random_batch
 from bimanual_policies.policy import BimanualPolicy
 from bimanual_policies.saliency import make_saliency
 from bimanual_policies.train import build_models, make_optimizer, train
@@ -66,18 +66,7 @@ def paper_rate(iters: int) -> float:
     torch.manual_seed(0)
     model = BimanualPerceiver(cfg.model, 11, 512)
     opt = make_optimizer(cfg, model.parameters())
-    s = cfg.model.voxel_size
-    b = {
-        "voxels": torch.rand(1, 11, s, s, s),
-        "low_dim": torch.rand(1, 7),
-        "lang": torch.rand(1, 77, 512),
-        "lang_mask": torch.ones(1, 77, dtype=torch.bool),
-        "translation_flat": torch.tensor([1234]),
-        "rotation": torch.tensor([[1, 2, 3]]),
-        "gripper": torch.tensor([1]),
-        "collision": torch.tensor([0]),
-        "arm": torch.tensor([1]),
-    }
+    b = random_batch(cfg.model, 11, 512)
     times = []
     for i in range(iters + 1):
         t = time.perf_counter()

@@ -239,6 +239,25 @@ class BimanualPerceiver(nn.Module):
         )
 
 
+def random_batch(
+    cfg: ModelConfig, channels: int, lang_dim: int, batch: int = 1, seed: int = 0
+) -> dict[str, torch.Tensor]:
+    """A batch of random inputs and labels of the right shapes (benchmarks, smoke tests)."""
+    g = torch.Generator().manual_seed(seed)
+    s, n = cfg.voxel_size, cfg.lang_tokens
+    return {
+        "voxels": torch.rand(batch, channels, s, s, s, generator=g),
+        "low_dim": torch.rand(batch, LOW_DIM, generator=g),
+        "lang": torch.rand(batch, n, lang_dim, generator=g),
+        "lang_mask": torch.ones(batch, n, dtype=torch.bool),
+        "translation_flat": torch.randint(0, s**3, (batch,), generator=g),
+        "rotation": torch.randint(0, cfg.rotation_bins, (batch, 3), generator=g),
+        "gripper": torch.randint(0, 2, (batch,), generator=g),
+        "collision": torch.randint(0, 2, (batch,), generator=g),
+        "arm": torch.randint(0, 2, (batch,), generator=g),
+    }
+
+
 def policy_loss(
     out: PolicyOutput, batch: dict[str, torch.Tensor]
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:

@@ -23,7 +23,7 @@ from bimanual_policies import labels  # noqa: E402
 from bimanual_policies.config import CONFIGS, TrainConfig, get_config  # noqa: E402
 from bimanual_policies.data import ROLES, KeyframeDataset, collate, role_arm  # noqa: E402
 from bimanual_policies.language import LearnedWordEncoder, MiniLMEncoder, make_encoder  # noqa: E402
-from bimanual_policies.model import BimanualPerceiver, policy_loss  # noqa: E402
+from bimanual_policies.model import BimanualPerceiver, policy_loss, random_batch  # noqa: E402
 from bimanual_policies.policy import BimanualPolicy  # noqa: E402
 from bimanual_policies.saliency import make_saliency  # noqa: E402
 from bimanual_policies.train import build_models, forward, make_optimizer, train  # noqa: E402
@@ -228,17 +228,7 @@ def test_paper_config_runs_forward_and_backward():
     torch.manual_seed(0)
     model = BimanualPerceiver(cfg.model, 11, 512)
     s = cfg.model.voxel_size
-    b = {
-        "voxels": torch.rand(1, 11, s, s, s),
-        "low_dim": torch.rand(1, 7),
-        "lang": torch.rand(1, 77, 512),
-        "lang_mask": torch.ones(1, 77, dtype=torch.bool),
-        "translation_flat": torch.tensor([1234]),
-        "rotation": torch.tensor([[1, 2, 3]]),
-        "gripper": torch.tensor([1]),
-        "collision": torch.tensor([0]),
-        "arm": torch.tensor([1]),
-    }
+    b = random_batch(cfg.model, 11, 512)
     out = forward(model, b)
     assert out.translation.shape == (1, s, s, s) and out.rotation.shape == (1, 3, 72)
     loss, _ = policy_loss(out, b)
