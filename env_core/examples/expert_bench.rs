@@ -1,18 +1,24 @@
 //! Runs every task's scripted expert on a range of seeds (the acting arm
 //! alternates with the seed) and prints, as a markdown table, the success rate
-//! and the wall time per episode. Failed episodes are listed on stderr.
+//! (the reference's check and the strict one), the worst slip of an object
+//! held by friction in either hand, and the wall time per episode. Failed
+//! episodes are listed on stderr.
 //!
 //! `cargo run --release -p env_core --example expert_bench [-- SEEDS [TASK]]`
 //! (default: 50 seeds, all four tasks).
 
 use std::time::Instant;
 
+use env_core::arm::Side;
 use env_core::sim::Sim;
 use env_core::tasks::TaskKind;
 
 struct Row {
     task: TaskKind,
     successes: usize,
+    strict: usize,
+    /// Worst slip (m) over all episodes and the seed it happened in.
+    slip: (f64, u64),
     episodes: usize,
     keyframes: usize,
     times: Vec<f64>,
@@ -25,6 +31,9 @@ fn episode(sim: &mut Sim, seed: u64) -> env_core::Result<(bool, usize, Option<St
         let report = sim.step(&action);
         if let Some(why) = report.failure() {
             return Ok((false, sim.episode_step(), Some(why)));
+        }
+        if sim.success() {
+            break;
         }
     }
     Ok((sim.success(), sim.episode_step(), None))
@@ -45,13 +54,19 @@ fn main() -> env_core::Result<()> {
     let mut rows = Vec::new();
     for task in tasks {
         let mut sim = Sim::new(task)?;
-        let mut row = Row { task, successes: 0, episodes: 0, keyframes: 0, times: Vec::new() };
+        let mut row =
+            Row { task, successes: 0, strict: 0, slip: (0.0, 0), episodes: 0, keyframes: 0, times: Vec::new() };
         for seed in 0..seeds {
             let start = Instant::now();
             let (ok, keyframes, why) = episode(&mut sim, seed)?;
             row.times.push(start.elapsed().as_secs_f64());
             row.episodes += 1;
             row.keyframes += keyframes;
+            row.strict += sim.success_strict() as usize;
+            let slip = Side::BOTH.map(|s| sim.max_slip(s)).into_iter().fold(0.0, f64::max);
+            if slip > row.slip.0 {
+                row.slip = (slip, seed);
+            }
             if ok {
                 row.successes += 1;
             } else {
@@ -65,18 +80,23 @@ fn main() -> env_core::Result<()> {
         }
         rows.push(row);
     }
-    println!("| task | success | episodes | keyframes (mean) | wall s / episode (mean) | wall s (max) |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| task | success | strict | episodes | keyframes (mean) | worst slip mm (seed) | wall s / episode (mean) | wall s (max) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let n = r.episodes.max(1) as f64;
         let mean = r.times.iter().sum::<f64>() / n;
         let max = r.times.iter().copied().fold(0.0, f64::max);
         println!(
-            "| {} | {:.0}% | {} | {:.1} | {:.3} | {:.3} |",
+            "| {} | {:.0}% | {:.0}% | {} | {:.1} | {:.1} ({}) | {:.3} | {:.3} |",
             r.task.name(),
             100.0 * r.successes as f64 / n,
+            100.0 * r.strict as f64 / n,
             r.episodes,
             r.keyframes as f64 / n,
+            r.slip.0 * 1e3,
+            r.slip.1,
             mean,
             max
         );

@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rapier3d::prelude::{
-    ColliderHandle, FixedJointBuilder, ImpulseJointHandle, JointAxis, MotorModel, MultibodyIndex,
+    ColliderHandle, FixedJointBuilder, ImpulseJointHandle, JointAxis, MotorModel, MultibodyDofCoupling, MultibodyIndex,
     RigidBodyBuilder, RigidBodyHandle,
 };
 use rapier3d::pipeline::PhysicsWorld;
@@ -88,12 +88,19 @@ pub struct Arm {
     pub finger_target: f64,
     pub gripper_open: bool,
     pub grasp: Option<Grasp>,
+    /// The TCP target (world) of the last keyframe this arm executed: where
+    /// it is held, which differs from where it is when something resists it
+    /// (a hand pressing on a cabinet top stops short of its target).
+    pub commanded_tcp: Option<Isometry3<f64>>,
 }
 
 /// Index of the hand in `Arm::bodies`.
 pub const HAND: usize = 8;
 /// Indices of the fingers in `Arm::bodies`.
 pub const FINGERS: [usize; 2] = [9, 10];
+/// Centre of each fingertip's end face in its finger's frame (m), from the
+/// URDF's finger pad boxes (0.022 x 0.02 x 0.054 centred at (0, +-0.01, 0.027)).
+const FINGERTIPS: [[f64; 3]; 2] = [[0.0, 0.01, 0.054], [0.0, -0.01, 0.054]];
 
 impl Arm {
     /// Loads the Panda URDF into `world` as a reduced-coordinate multibody with a
@@ -150,8 +157,12 @@ impl Arm {
             finger_target: open,
             gripper_open: true,
             grasp: None,
+            commanded_tcp: None,
         };
         arm.configure_motors(world);
+        for c in arm.colliders.iter().filter(|c| FINGERS.contains(&c.link)) {
+            world.colliders[c.handle].set_friction(robot::FINGER_FRICTION as f32);
+        }
         arm.teleport(world, q, open);
         Ok(arm)
     }
@@ -170,11 +181,29 @@ impl Arm {
             link.joint.data.set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
             link.joint.data.set_motor_max_force(JointAxis::LinX, robot::FINGER_MAX_FORCE.min(grip.max_effort) as f32);
         }
-        // Menagerie's armature and viscous damping, on the arm joints only.
+        // The second finger mimics the first, as the hand's single drive makes
+        // them: q_right = q_left. The pair then squeezes with one finger's
+        // force each way and stays centred on what it holds.
+        mb.add_dof_coupling(MultibodyDofCoupling {
+            link1: self.finger_links[0],
+            dof1: 0,
+            axis1: 0,
+            link2: self.finger_links[1],
+            dof2: 0,
+            axis2: 0,
+            coeff: 1.0,
+            offset: 0.0,
+        });
+        // Menagerie's armature and viscous damping on the arm joints; the
+        // finger drive's reflected inertia on the fingers.
         for &lid in &self.joint_links {
             let dof = mb.link(lid).expect("arm link").assembly_id();
             mb.armature_mut()[dof] = robot::ARMATURE as f32;
             mb.damping_mut()[dof] = robot::JOINT_DAMPING as f32;
+        }
+        for &lid in &self.finger_links {
+            let dof = mb.link(lid).expect("finger link").assembly_id();
+            mb.armature_mut()[dof] = robot::FINGER_ARMATURE as f32;
         }
     }
 
@@ -241,7 +270,8 @@ impl Arm {
         let q = self.q(world);
         let tau = self.kin.gravity_torques(&q, &self.base.rotation, payload);
         let grip = &self.kin.model.gripper;
-        let finger_target = self.finger_target.clamp(grip.lower, grip.upper);
+        // A closed gripper's target lies past fully closed (force-limited squeeze).
+        let finger_target = self.finger_target.clamp(grip.lower - robot::GRIP_OVERDRIVE, grip.upper);
         let mb = world.multibody_joints.get_multibody_mut(self.multibody).expect("arm multibody exists");
         for i in 0..ARM_DOF {
             let target = self.q_target[i] + tau[i] / robot::KP[i];
@@ -285,6 +315,22 @@ impl Arm {
         out
     }
 
+    /// World positions of the centres of the two fingertips (the ends of the
+    /// finger pads, on the gripper's closing axis side of each finger).
+    pub fn fingertips(&self, world: &PhysicsWorld) -> [nalgebra::Point3<f64>; 2] {
+        [0, 1].map(|k| {
+            let pose = from_pose(world.bodies[self.bodies[FINGERS[k]]].position());
+            pose * nalgebra::Point3::from(FINGERTIPS[k])
+        })
+    }
+
+    /// How far the gripper is open: finger separation over the full opening (0..1).
+    pub fn open_fraction(&self, world: &PhysicsWorld) -> f64 {
+        let f = self.fingers(world);
+        (f[0] + f[1]) / (2.0 * self.kin.model.gripper.upper)
+    }
+
+    /// The grasp attachment, if the hand holds a graspable object.
     pub fn holds(&self) -> Option<RigidBodyHandle> {
         self.grasp.as_ref().map(|g| g.body)
     }

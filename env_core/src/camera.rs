@@ -51,11 +51,19 @@ pub const CAMERA_NAMES: [&str; 3] = ["front", "wrist_left", "wrist_right"];
 /// Largest accepted image side: beyond this a size is a unit mistake, not a camera.
 pub const MAX_IMAGE_SIDE: usize = 4096;
 
-/// Front camera: beyond the far edge of the table (x = 1.05), above it, looking
-/// back at the robots so that both arms and the shared workspace are in view.
-pub const FRONT_EYE: [f64; 3] = [1.4, 0.0, 0.9];
+/// Front camera: beyond the far side of the working region, above it,
+/// looking back at the robots (RLBench's `front`, about 1.1 m in front of
+/// and 0.8-1 m above the workspace). Aimed so that every task's whole
+/// working region stays in view: the cabinet from its (back) feet to its
+/// top at every placement, the jar's spawn region, and the hand-over at its
+/// highest (`tests/camera.rs` checks it).
+pub const FRONT_EYE: [f64; 3] = [1.45, 0.0, 0.95];
 /// The point the front camera's optical axis goes through.
-pub const FRONT_TARGET: [f64; 3] = [0.3, 0.0, 0.3];
+pub const FRONT_TARGET: [f64; 3] = [0.45, 0.0, 0.05];
+/// RLBench's fields of view (deg): 40 for the front camera (fx = fy =
+/// 175.8 px at 128 px), 60 for the wrist cameras (110.9 px).
+pub const FRONT_FOV_DEG: f64 = 40.0;
+pub const WRIST_FOV_DEG: f64 = 60.0;
 
 /// Wrist camera position in the hand frame (m): beside the hand on its +x side,
 /// outside the hand's collision box (|x| <= 0.025), just above the finger roots.
@@ -215,6 +223,10 @@ pub struct CameraConfig {
     /// Horizontal field of view of the wrist cameras (deg): wide, since they
     /// sit a few centimetres from the fingers.
     pub wrist_fov_deg: f64,
+    /// The front camera's eye and the point its optical axis goes through
+    /// (world frame, m), image up towards world +z.
+    pub front_eye: [f64; 3],
+    pub front_target: [f64; 3],
 }
 
 impl Default for CameraConfig {
@@ -222,8 +234,10 @@ impl Default for CameraConfig {
         Self {
             width: 128,
             height: 128,
-            front_fov_deg: 65.0,
-            wrist_fov_deg: 80.0,
+            front_fov_deg: FRONT_FOV_DEG,
+            wrist_fov_deg: WRIST_FOV_DEG,
+            front_eye: FRONT_EYE,
+            front_target: FRONT_TARGET,
         }
     }
 }
@@ -248,8 +262,8 @@ pub fn scene_cameras(scene: &Scene, cfg: &CameraConfig) -> Result<Vec<Camera>> {
     let mut cameras = vec![Camera::look_at(
         CAMERA_NAMES[0],
         front,
-        FRONT_EYE,
-        FRONT_TARGET,
+        cfg.front_eye,
+        cfg.front_target,
         [0.0, 0.0, 1.0],
     )?];
     for (side, name) in [

@@ -454,16 +454,26 @@ pub fn execute(scene: &mut Scene, side: Side, traj: &Trajectory, cfg: &MotionCon
 }
 
 /// Opens or closes a gripper at the Panda hand's finger speed and waits until
-/// the fingers stop (on the limit or on an object).
+/// the fingers stop (on the limit or on an object). Closing ramps the finger
+/// targets to fully closed and then past it by `GRIP_OVERDRIVE`, so that the
+/// fingers squeeze whatever is between them with the hand's force limit
+/// (70 N); a graspable object is attached instead (RLBench's rule) and then
+/// held where the fingers met it. Opening starts from where the fingers are.
 pub fn actuate_gripper(scene: &mut Scene, side: Side, open: bool, cfg: &MotionConfig) {
     let grip = scene.arm(side).kin.model.gripper.clone();
-    let goal = if open { grip.upper } else { grip.lower };
+    let squeeze = grip.lower - crate::robot::GRIP_OVERDRIVE;
+    let goal = if open { grip.upper } else { squeeze };
     {
+        let world = &scene.world;
+        let fingers = scene.arm(side).fingers(world);
         let arm = scene.arm_mut(side);
         if arm.gripper_open == open {
             return;
         }
         arm.gripper_open = open;
+        if open {
+            arm.finger_target = arm.finger_target.max((fingers[0] + fingers[1]) / 2.0);
+        }
     }
     let max_steps = (cfg.gripper_time / DT) as usize;
     let step = grip.max_velocity * DT;
@@ -475,7 +485,13 @@ pub fn actuate_gripper(scene: &mut Scene, side: Side, open: bool, cfg: &MotionCo
                 break;
             }
             let t = arm.finger_target;
-            arm.finger_target = if open { (t + step).min(goal) } else { (t - step).max(goal) };
+            arm.finger_target = if open {
+                (t + step).min(goal)
+            } else if t - step > grip.lower {
+                t - step
+            } else {
+                squeeze
+            };
         }
         scene.step();
         let arm = scene.arm(side);
@@ -506,8 +522,9 @@ pub fn move_to(
         return MoveOutcome::AlreadyThere;
     }
     let local = arm.base.inverse() * target;
-    let ik_opts = IkOptions { rng_seed: rng.random(), ..IkOptions::default() };
-    let goal = match arm.kin.ik(&local, &q0, &ik_opts) {
+    // The IK restarts draw from a fixed seed: deterministic, and the same
+    // goal for the same start whoever asks (the experts predict it).
+    let goal = match arm.kin.ik(&local, &q0, &IkOptions::default()) {
         Ok(q) => q,
         Err(e) => return MoveOutcome::Unreachable(e.to_string()),
     };

@@ -35,6 +35,21 @@ pub const JOINT_DAMPING: f64 = 1.0;
 pub const FINGER_KP: f64 = 2000.0;
 pub const FINGER_KD: f64 = 100.0;
 pub const FINGER_MAX_FORCE: f64 = 70.0;
+/// How far past fully closed (m) a closed gripper drives its finger targets:
+/// far enough that the position motor saturates at `FINGER_MAX_FORCE` on an
+/// object of any width, which is how the Panda hand grasps (a force-limited
+/// squeeze, not a position), and objects that are not attached are then held
+/// by that force and friction alone.
+pub const GRIP_OVERDRIVE: f64 = FINGER_MAX_FORCE / FINGER_KP + 0.005;
+/// Reflected inertia (kg) of the finger drive (the hand's geared motor),
+/// added to each finger joint. Without it the 15 g fingers are light next to
+/// the 70 N squeeze: measured, the coupled fingers then drift 1.8 mm apart
+/// and a held 15 g cube slips 4 mm in 2 s (0.7 mm with it).
+pub const FINGER_ARMATURE: f64 = 0.2;
+/// Friction coefficient of the finger pads (rubber-like; Rapier averages it
+/// with the object's). 1.0 gives a 70 N squeeze at least 2 x 0.9 x 70 = 126 N
+/// of holding force on the objects here (friction 0.8-1.0).
+pub const FINGER_FRICTION: f64 = 1.0;
 
 /// The default location of the Panda URDF, relative to the repository root.
 pub fn default_urdf_path() -> PathBuf {

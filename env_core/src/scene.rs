@@ -7,9 +7,10 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
+use rapier3d::dynamics::SpringCoefficients;
 use rapier3d::pipeline::PhysicsWorld;
-use rapier3d::prelude::{ColliderBuilder, ColliderHandle, RigidBodyBuilder, RigidBodyHandle};
+use rapier3d::prelude::{ColliderBuilder, ColliderHandle, ImpulseJointHandle, RigidBodyBuilder, RigidBodyHandle};
 
 use crate::arm::{Arm, Side, FINGERS};
 use crate::convert::{to_pose, to_vector};
@@ -30,6 +31,9 @@ pub const SHARED_WORKSPACE_Y: [f64; 2] = [-0.3, 0.3];
 /// Bounds accepted for TCP targets (world frame, m): the table plus headroom.
 pub const WORKSPACE_MIN: [f64; 3] = [-0.25, -0.8, -0.02];
 pub const WORKSPACE_MAX: [f64; 3] = [1.05, 0.8, 1.2];
+
+/// Natural frequency (Hz) of the contact constraints: the step rate.
+pub const CONTACT_FREQUENCY: f32 = 240.0;
 
 /// Two colliders closer than this (m) touch, for the grasp rule.
 pub const TOUCH_DISTANCE: f32 = 0.002;
@@ -107,6 +111,12 @@ pub struct Scene {
     pub capture_frames: Vec<usize>,
     pub capture_cameras: crate::camera::CameraConfig,
     pub captures: Vec<(usize, Vec<crate::camera::CameraImage>)>,
+    /// What each hand held after the last step (attached or by friction).
+    held: [Option<RigidBodyHandle>; 2],
+    holds: [Option<Hold>; 2],
+    max_slip: [f64; 2],
+    /// Screw threads (the jar's lid), updated every step.
+    pub threads: Vec<Thread>,
 }
 
 impl Scene {
@@ -119,6 +129,25 @@ impl Scene {
         // updates; fingers closing on an object then pass through it. Always
         // recompute contacts.
         world.integration_parameters.contact_recycling = false;
+        // Stiff contacts: Rapier's default softness (30 Hz) lets a finger
+        // squeezing with 70 N sink centimetres into what it holds (measured:
+        // through a whole jar). At the step rate, with critical damping, a
+        // 70 N squeeze sinks 0.3 mm into a 0.24 kg jar and 1 mm into a 15 g
+        // cube (`tests/physics.rs`). Four inner solver iterations: with two,
+        // a squeezed jar standing on the table creeps into a tilt (3-13
+        // degrees in 2 s, measured), with four it stays within 0.3 degrees.
+        world.integration_parameters.contact_softness = SpringCoefficients::new(CONTACT_FREQUENCY, 1.0);
+        world.integration_parameters.static_contact_softness =
+            SpringCoefficients::new(2.0 * CONTACT_FREQUENCY, 1.0);
+        world.integration_parameters.num_internal_pgs_iterations = 4;
+        if std::env::var("COULOMB").is_ok() { world.integration_parameters.friction_model = rapier3d::prelude::FrictionModel::Coulomb; }
+        if let Some(v) = std::env::var("PGS").ok().and_then(|s| s.parse().ok()) { world.integration_parameters.num_internal_pgs_iterations = v; }
+        if let Some(v) = std::env::var("ITERS").ok().and_then(|s| s.parse().ok()) { world.integration_parameters.num_solver_iterations = v; }
+        if let Some(v) = std::env::var("FREQ").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.contact_softness.natural_frequency = v; world.integration_parameters.static_contact_softness.natural_frequency = 2.0 * v; }
+        if let Some(v) = std::env::var("ZETA").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.contact_softness.damping_ratio = v; world.integration_parameters.static_contact_softness.damping_ratio = v; }
+        if let Some(v) = std::env::var("SFREQ").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.static_contact_softness.natural_frequency = v; }
+        if let Some(v) = std::env::var("WARM").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.warmstart_coefficient = v; }
+        if std::env::var("NOCLUSTER").is_ok() { world.integration_parameters.contact_clustering = false; }
         let half = Vector3::new(
             (TABLE_X[1] - TABLE_X[0]) / 2.0,
             (TABLE_Y[1] - TABLE_Y[0]) / 2.0,
@@ -158,6 +187,10 @@ impl Scene {
             capture_frames: Vec::new(),
             capture_cameras: crate::camera::CameraConfig::default(),
             captures: Vec::new(),
+            held: [None; 2],
+            holds: [None, None],
+            max_slip: [0.0; 2],
+            threads: Vec::new(),
         })
     }
 
@@ -185,6 +218,13 @@ impl Scene {
         }
         self.objects.push(SceneObject { name: name.to_string(), body, colliders, graspable, color });
         self.objects.len() - 1
+    }
+
+    /// Gives one collider of an object its own colour (a handle on a drawer).
+    pub fn set_color(&mut self, collider: ColliderHandle, color: [f32; 3]) {
+        if let Some(a) = self.appearance.get_mut(&collider) {
+            a.color = color;
+        }
     }
 
     pub fn arm(&self, side: Side) -> &Arm {
@@ -224,41 +264,118 @@ impl Scene {
         self.objects.iter().find(|o| o.body == body)
     }
 
-    /// Name of the object the hand of `side` holds, if any.
+    /// Name of the object the hand of `side` holds, if any: the one its grasp
+    /// attached, or the one a closed gripper squeezes between both fingers
+    /// (held by friction), as of the last physics step.
     pub fn held_object(&self, side: Side) -> Option<&str> {
-        let body = self.arm(side).holds()?;
+        let body = self.held[side.index()]?;
         self.object_of_body(body).map(|o| o.name.as_str())
     }
 
-    /// Mass (kg) carried by the hand of `side`.
-    fn payload(&self, side: Side) -> f64 {
-        self.arm(side)
-            .holds()
-            .map(|b| self.world.bodies[b].mass() as f64)
-            .unwrap_or(0.0)
+    /// Body of the object the hand of `side` holds (see `held_object`).
+    pub fn held_body(&self, side: Side) -> Option<RigidBodyHandle> {
+        self.held[side.index()]
     }
 
-    fn touches(&self, a: ColliderHandle, b: ColliderHandle) -> bool {
-        self.world
-            .narrow_phase
-            .contact_pair(a, b)
+    /// Worst slip (m) of any object held by the hand of `side` since reset:
+    /// how far the point between the fingertips moved over the object's
+    /// surface while the hold lasted.
+    pub fn max_slip(&self, side: Side) -> f64 {
+        self.max_slip[side.index()]
+    }
+
+    /// Mass (kg) the hand of `side` carries: a held object's weight, shared
+    /// by the hands holding it, only while nothing else supports it (no
+    /// contact with anything but the arms, no joint but grasps). A jar on the
+    /// table, a lid on its thread or a cabinet under a hand weigh nothing here.
+    fn payload(&self, side: Side) -> f64 {
+        let Some(body) = self.held[side.index()] else { return 0.0 };
+        if !self.carried(body) {
+            return 0.0;
+        }
+        let hands = self.held.iter().filter(|h| **h == Some(body)).count().max(1);
+        self.world.bodies[body].mass() as f64 / hands as f64
+    }
+
+    /// Whether `body` hangs from the hands alone.
+    fn carried(&self, body: RigidBodyHandle) -> bool {
+        let grasps: Vec<ImpulseJointHandle> =
+            self.arms.iter().filter_map(|a| a.grasp.as_ref().map(|g| g.joint)).collect();
+        if self.world.impulse_joints.attached_joints(body).any(|(_, _, j, _)| !grasps.contains(&j)) {
+            return false;
+        }
+        let Some(object) = self.object_of_body(body) else { return false };
+        object.colliders.iter().all(|&c| {
+            self.touching(c).all(|other| {
+                self.world.colliders[other].parent().is_some_and(|b| self.arms.iter().any(|a| a.bodies.contains(&b)))
+            })
+        })
+    }
+
+    /// The colliders that touch `collider` (closer than `TOUCH_DISTANCE`).
+    fn touching(&self, collider: ColliderHandle) -> impl Iterator<Item = ColliderHandle> + '_ {
+        self.world.narrow_phase.contact_pairs_with(collider).filter_map(move |p| {
             // Rapier keeps speculative contacts up to 2 cm apart: count real touches only.
-            .is_some_and(|p| p.manifolds().iter().any(|m| m.points.iter().any(|c| c.dist < TOUCH_DISTANCE)))
+            let touch = p.manifolds().iter().any(|m| m.points.iter().any(|c| c.dist < TOUCH_DISTANCE));
+            touch.then(|| if p.collider1 == collider { p.collider2 } else { p.collider1 })
+        })
+    }
+
+    /// Bodies of the scene objects that touch the finger `finger` (0 or 1) of `side`.
+    fn objects_touching_finger(&self, side: Side, finger: usize) -> Vec<RigidBodyHandle> {
+        let link = FINGERS[finger];
+        let mut bodies: Vec<RigidBodyHandle> = self
+            .arm(side)
+            .colliders
+            .iter()
+            .filter(|c| c.link == link)
+            .flat_map(|c| self.touching(c.handle))
+            .filter_map(|c| self.world.colliders[c].parent())
+            .filter(|b| self.object_of_body(*b).is_some())
+            .collect();
+        bodies.sort_by_key(|b| b.0);
+        bodies.dedup();
+        bodies
+    }
+
+    /// The objects that touch both fingers of `side`, in scene order.
+    pub fn objects_between_fingers(&self, side: Side) -> Vec<RigidBodyHandle> {
+        let (a, b) = (self.objects_touching_finger(side, 0), self.objects_touching_finger(side, 1));
+        self.objects.iter().map(|o| o.body).filter(|o| a.contains(o) && b.contains(o)).collect()
     }
 
     /// The graspable object that touches both fingers of `side`, if any.
     pub fn object_between_fingers(&self, side: Side) -> Option<RigidBodyHandle> {
-        let arm = self.arm(side);
-        let finger_colliders: Vec<Vec<ColliderHandle>> = FINGERS
-            .iter()
-            .map(|&f| arm.colliders.iter().filter(|c| c.link == f).map(|c| c.handle).collect())
-            .collect();
-        self.objects.iter().filter(|o| o.graspable).find_map(|o| {
-            let touches_finger = |fc: &Vec<ColliderHandle>| {
-                fc.iter().any(|&f| o.colliders.iter().any(|&c| self.touches(f, c)))
-            };
-            (touches_finger(&finger_colliders[0]) && touches_finger(&finger_colliders[1])).then_some(o.body)
+        self.objects_between_fingers(side)
+            .into_iter()
+            .find(|&b| self.object_of_body(b).is_some_and(|o| o.graspable))
+    }
+
+    /// Whether any collider of `side`'s arm touches a collider of `body`.
+    pub fn arm_touches(&self, side: Side, body: RigidBodyHandle) -> bool {
+        self.arm(side).colliders.iter().any(|c| {
+            self.touching(c.handle).any(|o| self.world.colliders[o].parent() == Some(body))
         })
+    }
+
+    /// Total contact force (N) between the arm of `side` and `body` over the
+    /// last step.
+    pub fn contact_force(&self, side: Side, body: RigidBodyHandle) -> f64 {
+        let mut impulse = 0.0;
+        for c in &self.arm(side).colliders {
+            for p in self.world.narrow_phase.contact_pairs_with(c.handle) {
+                let other = if p.collider1 == c.handle { p.collider2 } else { p.collider1 };
+                if self.world.colliders[other].parent() == Some(body) {
+                    impulse += p.total_impulse_magnitude() as f64;
+                }
+            }
+        }
+        impulse / DT
+    }
+
+    /// Whether any finger of `side` touches a collider of `body`.
+    pub fn finger_touches(&self, side: Side, body: RigidBodyHandle) -> bool {
+        (0..2).any(|f| self.objects_touching_finger(side, f).contains(&body))
     }
 
     /// Advances the world by one physics step.
@@ -271,6 +388,7 @@ impl Scene {
         self.world.step();
         self.time += DT;
         self.steps += 1;
+        self.update_threads();
         self.update_grasps();
         if self.record_every > 0 && self.steps % self.record_every as u64 == 0 {
             let frame = self.frame();
@@ -292,8 +410,7 @@ impl Scene {
     pub fn frame(&self) -> Frame {
         let w = &self.world;
         let held = |s: Side| {
-            self.arm(s)
-                .holds()
+            self.held[s.index()]
                 .and_then(|b| self.objects.iter().position(|o| o.body == b))
                 .map(|i| (SEGMENT_FIRST_OBJECT as usize + i) as i32)
                 .unwrap_or(-1)
@@ -311,7 +428,9 @@ impl Scene {
     }
 
     /// RLBench's grasp rule: a closing gripper whose fingers both touch a
-    /// graspable object attaches it; an opening gripper releases it.
+    /// graspable object attaches it; an opening gripper releases it. Then the
+    /// holds of this step (attached, or squeezed between both closed fingers)
+    /// and how far each held object slipped in its hand.
     fn update_grasps(&mut self) {
         for side in Side::BOTH {
             let arm = &self.arms[side.index()];
@@ -330,5 +449,92 @@ impl Scene {
                 }
             }
         }
+        for side in Side::BOTH {
+            let i = side.index();
+            let arm = &self.arms[i];
+            let held = arm.holds().or_else(|| {
+                if arm.gripper_open {
+                    None
+                } else {
+                    self.objects_between_fingers(side).first().copied()
+                }
+            });
+            self.held[i] = held;
+            let Some(body) = held else {
+                self.holds[i] = None;
+                continue;
+            };
+            let tcp = Point3::from(arm.tcp_world(&self.world).translation.vector);
+            let on_object = crate::convert::from_pose(self.world.bodies[body].position()).inverse_transform_point(&tcp);
+            match &mut self.holds[i] {
+                Some(h) if h.body == body => {
+                    h.slip = h.slip.max((on_object - h.point).norm());
+                    self.max_slip[i] = self.max_slip[i].max(h.slip);
+                }
+                _ => self.holds[i] = Some(Hold { body, point: on_object, slip: 0.0 }),
+            }
+        }
     }
+
+    /// Adds a thread between `parent` and `child` (see `Thread`); returns its index.
+    pub fn add_thread(&mut self, thread: Thread) -> usize {
+        self.threads.push(thread);
+        self.threads.len() - 1
+    }
+
+    /// Measures every thread's turn and lets go of those turned far enough,
+    /// after each physics step (so that a lid comes free the moment it has
+    /// been unscrewed, not at the end of a keyframe).
+    fn update_threads(&mut self) {
+        for t in &mut self.threads {
+            if t.released {
+                continue;
+            }
+            let parent = crate::convert::from_pose(self.world.bodies[t.parent].position());
+            let child = crate::convert::from_pose(self.world.bodies[t.child].position());
+            let rel = parent.inverse() * child;
+            if (rel.translation.vector - t.seat).norm() > THREAD_SEATED_TOLERANCE {
+                continue;
+            }
+            t.turned = t.turned.max(crate::tasks::common::yaw_of(&rel.rotation));
+            if t.turned >= t.release_angle {
+                t.released = true;
+                if let Some(j) = t.joint.take() {
+                    self.world.impulse_joints.remove(j, true);
+                }
+            }
+        }
+    }
+}
+
+/// A child body screwed onto a parent (a lid on a jar). The thread measures
+/// how far the child has been turned anti-clockwise about the parent's z axis
+/// while it sits on its seat, and counts as released once that passes
+/// `release_angle`; an optional joint (a revolute joint with friction that
+/// holds the child on the seat) is removed at that moment.
+#[derive(Debug, Clone)]
+pub struct Thread {
+    pub parent: RigidBodyHandle,
+    pub child: RigidBodyHandle,
+    /// The child's position in the parent frame when seated.
+    pub seat: Vector3<f64>,
+    pub joint: Option<ImpulseJointHandle>,
+    pub release_angle: f64,
+    /// Largest anti-clockwise turn measured while seated (rad).
+    pub turned: f64,
+    pub released: bool,
+}
+
+/// A child farther than this (m) from its seat is off the thread: turning it
+/// there does not unscrew it.
+pub const THREAD_SEATED_TOLERANCE: f64 = 0.005;
+
+/// What a hand holds and where: the point between the fingertips (the TCP)
+/// in the object's frame when the hold began, and the farthest it has moved
+/// from there since (m).
+#[derive(Debug, Clone)]
+pub struct Hold {
+    pub body: RigidBodyHandle,
+    pub point: Point3<f64>,
+    pub slip: f64,
 }

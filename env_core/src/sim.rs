@@ -14,7 +14,7 @@ use crate::motion::{self, MotionConfig, MoveOutcome};
 use crate::observation::Observer;
 use crate::robot::HOME_Q;
 use crate::scene::{self, Scene};
-use crate::tasks::{self, Task, TaskKind};
+use crate::tasks::{self, Task, TaskKind, TaskOptions};
 
 /// Values per arm in an action: x, y, z, qx, qy, qz, qw, gripper_open, ignore_collisions.
 pub const ARM_ACTION_DIM: usize = 9;
@@ -165,6 +165,7 @@ pub struct Sim {
     /// Cameras and voxel grid of the observation.
     pub observer: Observer,
     task_impl: Box<dyn Task>,
+    options: TaskOptions,
     seed: u64,
     acting: Side,
     episode_step: usize,
@@ -172,15 +173,23 @@ pub struct Sim {
 }
 
 impl Sim {
-    /// A simulator for `task`, reset with seed 0.
+    /// A simulator for `task` with the reference's scene, reset with seed 0.
     pub fn new(task: TaskKind) -> Result<Self> {
+        Self::with_options(task, TaskOptions::default())
+    }
+
+    /// A simulator for `task` with scene `options` (an error names an option
+    /// that does not apply to the task), reset with seed 0.
+    pub fn with_options(task: TaskKind, options: TaskOptions) -> Result<Self> {
+        options.validate(task)?;
         let scene = Scene::new(&HOME_Q, &HOME_Q)?;
         let mut sim = Self {
             task,
             motion: MotionConfig::default(),
             scene,
             observer: Observer::default(),
-            task_impl: tasks::make(task),
+            task_impl: tasks::make(task, options),
+            options,
             seed: 0,
             acting: Side::Left,
             episode_step: 0,
@@ -206,7 +215,7 @@ impl Sim {
         self.acting = acting.unwrap_or_else(|| Self::default_acting_arm(seed));
         self.episode_step = 0;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        self.task_impl = tasks::make(self.task);
+        self.task_impl = tasks::make(self.task, self.options);
         self.observer.reset();
         self.task_impl.build(&mut self.scene, self.acting, &mut self.rng)
     }
@@ -250,12 +259,11 @@ impl Sim {
                 let a = &action.arms[side.index()];
                 let out = motion::move_to(&mut self.scene, side, &a.pose(), a.ignore_collisions, &self.motion, &mut self.rng);
                 if out.is_success() || matches!(out, MoveOutcome::NotReached { .. }) {
+                    self.scene.arm_mut(side).commanded_tcp = Some(a.pose());
                     motion::actuate_gripper(&mut self.scene, side, a.gripper_open, &self.motion);
                 }
                 outcomes[side.index()] = out;
             }
-            // Task state that changes with the world (the jar's thread lets go).
-            self.task_impl.after_keyframe(&mut self.scene);
         }
         let arms = Side::BOTH.map(|side| {
             let target = action.arms[side.index()].pose();
@@ -325,9 +333,24 @@ impl Sim {
         self.task.instruction(self.acting)
     }
 
-    /// Whether the task is solved.
+    /// Whether the task is solved, by the reference's check.
     pub fn success(&self) -> bool {
         self.task_impl.success(&self.scene, self.acting)
+    }
+
+    /// Whether the task is solved by the stricter check (`docs/tasks.md`).
+    pub fn success_strict(&self) -> bool {
+        self.task_impl.success_strict(&self.scene, self.acting)
+    }
+
+    /// The scene options this simulator was built with.
+    pub fn options(&self) -> TaskOptions {
+        self.options
+    }
+
+    /// Worst slip (m) of an object in the hand of `side` since reset.
+    pub fn max_slip(&self, side: Side) -> f64 {
+        self.scene.max_slip(side)
     }
 
     pub fn joint_positions(&self, side: Side) -> JointVector {

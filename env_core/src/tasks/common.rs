@@ -81,16 +81,46 @@ pub fn sample_position(
     )))
 }
 
-/// A uniform offset in [-half, half] per axis: the reference's start-state noise.
-pub fn sample_offset(rng: &mut ChaCha8Rng, half: [f64; 3]) -> Vector3<f64> {
-    Vector3::from_fn(|i, _| if half[i] > 0.0 { rng.random_range(-half[i]..half[i]) } else { 0.0 })
+/// The reference's start-state noise of one arm: a single value `n` drawn
+/// from U(-xy, xy) and applied to both x and y (a diagonal offset), and a
+/// height offset from U(z[0], z[1]); the arm's first keyframe moves its TCP
+/// from the home pose by (n, n, dz).
+pub fn sample_noise(rng: &mut ChaCha8Rng, xy: f64, z: [f64; 2]) -> Vector3<f64> {
+    let n = if xy > 0.0 { rng.random_range(-xy..xy) } else { 0.0 };
+    let dz = if z[1] > z[0] { rng.random_range(z[0]..z[1]) } else { z[0] };
+    Vector3::new(n, n, dz)
 }
 
-/// Start-state noise of the reference's demos: jar xy +-5 cm.
-pub const JAR_NOISE: [f64; 3] = [0.05, 0.05, 0.0];
-/// Start-state noise of the reference's drawer demos: xy +-2 cm, z +-1.75 cm
-/// (also used for the hand-over, for which the reference gives none).
-pub const DRAWER_NOISE: [f64; 3] = [0.02, 0.02, 0.0175];
+/// Start-state noise of the reference's open_jar demos: xy +-5 cm, z -3..+1 cm.
+pub const JAR_NOISE_XY: f64 = 0.05;
+pub const JAR_NOISE_Z: [f64; 2] = [-0.03, 0.01];
+/// Start-state noise of the reference's drawer demos: xy +-2 cm, z +-1.75 cm.
+pub const DRAWER_NOISE_XY: f64 = 0.02;
+pub const DRAWER_NOISE_Z: [f64; 2] = [-0.0175, 0.0175];
+
+/// The start-state noise keyframe of `side`: its home TCP pose moved by `noise`.
+pub fn noise_waypoint(scene: &Scene, side: Side, noise: Vector3<f64>) -> Waypoint {
+    let arm = scene.arm(side);
+    let home = arm.base * arm.kin.fk(&crate::robot::HOME_Q);
+    Waypoint::free(side, shifted(&home, noise), scene.arm(side).gripper_open)
+}
+
+/// Phases 0 and 1 of every noisy expert: the stabilizing arm's noise move,
+/// then the acting arm's (the reference runs both before anything else).
+/// `None` for later phases.
+pub fn noise_phase(
+    k: usize,
+    scene: &Scene,
+    acting: Side,
+    noise: &[Vector3<f64>; 2],
+) -> Option<Vec<Vec<Waypoint>>> {
+    let side = match k {
+        0 => acting.other(),
+        1 => acting,
+        _ => return None,
+    };
+    Some(vec![vec![noise_waypoint(scene, side, noise[side.index()])]])
+}
 
 /// One primitive of a compound body, in the body frame.
 #[derive(Debug, Clone, Copy)]
@@ -103,17 +133,33 @@ pub enum Shape {
         radius: f64,
         half_height: f64,
     },
+    /// A cylinder along the body frame's y axis (a horizontal bar).
+    CylinderY {
+        radius: f64,
+        half_height: f64,
+    },
+    /// A regular prism about the body frame's z axis: `sides` flat faces at
+    /// distance `apothem` from the axis, the first face's normal at angle
+    /// pi / sides from x. Flat faces give a finger pad a face contact (four
+    /// points) where a cylinder gives it a line that the solver lets roll.
+    Prism {
+        apothem: f64,
+        half_height: f64,
+        sides: usize,
+    },
 }
 
 #[derive(Debug, Clone, Copy)]
 pub struct Part {
     pub shape: Shape,
     pub centre: [f64; 3],
+    /// Rotation of the part about the body's z axis (rad).
+    pub yaw: f64,
 }
 
 impl Part {
     pub fn cuboid(centre: [f64; 3], half: [f64; 3]) -> Self {
-        Self { shape: Shape::Cuboid { half }, centre }
+        Self { shape: Shape::Cuboid { half }, centre, yaw: 0.0 }
     }
 
     /// A box given by its min and max corners (body frame), the natural way
@@ -126,7 +172,36 @@ impl Part {
     }
 
     pub fn cylinder(centre: [f64; 3], radius: f64, half_height: f64) -> Self {
-        Self { shape: Shape::Cylinder { radius, half_height }, centre }
+        Self { shape: Shape::Cylinder { radius, half_height }, centre, yaw: 0.0 }
+    }
+
+    /// Volume (m^3), to give a body a chosen mass.
+    pub fn volume(&self) -> f64 {
+        match self.shape {
+            Shape::Cuboid { half } => 8.0 * half[0] * half[1] * half[2],
+            Shape::Cylinder { radius, half_height } | Shape::CylinderY { radius, half_height } => {
+                std::f64::consts::PI * radius * radius * 2.0 * half_height
+            }
+            Shape::Prism { apothem, half_height, sides } => {
+                let n = sides as f64;
+                n * apothem * apothem * (std::f64::consts::PI / n).tan() * 2.0 * half_height
+            }
+        }
+    }
+
+    /// A regular prism about the body's z axis (see `Shape::Prism`).
+    pub fn prism(centre: [f64; 3], apothem: f64, half_height: f64, sides: usize) -> Self {
+        Self { shape: Shape::Prism { apothem, half_height, sides }, centre, yaw: 0.0 }
+    }
+
+    /// The same part turned by `yaw` about the body's z axis (its centre stays).
+    pub fn yawed(self, yaw: f64) -> Self {
+        Self { yaw, ..self }
+    }
+
+    /// A bar along the body frame's y axis.
+    pub fn bar_y(centre: [f64; 3], radius: f64, half_length: f64) -> Self {
+        Self { shape: Shape::CylinderY { radius, half_height: half_length }, centre, yaw: 0.0 }
     }
 }
 
@@ -136,6 +211,27 @@ pub struct Material {
     /// kg/m^3, applied to every part.
     pub density: f64,
     pub friction: f64,
+}
+
+/// A prism's collider: the convex hull of its corners. A hull cannot fail
+/// for a prism of positive size and at least three sides; should it, the
+/// circumscribed cylinder stands in.
+fn prism_collider(apothem: f64, half_height: f64, sides: usize) -> (ColliderBuilder, UnitQuaternion<f64>) {
+    let n = sides.max(3);
+    let r = apothem / (std::f64::consts::PI / n as f64).cos();
+    let corners: Vec<rapier3d::math::Vector> = (0..n)
+        .flat_map(|k| {
+            let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            [-half_height, half_height].map(|z| rapier3d::math::Vector::new((r * a.cos()) as f32, (r * a.sin()) as f32, z as f32))
+        })
+        .collect();
+    match ColliderBuilder::convex_hull(&corners) {
+        Some(hull) => (hull, UnitQuaternion::identity()),
+        None => (
+            ColliderBuilder::cylinder(half_height as f32, r as f32),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        ),
+    }
 }
 
 impl Scene {
@@ -164,8 +260,13 @@ impl Scene {
                         ColliderBuilder::cylinder(half_height as f32, radius as f32),
                         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
                     ),
+                    Shape::CylinderY { radius, half_height } => {
+                        (ColliderBuilder::cylinder(half_height as f32, radius as f32), UnitQuaternion::identity())
+                    }
+                    Shape::Prism { apothem, half_height, sides } => prism_collider(apothem, half_height, sides),
                 };
-                let local = Isometry3::from_parts(Translation3::new(x, y, z), rotation);
+                let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), part.yaw);
+                let local = Isometry3::from_parts(Translation3::new(x, y, z), yaw * rotation);
                 let collider = builder
                     .position(to_pose(&local))
                     .density(material.density as f32)
@@ -194,6 +295,29 @@ pub fn horizontal_pinch(approach_yaw: f64, knuckle_up: bool) -> UnitQuaternion<f
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
 }
 
+/// A hand orientation pointing horizontally along `approach_yaw`, fingers
+/// closing vertically (the gripper's y axis up when `y_up`, down otherwise):
+/// what pinches a horizontal bar from above and below.
+pub fn vertical_pinch(approach_yaw: f64, y_up: bool) -> UnitQuaternion<f64> {
+    let z = Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0);
+    let y = Vector3::new(0.0, 0.0, if y_up { 1.0 } else { -1.0 });
+    let x = y.cross(&z);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
+/// A hand pointing down but tilted by `pitch` (rad) about its finger axis,
+/// fingers closing perpendicular to world yaw `yaw` as `top_down(yaw)`: the
+/// hand's z leans towards `lean` (a horizontal direction, projected onto the
+/// plane the tilt allows), which brings the wrist back from a far target.
+pub fn pitched_down(yaw: f64, pitch: f64, lean: Vector3<f64>) -> UnitQuaternion<f64> {
+    let y = Vector3::new(yaw.sin(), -yaw.cos(), 0.0);
+    let across = Vector3::new(-yaw.cos(), -yaw.sin(), 0.0);
+    let u = if across.dot(&lean) >= 0.0 { across } else { -across };
+    let z = -Vector3::z() * pitch.cos() + u * pitch.sin();
+    let x = y.cross(&z);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
 pub fn at(p: Vector3<f64>, rotation: UnitQuaternion<f64>) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(p), rotation)
 }
@@ -206,20 +330,21 @@ pub fn top_down_at(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
 /// Where the motion layer would put `side`'s joints for each waypoint of
 /// `plan`, in turn, mirroring `motion::move_to`: the straight TCP line when IK
 /// follows it (and, for a collision-checked move, it is free), else the IK
-/// goal seeded by the previous configuration (the solver's first attempt,
-/// which does not depend on its random restarts), which must then be
+/// goal move_to computes (seeded by the previous configuration, then the
+/// solver's restarts, which draw from a fixed seed), which must then be
 /// collision-free. A move that ignores collisions must not reach anything
 /// but the objects it `touches`. Returns the summed joint motion, `None` when
-/// a waypoint is unreachable that way or would collide. Collisions are checked
+/// a waypoint is unreachable or would collide. Collisions are checked
 /// against the scene as it is now (objects do not move while an expert plans
 /// one arm's phase). A plan that passes reaches every waypoint on the branch
-/// predicted here; one that needs IK restarts could swing the arm anywhere.
+/// predicted here.
 pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
     let Some(side) = plan.first().map(|w| w.side) else { return Some(0.0) };
     let arm = scene.arm(side);
     let checker = CollisionChecker::new(scene, side);
     let resolution = MotionConfig::default().check_resolution;
     let seeded_only = IkOptions { restarts: 0, ..IkOptions::default() };
+    let with_restarts = IkOptions::default();
     let mut q = arm.q(&scene.world);
     let mut cost = 0.0;
     for wp in plan {
@@ -230,8 +355,15 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
         let path = match motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose).filter(free) {
             Some(line) => line,
             None => {
-                let goal = arm.kin.ik(&(arm.base.inverse() * wp.pose), &q, &seeded_only).ok()?;
+                let local = arm.base.inverse() * wp.pose;
+                // The seeded attempt first (cheap), then move_to's own restarts.
+                let solved = arm.kin.ik(&local, &q, &seeded_only).or_else(|_| arm.kin.ik(&local, &q, &with_restarts));
+                let Ok(goal) = solved else {
+                    if std::env::var("DEBUG_PLANS").is_ok() { eprintln!("  wp {:?}: ik fails", wp.pose.translation.vector.as_slice()); }
+                    return None;
+                };
                 if !wp.ignore_collisions && checker.collision_at(&goal).is_some() {
+                    if std::env::var("DEBUG_PLANS").is_ok() { eprintln!("  wp: goal collides with {:?}", checker.collision_at(&goal)); }
                     return None;
                 }
                 vec![q, goal]
@@ -241,6 +373,10 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
             // Such a move may touch what it grasps (and what it holds), nothing else.
             let contact = CollisionChecker::allowing(scene, side, wp.touches);
             if path.windows(2).any(|w| !contact.segment_free(&w[0], &w[1], resolution)) {
+                if std::env::var("DEBUG_PLANS").is_ok() {
+                    let hit = path.iter().find_map(|q| contact.collision_at(q));
+                    eprintln!("  contact wp touches {hit:?}");
+                }
                 return None;
             }
         }
@@ -251,31 +387,17 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
     Some(cost)
 }
 
-/// Height (m) of the alternative lead-in: the start-state-noise waypoint
-/// raised this much above the pre-grasp, for when the direct one lands the
-/// arm on an awkward IK branch.
+/// Height (m) of the alternative lead-in: a waypoint this much above the
+/// pre-grasp, for when the direct move lands the arm on an awkward IK branch.
 pub const LEAD_IN_RAISE: f64 = 0.15;
 
-/// Candidate plans for a grasp approach followed by `rest`: the start-state
-/// noise waypoint `noise` away from the pre-grasp `pre`, then `pre`, then
-/// `rest`; or the same with the noise waypoint raised by `LEAD_IN_RAISE`.
-pub fn approaches(
-    side: Side,
-    pre: &Isometry3<f64>,
-    noise: Vector3<f64>,
-    rest: Vec<Waypoint>,
-) -> Vec<Vec<Waypoint>> {
-    [0.0, LEAD_IN_RAISE]
-        .iter()
-        .map(|&raise| {
-            let mut plan = vec![
-                Waypoint::free(side, shifted(pre, noise + Vector3::z() * raise), true),
-                Waypoint::free(side, *pre, true),
-            ];
-            plan.extend(rest.iter().cloned());
-            plan
-        })
-        .collect()
+/// Candidate plans for a grasp approach: the pre-grasp `pre` then `rest`; or
+/// the same after a lead-in `LEAD_IN_RAISE` above `pre`.
+pub fn approaches(side: Side, pre: &Isometry3<f64>, rest: Vec<Waypoint>) -> Vec<Vec<Waypoint>> {
+    let direct: Vec<Waypoint> = std::iter::once(Waypoint::free(side, *pre, true)).chain(rest.iter().cloned()).collect();
+    let mut raised = vec![Waypoint::free(side, shifted(pre, Vector3::z() * LEAD_IN_RAISE), true)];
+    raised.extend(direct.iter().cloned());
+    vec![direct, raised]
 }
 
 /// The candidate plan its arm executes with the least joint motion; the first
@@ -284,6 +406,9 @@ pub fn approaches(
 /// equivalent for the object: mirror-image wrists, symmetric grasp yaws.
 pub fn cheapest(scene: &Scene, candidates: Vec<Vec<Waypoint>>) -> Vec<Waypoint> {
     let costs: Vec<Option<f64>> = candidates.iter().map(|c| plan_cost(scene, c)).collect();
+    if std::env::var("DEBUG_PLANS").is_ok() {
+        eprintln!("candidates: {:?}", costs.iter().map(|c| c.map(|v| (v * 100.0).round() / 100.0)).collect::<Vec<_>>());
+    }
     let best = (0..candidates.len())
         .filter_map(|i| costs[i].map(|c| (c, i)))
         .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -353,14 +478,17 @@ impl Waypoint {
         Self { side, pose, gripper_open, ignore_collisions: true, touches }
     }
 
-    /// The bimanual action: this waypoint for its arm, the other arm's current
-    /// TCP pose and gripper state (so that it does not move). The holding arm
-    /// ignores collisions: when a load has pushed it more than the "already
-    /// there" tolerance it only corrects in place, and what it holds may rest
-    /// on the table (a collision-checked plan would refuse that goal).
+    /// The bimanual action: this waypoint for its arm, the other arm's last
+    /// commanded TCP pose (its measured one before its first keyframe) and
+    /// gripper state, so that it stays where it was put: a hand pressing on
+    /// something keeps pressing. The holding arm ignores collisions: when a
+    /// load has pushed it more than the "already there" tolerance it only
+    /// corrects in place, and what it holds may rest on the table (a
+    /// collision-checked plan would refuse that goal).
     pub fn action(&self, scene: &Scene) -> KeyframeAction {
         let other = self.side.other();
-        let hold = ArmAction::from_pose(&tcp(scene, other), scene.arm(other).gripper_open, true);
+        let held_at = scene.arm(other).commanded_tcp.unwrap_or_else(|| tcp(scene, other));
+        let hold = ArmAction::from_pose(&held_at, scene.arm(other).gripper_open, true);
         let this = ArmAction::from_pose(&self.pose, self.gripper_open, self.ignore_collisions);
         let arms = match self.side {
             Side::Left => [this, hold],

@@ -1,111 +1,111 @@
-//! hand_over_item: the stabilizing arm (the one nearer the cube) picks the cube
-//! up and presents it; the acting arm takes it over and the first arm lets go.
+//! hand_over_item: the stabilizing arm (the one nearer the cube) picks the
+//! cube up from above, lifts it and turns its hand horizontal, pointing at
+//! the acting arm; the acting arm comes in horizontally from the other side,
+//! closes on the cube and retracts with it.
 //!
-//! The stabilizing hand grasps the cube's upper part from above, then turns to
-//! point away from the robots, so that the far half of the cube sticks out past
-//! its fingertips. The acting hand closes on that free half from above.
+//! As in the reference, the cube (6 cm, 2.2 g) is not graspable: both hands
+//! hold it by their fingers' 70 N squeeze and friction. The stabilizing hand
+//! pinches two side faces; the acting hand, turned a quarter about its axis,
+//! pinches the top and bottom faces, so the two pairs of fingers do not meet.
 
-use std::f64::consts::PI;
-
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::RigidBodyHandle;
 
-use super::common::{
-    approaches, at, horizontal_pinch, sample_color, sample_offset, sample_position, shifted, tcp,
-    top_down_at, Material, Part, Script, Waypoint, DRAWER_NOISE,
-};
+use super::common::{at, sample_color, sample_position, shifted, vertical_pinch, Material, Part, Script, Waypoint};
 use super::{Task, TaskKind};
 use crate::arm::Side;
 use crate::error::Result;
 use crate::scene::{base_pose, Scene};
 use crate::sim::KeyframeAction;
 
-/// Half edge of the cube (m): 5 cm, 1.5 cm of slack in the 8 cm hand.
-pub const CUBE_HALF: f64 = 0.025;
-const CUBE_MATERIAL: Material = Material { density: 500.0, friction: 1.0 };
-/// Success: the cube's centre at least this high above the table (m).
+/// Half edge of the cube (m) and its mass (kg): the reference's 6 cm, 2.2 g.
+pub const CUBE_HALF: f64 = 0.03;
+pub const CUBE_MASS: f64 = 0.015;
+const CUBE_FRICTION: f64 = 0.8;
+/// The strict check: the cube's centre at least this high above the table (m).
 pub const MIN_HEIGHT: f64 = 0.2;
-/// Where the cube may lie (world x, y ranges, m).
+/// Where the cube may lie (world x, y ranges, m); it lies nearer the
+/// stabilizing arm by `NEARER_MARGIN`.
 const CUBE_X: [f64; 2] = [0.3, 0.5];
 const CUBE_Y: [f64; 2] = [-0.25, 0.25];
-/// The cube's centre while it is handed over (world, m).
-const HANDOVER: [f64; 3] = [0.45, 0.0, 0.3];
-/// How far the cube's centre lies beyond the stabilizing TCP (m): its finger
-/// pads then end 6 mm short of the centre.
-const STAB_OFFSET: f64 = 0.015;
-/// How far beyond the cube's centre the acting TCP closes (m): its 2.2 cm wide
-/// fingers then clear the stabilizing fingertips by about 7 mm.
-const ACT_OFFSET: f64 = 0.012;
-/// Approach distance (m) and the acting arm's final move towards its side.
+const NEARER_MARGIN: f64 = 0.05;
+/// The reference's motion (m): the stabilizing arm lifts the cube this far,
+/// the acting arm approaches from this far and retracts this far.
+pub const LIFT: f64 = 0.25;
 const APPROACH: f64 = 0.1;
-const CARRY: [f64; 2] = [0.1, 0.05];
+pub const RETRACT: f64 = 0.169;
+/// The reference's success box: a cube of this half-width (m) around the
+/// cube's centre at the acting arm's retract pose.
+pub const SUCCESS_BOX_HALF: f64 = 0.02;
+/// Whether the expert's stabilizing hand lets go once the acting hand holds
+/// the cube. The reference's never opens; ours must (`docs/tasks.md`: with
+/// the same grip and friction on both hands, pulling the cube out of a closed
+/// hand is a tie that our measurements lost).
+const STABILIZING_HAND_OPENS: bool = true;
 
 #[derive(Default)]
 pub struct HandOverItem {
     cube: Option<RigidBodyHandle>,
-    noise: [Vector3<f64>; 2],
+    /// Centre of the success box (world), fixed at build.
+    goal: Vector3<f64>,
     script: Script,
 }
 
+/// The unit y direction (+-1) from the cube towards the acting arm's base.
+fn towards(acting: Side, y: f64) -> f64 {
+    (base_pose(acting).translation.y - y).signum()
+}
+
+/// A hand pointing along `z` with its fingers closing along `y`.
+fn hand(y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
+    let x = y.cross(&z);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
 impl HandOverItem {
-    /// The expert's phases: the stabilizing arm picks the cube up (its upper
-    /// part, from above), lifts it and presents it pointing away from the
-    /// robots; the acting arm closes on the free half from above; the
-    /// stabilizing arm lets go and backs off; the acting arm carries the cube
-    /// towards its side.
+    /// The reference's six keyframes: the stabilizing arm's pre-grasp above
+    /// the cube, its grasp (fingers across x), the lift and turn to point at
+    /// the acting arm; the acting arm's pre-grasp (pointing back, fingers
+    /// vertical), its grasp and its retract. With `STABILIZING_HAND_OPENS`,
+    /// the stabilizing hand opens in place before the retract.
     fn phase(&self, k: usize, scene: &Scene, acting: Side) -> Option<Vec<Vec<Waypoint>>> {
         let stab = acting.other();
-        let cube = scene.body_pose(self.cube?);
+        let cube = scene.body_pose(self.cube?).translation.vector;
+        let d = towards(acting, cube.y);
         match k {
             0 => {
-                let grasp_point = cube.translation.vector + Vector3::z() * STAB_OFFSET;
-                let present_point = Vector3::from(HANDOVER) - Vector3::x() * STAB_OFFSET;
-                let mut plans = Vec::new();
-                for yaw in [0.0, PI] {
-                    for up in [true, false] {
-                        let grasp = top_down_at(grasp_point, yaw);
-                        let pre = shifted(&grasp, Vector3::z() * APPROACH);
-                        let lifted =
-                            top_down_at(Vector3::new(grasp_point.x, grasp_point.y, HANDOVER[2]), yaw);
-                        let rest = vec![
-                            Waypoint::contact(stab, grasp, false, &["cube"]),
-                            Waypoint::free(stab, lifted, false),
-                            Waypoint::free(stab, at(present_point, horizontal_pinch(0.0, up)), false),
-                        ];
-                        plans.extend(approaches(stab, &pre, self.noise[stab.index()], rest));
-                    }
-                }
-                Some(plans)
-            }
-            1 => {
-                let out = tcp(scene, stab).rotation * Vector3::z();
-                let point = cube.translation.vector + out * ACT_OFFSET;
-                let plans = [0.0, PI].iter().flat_map(|&yaw| {
-                    let grasp = top_down_at(point, yaw);
-                    let pre = shifted(&grasp, Vector3::z() * APPROACH);
-                    approaches(
-                        acting,
-                        &pre,
-                        self.noise[acting.index()],
-                        vec![Waypoint::contact(acting, grasp, false, &["cube"])],
-                    )
+                let plans = [1.0, -1.0].iter().map(|&sx| {
+                    let grasp = at(cube, hand(Vector3::x() * sx, -Vector3::z()));
+                    let lifted =
+                        at(cube + Vector3::z() * LIFT, hand(Vector3::x() * sx, Vector3::y() * d));
+                    vec![
+                        Waypoint::free(stab, shifted(&grasp, Vector3::z() * APPROACH), true),
+                        Waypoint::contact(stab, grasp, false, &["cube"]),
+                        Waypoint::free(stab, lifted, false),
+                    ]
                 });
                 Some(plans.collect())
             }
-            2 => {
-                let here = tcp(scene, stab);
-                let back = shifted(&here, here.rotation * Vector3::z() * -APPROACH);
-                Some(vec![vec![
-                    Waypoint::free(stab, here, true),
-                    Waypoint::contact(stab, back, true, &["cube"]),
-                ]])
+            1 => {
+                let yaw = (-d).atan2(0.0);
+                let plans = [true, false].iter().map(|&up| {
+                    let grasp = at(cube, vertical_pinch(yaw, up));
+                    vec![
+                        Waypoint::free(acting, shifted(&grasp, Vector3::y() * d * APPROACH), true),
+                        Waypoint::contact(acting, grasp, false, &["cube"]),
+                    ]
+                });
+                Some(plans.collect())
             }
-            3 => {
-                let here = tcp(scene, acting);
-                let towards = (base_pose(acting).translation.y - here.translation.y).signum();
-                let away = shifted(&here, Vector3::new(0.0, towards * CARRY[0], CARRY[1]));
-                Some(vec![vec![Waypoint::free(acting, away, false)]])
+            2 if STABILIZING_HAND_OPENS => {
+                let here = scene.arm(stab).tcp_world(&scene.world);
+                Some(vec![vec![Waypoint::free(stab, here, true)]])
+            }
+            k if k == 2 + STABILIZING_HAND_OPENS as usize => {
+                let here = scene.arm(acting).tcp_world(&scene.world);
+                let retract = shifted(&here, Vector3::y() * d * RETRACT);
+                Some(vec![vec![Waypoint::contact(acting, retract, false, &["cube"])]])
             }
             _ => None,
         }
@@ -119,17 +119,31 @@ impl Task for HandOverItem {
 
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()> {
         let color = sample_color(rng);
-        let [x, y] = sample_position(rng, acting.other(), CUBE_X, CUBE_Y, 0.05, |_, _| true)?;
-        self.noise = [sample_offset(rng, DRAWER_NOISE), sample_offset(rng, DRAWER_NOISE)];
+        let [x, y] = sample_position(rng, acting.other(), CUBE_X, CUBE_Y, NEARER_MARGIN, |_, _| true)?;
         let pose = Isometry3::translation(x, y, CUBE_HALF);
         let cube = [Part::cuboid([0.0; 3], [CUBE_HALF; 3])];
-        self.cube = Some(scene.add_compound("cube", &pose, &cube, CUBE_MATERIAL, color, true));
+        let material = Material { density: CUBE_MASS / cube[0].volume(), friction: CUBE_FRICTION };
+        self.cube = Some(scene.add_compound("cube", &pose, &cube, material, color, false));
+        self.goal = Vector3::new(x, y + towards(acting, y) * RETRACT, CUBE_HALF + LIFT);
         Ok(())
     }
 
-    fn success(&self, scene: &Scene, acting: Side) -> bool {
+    /// The reference's check: the cube's centre inside the success box at
+    /// the acting arm's retract pose (`RETRACT` from the hand-over point
+    /// towards the acting arm, the hand-over point `LIFT` above where the
+    /// cube lay).
+    fn success(&self, scene: &Scene, _acting: Side) -> bool {
         let Some(cube) = self.cube else { return false };
-        scene.held_object(acting) == Some("cube")
+        let p = scene.body_pose(cube).translation.vector;
+        (p - self.goal).iter().all(|v| v.abs() <= SUCCESS_BOX_HALF)
+    }
+
+    /// The reference's check, and the cube was handed over: the acting hand
+    /// holds it, the stabilizing one does not, at least `MIN_HEIGHT` up.
+    fn success_strict(&self, scene: &Scene, acting: Side) -> bool {
+        let Some(cube) = self.cube else { return false };
+        self.success(scene, acting)
+            && scene.held_object(acting) == Some("cube")
             && scene.held_object(acting.other()) != Some("cube")
             && scene.body_pose(cube).translation.z >= MIN_HEIGHT
     }
@@ -145,3 +159,4 @@ impl Task for HandOverItem {
         action
     }
 }
+

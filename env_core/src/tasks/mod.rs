@@ -25,25 +25,48 @@ pub trait Task: Send + Sync {
     /// sampling the episode's variation from `rng`.
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()>;
 
-    /// Whether the episode's goal holds in the current state.
+    /// Whether the episode's goal holds in the current state, by the
+    /// reference benchmark's own check.
     fn success(&self, scene: &Scene, acting: Side) -> bool;
+
+    /// A stricter check beside the reference's (`docs/tasks.md` says what
+    /// each adds): what the instruction asks for beyond what the reference
+    /// measures. Implies `success`.
+    fn success_strict(&self, scene: &Scene, acting: Side) -> bool;
 
     /// Name of the task-relevant object (centre of the voxel crop).
     fn task_object(&self) -> &str;
 
     /// The scripted expert's next keyframe, `None` once its plan is done.
     fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction>;
+}
 
-    /// Task-level physics that joints cannot express, run after every keyframe
-    /// step: the jar's thread letting go of its lid once it has been turned far
-    /// enough. Idempotent; the default does nothing.
-    fn after_keyframe(&mut self, _scene: &mut Scene) {}
+/// Options of a task's scene that are not part of the reference benchmark.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TaskOptions {
+    /// open_jar only: the lid is screwed on (a revolute joint with friction)
+    /// until turned 90 degrees anti-clockwise. The reference has no thread,
+    /// so this is off by default.
+    pub jar_thread: bool,
+}
+
+impl TaskOptions {
+    /// Checks the options against the task they are for.
+    pub fn validate(&self, kind: TaskKind) -> Result<()> {
+        if self.jar_thread && kind != TaskKind::OpenJar {
+            return Err(SimError::InvalidArgument(format!(
+                "jar_thread applies to open_jar only, not to {}",
+                kind.name()
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// The implementation of `kind`.
-pub fn make(kind: TaskKind) -> Box<dyn Task> {
+pub fn make(kind: TaskKind, options: TaskOptions) -> Box<dyn Task> {
     match kind {
-        TaskKind::OpenJar => Box::new(open_jar::OpenJar::default()),
+        TaskKind::OpenJar => Box::new(open_jar::OpenJar::new(options)),
         TaskKind::OpenDrawer => Box::new(open_drawer::OpenDrawer::default()),
         TaskKind::PutItemInDrawer => Box::new(put_item_in_drawer::PutItemInDrawer::default()),
         TaskKind::HandOverItem => Box::new(hand_over_item::HandOverItem::default()),

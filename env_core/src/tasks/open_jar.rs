@@ -1,159 +1,221 @@
-//! open_jar: the stabilizing arm grasps the jar from the side, the acting arm
-//! grasps the lid from above, unscrews it anti-clockwise and lifts it off.
+//! open_jar: the stabilizing arm grasps the jar body from the side and holds
+//! it by friction; the acting arm grasps the lid from above, turns it
+//! anti-clockwise and lifts it off.
 //!
-//! Thread model: the lid sits on the jar on a revolute joint about the jar's
-//! axis, with friction (a zero-velocity motor of bounded torque) and limits
-//! [0, `THREAD_STOP_DEG`]: 0 is screwed tight, so it cannot turn clockwise.
-//! Once the lid has been turned `THREAD_RELEASE_DEG` anti-clockwise relative
-//! to the jar, `after_keyframe` removes the joint: the lid is off the thread and
-//! rests on the jar mouth, free to be lifted.
+//! As in the reference, only the lid is registered graspable (attached on a
+//! two-finger close); the jar is held by the fingers' 70 N squeeze alone.
+//!
+//! The thread: the reference has none (its lid lifts straight off; the turn
+//! exists only in its demonstrations). A `Thread` always measures how far the
+//! lid has been turned anti-clockwise on its seat, which the strict check
+//! uses; with `TaskOptions::jar_thread` it also holds the lid on a revolute
+//! joint with friction and limits [0, `THREAD_STOP_DEG`] (0 is screwed
+//! tight) until the lid has been turned `THREAD_RELEASE_DEG`, checked every
+//! physics step (`Scene::step`).
 
 use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::Vector;
-use rapier3d::prelude::{ImpulseJointHandle, RevoluteJointBuilder, RigidBodyHandle};
+use rapier3d::prelude::{RevoluteJointBuilder, RigidBodyHandle};
 
 use super::common::{
-    approaches, at, horizontal_pinch, sample_color, sample_offset, sample_position, sample_scale, shifted,
-    top_down_at, yaw_of, Material, Part, Script, Waypoint, JAR_NOISE,
+    approaches, at, horizontal_pinch, noise_phase, sample_color, sample_noise, sample_position,
+    sample_scale, shifted, top_down_at, Material, Part, Script, Waypoint, JAR_NOISE_XY, JAR_NOISE_Z,
 };
-use super::{Task, TaskKind};
+use super::{Task, TaskKind, TaskOptions};
 use crate::arm::Side;
 use crate::error::Result;
-use crate::scene::{base_pose, Scene};
+use crate::scene::{base_pose, Scene, Thread};
 use crate::sim::KeyframeAction;
 
-/// Jar body and lid at scale 1 (m). The lid (6.2 cm) leaves 9 mm on each side
-/// of the Panda's 8 cm finger opening; the body is slimmer so that fingers
-/// closing on the lid clear it.
-pub const JAR_RADIUS: f64 = 0.027;
-pub const JAR_HEIGHT: f64 = 0.1;
-pub const LID_RADIUS: f64 = 0.031;
-pub const LID_HEIGHT: f64 = 0.022;
-/// The side grasp closes this high up the jar body (fraction of its height):
-/// a level hand needs its TCP 6 cm above the table, or its wrist (link 7, a
-/// 4.5 cm radius cylinder around the hand axis) hits the table.
-const GRASP_HEIGHT: f64 = 0.65;
-/// The lid grasp puts the TCP this far above the lid's lower edge (m): the
-/// finger pads reach 9 mm beyond the TCP, so they end 3 mm above the jar rim.
-const FINGERTIP_CLEARANCE: f64 = 0.012;
-/// Glass-like jar and plastic lid densities (kg/m^3): about 0.23 kg and 0.06 kg.
-const JAR_MATERIAL: Material = Material { density: 1000.0, friction: 1.0 };
-const LID_MATERIAL: Material = Material { density: 900.0, friction: 1.0 };
-/// Anti-clockwise turn after which the thread lets go of the lid (deg).
+/// Jar at scale 1 (m), the reference's sizes (RLBench's jar x 0.81): 8.5 cm
+/// of jar below the lid, 10.2 cm with the lid. The body is 7.2 cm across its
+/// flats (the reference's 7.4 cm less 2 mm, see `docs/tasks.md`: at scale
+/// 1.01 our fingers stand 93.5-94 % open on a 7.4 cm jar and 93.5 % on a
+/// 7.3 cm one, past the reference's own 93 % "held" limit). The 5.5 cm neck rises from the body's shoulder into
+/// the lid, a cap: a 6 cm disc on a skirt around the neck, which keeps the
+/// lid centred on the jar.
+pub const BODY_RADIUS: f64 = 0.036;
+pub const BODY_HEIGHT: f64 = 0.078;
+pub const NECK_RADIUS: f64 = 0.0275;
+pub const NECK_TOP: f64 = 0.092;
+pub const LID_RADIUS: f64 = 0.030;
+pub const LID_HEIGHT: f64 = 0.017;
+/// Where the lid's skirt begins (its lower edge, on the neck) and how thick
+/// its disc is (m).
+pub const LID_BOTTOM: f64 = 0.085;
+const LID_DISC: f64 = LID_HEIGHT - (NECK_TOP - LID_BOTTOM);
+/// Gap between the skirt and the neck (m).
+const SKIRT_CLEARANCE: f64 = 0.0003;
+const SKIRT_SEGMENTS: usize = 8;
+/// The body is a 16-sided prism, 7.2 cm across its flats: the stabilizing
+/// hand closes on two opposite faces. (A cylinder touches each flat finger
+/// pad along one vertical line, and under the 70 N squeeze the solver lets
+/// the jar roll about the closing axis: measured, 3-8 degrees of tilt in
+/// 2 s; on faces it stays upright.)
+pub const BODY_SIDES: usize = 16;
+/// Glass jar and plastic lid (kg/m^3): about 0.24 kg and 0.04 kg at scale 1.
+const JAR_MATERIAL: Material = Material { density: 700.0, friction: 0.8 };
+const LID_MATERIAL: Material = Material { density: 900.0, friction: 0.8 };
+/// The lid keeps its own colour; only the jar takes the variation colour.
+pub const LID_COLOR: [f32; 3] = [0.72, 0.72, 0.75];
+/// Anti-clockwise turn after which the lid is unscrewed (deg).
 pub const THREAD_RELEASE_DEG: f64 = 90.0;
-/// The joint's end stop (deg), so that the measured angle stays unambiguous.
+/// The threaded joint's end stop (deg), so that the measured angle stays unambiguous.
 pub const THREAD_STOP_DEG: f64 = 120.0;
-/// Friction torque of the thread (N m): the lid does not spin when brushed,
-/// yet the jar resting on the table (not held) turns with it.
+/// Friction torque of the threaded joint (N m): the lid does not spin when
+/// brushed, yet a jar resting on the table (not held) turns with it.
 pub const THREAD_FRICTION: f32 = 0.15;
 /// The lid counts as removed once its centre is this far from its seat (m).
 pub const LID_AWAY_DISTANCE: f64 = 0.05;
+/// The reference's "jar held": the stabilizing gripper open between these
+/// fractions of its full opening, both fingers touching the jar.
+pub const HELD_OPEN_FRACTION: [f64; 2] = [0.5, 0.93];
 
-/// Where the jar may be placed (world x, y ranges, m).
-const JAR_X: [f64; 2] = [0.35, 0.5];
-const JAR_Y: [f64; 2] = [-0.15, 0.15];
+/// The reference's spawn region (0.43 x 0.48 m, world x, y), placed where
+/// both arms reach the jar: the jar stands nearer the acting arm by
+/// `NEARER_MARGIN`, with a random yaw.
+const JAR_X: [f64; 2] = [0.25, 0.68];
+const JAR_Y: [f64; 2] = [-0.24, 0.24];
+const NEARER_MARGIN: f64 = 0.02;
+/// The side grasp closes with its TCP this far below the body's shoulder
+/// (m): the finger pads (2.2 cm wide) then end 4 mm below the shoulder, on
+/// the body, and the level hand's wrist (a 4.5 cm radius around the hand
+/// axis) clears the table.
+const SIDE_GRASP_BELOW_SHOULDER: f64 = 0.015;
+/// The lid grasp puts the fingertips this far above the shoulder (m): 3 mm
+/// above the stabilizing hand's palm (its box reaches 2.5 cm above its TCP),
+/// which may stand right under them, so the pads cover the lid's upper
+/// 1.1 cm; the TCP is 9 mm above the fingertips.
+const FINGERTIP_ABOVE_SHOULDER: f64 = 0.013;
+const TCP_ABOVE_FINGERTIPS: f64 = 0.009;
 /// The expert's turn: past the release angle, short of the stop (deg).
 const TURN_DEG: f64 = THREAD_RELEASE_DEG + 10.0;
 /// Approach distances (m): the side grasp backs off horizontally, the lid
-/// grasp from above.
+/// grasp from above; the lift takes the lid this far up.
 const APPROACH: f64 = 0.1;
 const LIFT: f64 = 0.12;
 /// Lid grasp yaws the expert considers (the lid is round; the wrist is not).
-const LID_YAW_CANDIDATES: usize = 8;
+const LID_YAW_CANDIDATES: usize = 16;
 
 /// The episode's objects.
 struct Jar {
     jar: RigidBodyHandle,
     lid: RigidBodyHandle,
-    /// The thread; `None` once the lid is off it.
-    thread: Option<ImpulseJointHandle>,
+    /// Index of the lid's thread in `Scene::threads`.
+    thread: usize,
     scale: f64,
 }
 
 impl Jar {
     /// The lid centre's position when screwed on, in the jar frame.
     fn seat(&self) -> Vector3<f64> {
-        Vector3::new(0.0, 0.0, (JAR_HEIGHT + LID_HEIGHT / 2.0) * self.scale)
+        Vector3::new(0.0, 0.0, (LID_BOTTOM + LID_HEIGHT / 2.0) * self.scale)
     }
 }
 
 #[derive(Default)]
 pub struct OpenJar {
+    options: TaskOptions,
     jar: Option<Jar>,
-    /// Start-state noise of each arm's first waypoint (index: `Side::index`).
+    /// Start-state noise of each arm (index: `Side::index`).
     noise: [Vector3<f64>; 2],
     script: Script,
 }
 
 impl OpenJar {
-    fn add_jar(scene: &mut Scene, xy: [f64; 2], scale: f64, color: [f32; 3]) -> Jar {
-        let (r, h) = (JAR_RADIUS * scale, JAR_HEIGHT * scale);
-        let pose = Isometry3::translation(xy[0], xy[1], 0.0);
-        let body = [Part::cylinder([0.0, 0.0, h / 2.0], r, h / 2.0)];
-        let jar = scene.add_compound("jar", &pose, &body, JAR_MATERIAL, color, true);
-        let (lr, lh) = (LID_RADIUS * scale, LID_HEIGHT * scale);
-        let seat = h + lh / 2.0;
+    pub fn new(options: TaskOptions) -> Self {
+        Self { options, ..Self::default() }
+    }
+
+    fn add_jar(scene: &mut Scene, pose: Isometry3<f64>, scale: f64, color: [f32; 3], threaded: bool) -> Jar {
+        let s = scale;
+        let body = [
+            Part::prism([0.0, 0.0, BODY_HEIGHT * s / 2.0], BODY_RADIUS * s, BODY_HEIGHT * s / 2.0, BODY_SIDES),
+            Part::cylinder(
+                [0.0, 0.0, (BODY_HEIGHT + NECK_TOP) * s / 2.0],
+                NECK_RADIUS * s,
+                (NECK_TOP - BODY_HEIGHT) * s / 2.0,
+            ),
+        ];
+        let jar = scene.add_compound("jar", &pose, &body, JAR_MATERIAL, color, false);
+        let seat = (LID_BOTTOM + LID_HEIGHT / 2.0) * s;
         let lid_pose = pose * Isometry3::translation(0.0, 0.0, seat);
-        let lid = scene.add_compound(
-            "lid",
-            &lid_pose,
-            &[Part::cylinder([0.0; 3], lr, lh / 2.0)],
-            LID_MATERIAL,
-            color,
-            true,
-        );
-        let thread = RevoluteJointBuilder::new(Vector::Z)
-            .local_anchor1(Vector::new(0.0, 0.0, seat as f32))
-            .local_anchor2(Vector::ZERO)
-            .limits([0.0, THREAD_STOP_DEG.to_radians() as f32])
-            .motor_velocity(0.0, 1e4)
-            .motor_max_force(THREAD_FRICTION)
-            .contacts_enabled(false);
-        let thread = scene.world.impulse_joints.insert(jar, lid, thread, true);
-        Jar { jar, lid, thread: Some(thread), scale }
+        let lid = scene.add_compound("lid", &lid_pose, &lid_parts(s), LID_MATERIAL, LID_COLOR, true);
+        let joint = threaded.then(|| {
+            let thread = RevoluteJointBuilder::new(Vector::Z)
+                .local_anchor1(Vector::new(0.0, 0.0, seat as f32))
+                .local_anchor2(Vector::ZERO)
+                .limits([0.0, THREAD_STOP_DEG.to_radians() as f32])
+                .motor_velocity(0.0, 1e4)
+                .motor_max_force(THREAD_FRICTION)
+                .contacts_enabled(false);
+            scene.world.impulse_joints.insert(jar, lid, thread, true)
+        });
+        let thread = scene.add_thread(Thread {
+            parent: jar,
+            child: lid,
+            seat: Vector3::new(0.0, 0.0, seat),
+            joint,
+            release_angle: THREAD_RELEASE_DEG.to_radians(),
+            turned: 0.0,
+            released: false,
+        });
+        Jar { jar, lid, thread, scale }
     }
 
-    /// Anti-clockwise angle of the lid on the jar (rad).
-    fn lid_angle(scene: &Scene, jar: &Jar) -> f64 {
-        let rel = scene.body_pose(jar.jar).rotation.inverse() * scene.body_pose(jar.lid).rotation;
-        yaw_of(&rel)
-    }
-
-    /// The expert's phases: the stabilizing arm grasps the jar body from the
-    /// side (approached horizontally from its base; knuckle up or down), then
-    /// the acting arm grasps the lid from above (at a yaw that leaves its
-    /// wrist room for the whole turn), turns it and lifts it off.
+    /// The expert: both noise moves; then the stabilizing arm grasps the jar
+    /// body from the side (approached horizontally from its base; knuckle up
+    /// or down) and closes on it; then the acting arm grasps the lid from
+    /// above (at a yaw that leaves its wrist room for the whole turn), turns
+    /// it and lifts it off.
     fn phase(&self, k: usize, scene: &Scene, acting: Side) -> Option<Vec<Vec<Waypoint>>> {
+        if let Some(p) = noise_phase(k, scene, acting, &self.noise) {
+            return Some(p);
+        }
         let jar = self.jar.as_ref()?;
+        let s = jar.scale;
+        let jar_pose = scene.body_pose(jar.jar);
         match k {
-            0 => {
+            2 => {
                 let stab = acting.other();
-                let centre = scene.body_pose(jar.jar).translation.vector
-                    + Vector3::new(0.0, 0.0, JAR_HEIGHT * jar.scale * GRASP_HEIGHT);
+                let centre = jar_pose.translation.vector
+                    + Vector3::z() * (BODY_HEIGHT * s - SIDE_GRASP_BELOW_SHOULDER);
                 let base = base_pose(stab).translation.vector;
-                let yaw = (centre.y - base.y).atan2(centre.x - base.x);
-                let back = Vector3::new(-yaw.cos(), -yaw.sin(), 0.0);
-                // The noise never brings the level hand nearer the (tippy) jar.
-                let noise = self.noise[stab.index()];
-                let noise = noise - back * (2.0 * noise.dot(&back)).min(0.0);
-                let plans = [true, false].iter().flat_map(|&up| {
-                    let grasp = at(centre, horizontal_pinch(yaw, up));
-                    approaches(
-                        stab,
-                        &shifted(&grasp, back * APPROACH),
-                        noise,
-                        vec![Waypoint::contact(stab, grasp, false, &["jar"])],
-                    )
+                // Point at the jar axis from the base, turned to the nearest
+                // face normal (so that the fingers close on two faces), or
+                // up to two faces either way of it.
+                let direct = (centre.y - base.y).atan2(centre.x - base.x);
+                let jar_yaw = super::common::yaw_of(&jar_pose.rotation);
+                let face = 2.0 * PI / BODY_SIDES as f64;
+                let first = jar_yaw + face / 2.0;
+                let nearest = first + ((direct - first) / face).round() * face;
+                let plans = [0, -1, 1, -2, 2].into_iter().flat_map(|k| {
+                    let yaw = nearest + k as f64 * face;
+                    let back = Vector3::new(-yaw.cos(), -yaw.sin(), 0.0);
+                    [true, false].into_iter().flat_map(move |up| {
+                        let grasp = at(centre, horizontal_pinch(yaw, up));
+                        approaches(
+                            stab,
+                            &shifted(&grasp, back * APPROACH),
+                            vec![Waypoint::contact(stab, grasp, false, &["jar"])],
+                        )
+                    })
                 });
                 Some(plans.collect())
             }
-            1 => {
-                let lid_half = LID_HEIGHT * jar.scale / 2.0;
-                let centre = scene.body_pose(jar.lid).translation.vector
-                    + Vector3::z() * (FINGERTIP_CLEARANCE - lid_half);
+            3 => {
+                let lid = scene.body_pose(jar.lid).translation.vector;
+                let shoulder = jar_pose.translation.z + BODY_HEIGHT * s;
+                // The fingertips end just above the stabilizing palm.
+                let centre = Vector3::new(
+                    lid.x,
+                    lid.y,
+                    shoulder + FINGERTIP_ABOVE_SHOULDER + TCP_ABOVE_FINGERTIPS,
+                );
                 let plans = (0..LID_YAW_CANDIDATES).flat_map(|k| {
                     let yaw = -PI + 2.0 * PI * k as f64 / LID_YAW_CANDIDATES as f64;
                     let grasp = top_down_at(centre, yaw);
@@ -167,18 +229,49 @@ impl OpenJar {
                             &["lid", "jar"],
                         ),
                     ];
-                    approaches(
-                        acting,
-                        &shifted(&grasp, Vector3::z() * APPROACH),
-                        self.noise[acting.index()],
-                        rest,
-                    )
+                    approaches(acting, &shifted(&grasp, Vector3::z() * APPROACH), rest)
                 });
                 Some(plans.collect())
             }
             _ => None,
         }
     }
+
+    /// Whether the lid is off: its centre farther than `LID_AWAY_DISTANCE` from its seat.
+    fn lid_away(scene: &Scene, jar: &Jar) -> bool {
+        let lid = Point3::from(scene.body_pose(jar.lid).translation.vector);
+        let lid_in_jar = scene.body_pose(jar.jar).inverse_transform_point(&lid);
+        (lid_in_jar.coords - jar.seat()).norm() > LID_AWAY_DISTANCE
+    }
+
+    /// The reference's "jar held": the stabilizing gripper is closed, open
+    /// between 50 % and 93 %, and both its fingers touch the jar.
+    fn jar_held(scene: &Scene, jar: &Jar, side: Side) -> bool {
+        let arm = scene.arm(side);
+        let open = arm.open_fraction(&scene.world);
+        !arm.gripper_open
+            && open >= HELD_OPEN_FRACTION[0]
+            && open <= HELD_OPEN_FRACTION[1]
+            && scene.objects_between_fingers(side).contains(&jar.jar)
+    }
+}
+
+/// The lid in its own frame (origin at its centre): the disc on top and the
+/// skirt, an octagonal ring of boxes around the neck.
+fn lid_parts(s: f64) -> Vec<Part> {
+    let half = LID_HEIGHT * s / 2.0;
+    let disc = LID_DISC * s;
+    let mut parts = vec![Part::cylinder([0.0, 0.0, half - disc / 2.0], LID_RADIUS * s, disc / 2.0)];
+    let (inner, outer) = ((NECK_RADIUS + SKIRT_CLEARANCE) * s, LID_RADIUS * s);
+    let skirt = (NECK_TOP - LID_BOTTOM) * s;
+    let width = 2.0 * outer * (PI / SKIRT_SEGMENTS as f64).tan();
+    for k in 0..SKIRT_SEGMENTS {
+        let a = 2.0 * PI * k as f64 / SKIRT_SEGMENTS as f64;
+        let r = (inner + outer) / 2.0;
+        let centre = [r * a.cos(), r * a.sin(), -half + skirt / 2.0];
+        parts.push(Part::cuboid(centre, [(outer - inner) / 2.0, width / 2.0, skirt / 2.0]).yawed(a));
+    }
+    parts
 }
 
 /// `pose` turned anti-clockwise (seen from above) about its own position.
@@ -195,18 +288,26 @@ impl Task for OpenJar {
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()> {
         let color = sample_color(rng);
         let scale = sample_scale(rng);
-        let xy = sample_position(rng, acting, JAR_X, JAR_Y, 0.02, |_, _| true)?;
-        self.noise = [sample_offset(rng, JAR_NOISE), sample_offset(rng, JAR_NOISE)];
-        self.jar = Some(Self::add_jar(scene, xy, scale, color));
+        let [x, y] = sample_position(rng, acting, JAR_X, JAR_Y, NEARER_MARGIN, |_, _| true)?;
+        let yaw = rng.random_range(-PI..PI);
+        self.noise = Side::BOTH.map(|_| sample_noise(rng, JAR_NOISE_XY, JAR_NOISE_Z));
+        let pose = Isometry3::new(Vector3::new(x, y, 0.0), Vector3::z() * yaw);
+        self.jar = Some(Self::add_jar(scene, pose, scale, color, self.options.jar_thread));
         Ok(())
     }
 
-    fn success(&self, scene: &Scene, _acting: Side) -> bool {
+    /// The reference's check: the lid is off and away from the mouth, and
+    /// the jar is held (see `jar_held`).
+    fn success(&self, scene: &Scene, acting: Side) -> bool {
         let Some(jar) = &self.jar else { return false };
-        let lid = Point3::from(scene.body_pose(jar.lid).translation.vector);
-        let lid_in_jar = scene.body_pose(jar.jar).inverse_transform_point(&lid);
-        let lid_away = jar.thread.is_none() && (lid_in_jar.coords - jar.seat()).norm() > LID_AWAY_DISTANCE;
-        lid_away && Side::BOTH.iter().any(|&s| scene.held_object(s) == Some("jar"))
+        Self::lid_away(scene, jar) && Self::jar_held(scene, jar, acting.other())
+    }
+
+    /// The reference's check, and the lid was unscrewed: turned at least
+    /// `THREAD_RELEASE_DEG` anti-clockwise on its seat before it came off.
+    fn success_strict(&self, scene: &Scene, acting: Side) -> bool {
+        let Some(jar) = &self.jar else { return false };
+        self.success(scene, acting) && scene.threads[jar.thread].released
     }
 
     fn task_object(&self) -> &str {
@@ -218,14 +319,5 @@ impl Task for OpenJar {
         let action = script.action(scene, step, |k, scene| self.phase(k, scene, acting));
         self.script = script;
         action
-    }
-
-    fn after_keyframe(&mut self, scene: &mut Scene) {
-        let Some(jar) = &mut self.jar else { return };
-        let Some(thread) = jar.thread else { return };
-        if Self::lid_angle(scene, jar) >= THREAD_RELEASE_DEG.to_radians() {
-            scene.world.impulse_joints.remove(thread, true);
-            jar.thread = None;
-        }
     }
 }
