@@ -63,6 +63,9 @@ fn main() -> env_core::Result<()> {
             row.episodes += 1;
             row.keyframes += keyframes;
             row.strict += sim.success_strict() as usize;
+            if ok && !sim.success_strict() {
+                eprintln!("{} seed {seed} ({} acting): reference success, strict check fails", task.name(), sim.acting_arm().name());
+            }
             let slip = Side::BOTH.map(|s| sim.max_slip(s)).into_iter().fold(0.0, f64::max);
             if slip > row.slip.0 {
                 row.slip = (slip, seed);

@@ -18,8 +18,11 @@ fn main() -> env_core::Result<()> {
     println!("{} seed {seed}, {} acting: {}", task.name(), sim.acting_arm().name(), sim.instruction());
     let show = |sim: &Sim| {
         for o in &sim.scene.objects {
-            let p = sim.scene.body_pose(o.body).translation.vector;
-            print!("  {} ({:.3} {:.3} {:.3})", o.name, p.x, p.y, p.z);
+            let pose = sim.scene.body_pose(o.body);
+            let p = pose.translation.vector;
+            let tilt = (pose.rotation * nalgebra::Vector3::z()).z.clamp(-1.0, 1.0).acos().to_degrees();
+            let yaw = env_core::tasks::common::yaw_of(&pose.rotation).to_degrees();
+            print!("  {} ({:.3} {:.3} {:.3} tilt {:.1} yaw {:.1})", o.name, p.x, p.y, p.z, tilt, yaw);
         }
         println!();
     };

@@ -37,6 +37,14 @@ pub struct MotionConfig {
     pub rotation_tolerance: f64,
     /// Longest time a gripper command may take (s).
     pub gripper_time: f64,
+    /// Clearance (m) a collision-checked move keeps from everything: the
+    /// motors lag the plan by millimetres while moving, so a path that
+    /// grazes an obstacle in the plan hits it when executed (measured: a
+    /// hand passing a cabinet's drawer fronts lifted the cabinet 1.2 cm).
+    /// From the table top, which the arm approaches on purpose (a level hand
+    /// beside a jar has its wrist 1 cm above it), `table_clearance`.
+    pub clearance: f64,
+    pub table_clearance: f64,
 }
 
 impl Default for MotionConfig {
@@ -51,6 +59,8 @@ impl Default for MotionConfig {
             position_tolerance: 0.005,
             rotation_tolerance: 2f64.to_radians(),
             gripper_time: 0.6,
+            clearance: 0.01,
+            table_clearance: 0.003,
         }
     }
 }
@@ -109,15 +119,20 @@ pub struct CollisionChecker<'a> {
     held: Vec<(SharedShape, Pose)>,
     obstacles: Vec<(ColliderHandle, Pose, SharedShape, Aabb)>,
     finger: f64,
+    /// Shapes closer than this (m) count as colliding (the table: `table_clearance`).
+    clearance: f64,
+    table_clearance: f64,
 }
 
 impl<'a> CollisionChecker<'a> {
-    pub fn new(scene: &'a Scene, side: Side) -> Self {
-        Self::allowing(scene, side, &[])
+    /// A checker that keeps `cfg`'s clearances (m) from everything.
+    pub fn new(scene: &'a Scene, side: Side, cfg: &MotionConfig) -> Self {
+        Self { clearance: cfg.clearance, table_clearance: cfg.table_clearance, ..Self::allowing(scene, side, &[]) }
     }
 
-    /// A checker that also lets the arm touch the named objects: what a move
-    /// that ignores collisions may touch (the part it grasps), and no more.
+    /// A checker (of contact, no clearance) that also lets the arm touch the
+    /// named objects: what a move that ignores collisions may touch (the part
+    /// it grasps), and no more.
     pub fn allowing(scene: &'a Scene, side: Side, allowed: &[&str]) -> Self {
         let arm = scene.arm(side);
         let world = &scene.world;
@@ -154,7 +169,7 @@ impl<'a> CollisionChecker<'a> {
             .filter(|(h, _)| !excluded.contains(h))
             .map(|(h, co)| (h, *co.position(), co.shared_shape().clone(), co.compute_aabb()))
             .collect();
-        Self { scene, side, shapes, held, obstacles, finger }
+        Self { scene, side, shapes, held, obstacles, finger, clearance: 0.0, table_clearance: 0.0 }
     }
 
     /// Name of what the arm would hit at `q`, if anything.
@@ -168,13 +183,20 @@ impl<'a> CollisionChecker<'a> {
             .map(|(link, shape, local)| (to_pose(&poses[*link]) * *local, shape))
             .chain(self.held.iter().map(|(shape, local)| (hand * *local, shape)));
         for (pose, shape) in shapes {
-            let aabb = shape.compute_aabb(&pose);
+            let aabb = shape.compute_aabb(&pose).loosened(self.clearance as f32);
             for (h, obstacle_pose, obstacle, obstacle_aabb) in &self.obstacles {
                 if !aabb.intersects(obstacle_aabb) {
                     continue;
                 }
-                let hit = query::intersection_test(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref());
-                if hit.is_ok_and(|h| h.intersecting) {
+                let clearance = if *h == self.scene.table { self.table_clearance } else { self.clearance };
+                let hit = if clearance > 0.0 {
+                    let c = query::contact(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref(), clearance as f32);
+                    c.is_ok_and(|c| c.is_some())
+                } else {
+                    query::intersection_test(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref())
+                        .is_ok_and(|h| h.intersecting)
+                };
+                if hit {
                     return Some(self.describe(*h));
                 }
             }
@@ -314,7 +336,7 @@ pub fn plan(
     if ignore_collisions {
         return Ok(vec![start, *goal]);
     }
-    let checker = CollisionChecker::new(scene, side);
+    let checker = CollisionChecker::new(scene, side, cfg);
     if let Some(what) = checker.collision_at(goal) {
         return Err(format!("the goal configuration collides with {what}"));
     }
@@ -532,7 +554,7 @@ pub fn move_to(
     // then a joint-space plan.
     let line = cartesian_path(&arm.kin, &arm.base, &q0, &current, target).filter(|p| {
         ignore_collisions || {
-            let checker = CollisionChecker::new(scene, side);
+            let checker = CollisionChecker::new(scene, side, cfg);
             p.windows(2).all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
         }
     });

@@ -390,6 +390,16 @@ impl Scene {
         self.steps += 1;
         self.update_threads();
         self.update_grasps();
+        if std::env::var("DEBUG_CONTACT").is_ok() {
+            for side in Side::BOTH {
+                for o in &self.objects {
+                    let f = self.contact_force(side, o.body);
+                    if f > 1.0 {
+                        eprintln!("step {} {:?} arm pushes {} with {:.1} N", self.steps, side, o.name, f);
+                    }
+                }
+            }
+        }
         if self.record_every > 0 && self.steps % self.record_every as u64 == 0 {
             let frame = self.frame();
             self.frames.push(frame);
@@ -466,8 +476,12 @@ impl Scene {
             };
             let tcp = Point3::from(arm.tcp_world(&self.world).translation.vector);
             let on_object = crate::convert::from_pose(self.world.bodies[body].position()).inverse_transform_point(&tcp);
+            let dbg = if std::env::var("DEBUG_SLIP").is_ok() { Some((self.contact_force(Side::Left, body), self.contact_force(Side::Right, body))) } else { None };
             match &mut self.holds[i] {
                 Some(h) if h.body == body => {
+                    if std::env::var("DEBUG_SLIP").is_ok() && ((on_object - h.point).norm() / 0.005).floor() > (h.slip / 0.005).floor() {
+                        eprintln!("step {} side {:?} slip {:.4} tcp {:?} body {:?}", self.steps, side, (on_object - h.point).norm(), tcp.coords.as_slice(), self.world.bodies[body].translation()); eprintln!("   forces {:?}", dbg);
+                    }
                     h.slip = h.slip.max((on_object - h.point).norm());
                     self.max_slip[i] = self.max_slip[i].max(h.slip);
                 }

@@ -341,8 +341,9 @@ pub fn top_down_at(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
 pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
     let Some(side) = plan.first().map(|w| w.side) else { return Some(0.0) };
     let arm = scene.arm(side);
-    let checker = CollisionChecker::new(scene, side);
-    let resolution = MotionConfig::default().check_resolution;
+    let motion = MotionConfig::default();
+    let checker = CollisionChecker::new(scene, side, &motion);
+    let resolution = motion.check_resolution;
     let seeded_only = IkOptions { restarts: 0, ..IkOptions::default() };
     let with_restarts = IkOptions::default();
     let mut q = arm.q(&scene.world);

@@ -57,6 +57,11 @@ const SKIRT_SEGMENTS: usize = 8;
 /// the jar roll about the closing axis: measured, 3-8 degrees of tilt in
 /// 2 s; on faces it stays upright.)
 pub const BODY_SIDES: usize = 16;
+/// The body stands on a square foot this tall (m), hidden under it: a
+/// polygonal (or round) base on the table walks by itself under the stiff
+/// contacts (measured: up to 4 cm in 5 s), a box does not.
+const FOOT: f64 = 0.002;
+const FOOT_HALF: f64 = 0.024;
 /// Glass jar and plastic lid (kg/m^3): about 0.24 kg and 0.04 kg at scale 1.
 const JAR_MATERIAL: Material = Material { density: 700.0, friction: 0.8 };
 const LID_MATERIAL: Material = Material { density: 900.0, friction: 0.8 };
@@ -133,8 +138,10 @@ impl OpenJar {
 
     fn add_jar(scene: &mut Scene, pose: Isometry3<f64>, scale: f64, color: [f32; 3], threaded: bool) -> Jar {
         let s = scale;
+        let foot = FOOT * s;
         let body = [
-            Part::prism([0.0, 0.0, BODY_HEIGHT * s / 2.0], BODY_RADIUS * s, BODY_HEIGHT * s / 2.0, BODY_SIDES),
+            Part::prism([0.0, 0.0, (BODY_HEIGHT * s + foot) / 2.0], BODY_RADIUS * s, (BODY_HEIGHT * s - foot) / 2.0, BODY_SIDES),
+            Part::cuboid([0.0, 0.0, foot / 2.0], [FOOT_HALF * s, FOOT_HALF * s, foot / 2.0]),
             Part::cylinder(
                 [0.0, 0.0, (BODY_HEIGHT + NECK_TOP) * s / 2.0],
                 NECK_RADIUS * s,

@@ -54,7 +54,7 @@ const PULL: f64 = 0.17;
 /// (item bottom, m): the item drops into the drawer from there.
 const APPROACH: f64 = 0.06;
 const CARRY: f64 = 0.02;
-const RELEASE: f64 = 0.01;
+const RELEASE: f64 = 0.02;
 /// Tilts of the item grasp the expert considers (rad): a hand leaning away
 /// from the robots reaches farther at the cabinet top's height.
 const GRASP_PITCHES: [f64; 3] = [0.0, 0.45, 0.7];
