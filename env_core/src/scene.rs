@@ -145,6 +145,7 @@ impl Scene {
         if let Some(v) = std::env::var("ITERS").ok().and_then(|s| s.parse().ok()) { world.integration_parameters.num_solver_iterations = v; }
         if let Some(v) = std::env::var("FREQ").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.contact_softness.natural_frequency = v; world.integration_parameters.static_contact_softness.natural_frequency = 2.0 * v; }
         if let Some(v) = std::env::var("ZETA").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.contact_softness.damping_ratio = v; world.integration_parameters.static_contact_softness.damping_ratio = v; }
+        if let Some(v) = std::env::var("SZETA").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.static_contact_softness.damping_ratio = v; }
         if let Some(v) = std::env::var("SFREQ").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.static_contact_softness.natural_frequency = v; }
         if let Some(v) = std::env::var("WARM").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.warmstart_coefficient = v; }
         if std::env::var("NOCLUSTER").is_ok() { world.integration_parameters.contact_clustering = false; }
@@ -390,6 +391,18 @@ impl Scene {
         self.steps += 1;
         self.update_threads();
         self.update_grasps();
+        if let Ok(names) = std::env::var("DEBUG_BODY") {
+            if self.steps % 5 == 0 {
+                let mut line = format!("step {}", self.steps);
+                for n in names.split(',') {
+                    if let Some(o) = self.object_by_name(n) {
+                        let b = &self.world.bodies[o.body];
+                        line += &format!(" {n} p ({:.4} {:.4} {:.4}) v ({:.3} {:.3} {:.3})", b.translation().x, b.translation().y, b.translation().z, b.linvel().x, b.linvel().y, b.linvel().z);
+                    }
+                }
+                eprintln!("{line}");
+            }
+        }
         if std::env::var("DEBUG_CONTACT").is_ok() {
             for side in Side::BOTH {
                 for o in &self.objects {

@@ -67,9 +67,10 @@ const CABINET_COLOR: [f32; 3] = [0.55, 0.42, 0.3];
 const DRAWER_COLOR: [f32; 3] = [0.72, 0.6, 0.45];
 const HANDLE_COLOR: [f32; 3] = [0.3, 0.3, 0.32];
 /// Drawer friction of this task (N), above the cabinet's sliding friction on
-/// the table (Rapier averages the coefficients: 0.65 x 8.1 kg x 9.81 = 52 N),
-/// so that pulling a drawer of an unheld cabinet drags the cabinet, and below
-/// what a hand pressing on the top adds to it.
+/// the table (Rapier averages the coefficients: 0.65 x 8.2 kg x 9.81 = 52 N),
+/// so that pulling a drawer of an unheld cabinet drags the cabinet, and well
+/// below what a hand pressing on the top adds to it (a 50 N press: 0.65 x
+/// 50 N more on the table and 0.75 x 50 N under the fingertips).
 pub const STIFF_DRAWER_FRICTION: f64 = 60.0;
 /// Success: the bottom drawer opened more than this (m).
 pub const OPENED: f64 = 0.07;
@@ -84,12 +85,14 @@ const CABINET_Y: [f64; 2] = [-0.1, 0.1];
 const MAX_YAW: f64 = FRAC_PI_8;
 
 /// Expert distances (m): approach, how far it pulls the bottom drawer, and
-/// how high above the top the stabilizing TCP rests (the fingertips reach
-/// 9 mm beyond the TCP, so they press 2 mm into the top: the reference's
-/// "TCP ~0.7 cm above it").
+/// how high above the top the stabilizing TCP is commanded to rest. The
+/// fingertips reach 9 mm beyond the TCP, so they are commanded 7 mm into the
+/// top and the stiff arm presses with about 50 N (measured); the reference
+/// rests its TCP ~7 mm above. With 35 N (4 mm) the cabinet still slid up to
+/// 2 cm under the hand during the pull, with 15 N (7 mm) it slid freely.
 const APPROACH: f64 = 0.1;
 const PULL: f64 = 0.12;
-pub const REST_TCP_ABOVE_TOP: f64 = 0.004;
+pub const REST_TCP_ABOVE_TOP: f64 = 0.002;
 /// The handle approaches the expert considers: `APPROACH_TURNS` yaws from
 /// straight into the drawer to `MAX_APPROACH_TURN` (rad) towards the arm.
 const APPROACH_TURNS: usize = 3;
