@@ -28,6 +28,8 @@ struct Row {
 fn episode(sim: &mut Sim, seed: u64) -> env_core::Result<(bool, usize, Option<String>)> {
     sim.reset(seed, None)?;
     while let Some(action) = sim.expert_action() {
+        // As the environment receives it: flat values, parsed and normalised.
+        let action = env_core::sim::KeyframeAction::from_slice(&action.to_vec())?;
         let report = sim.step(&action);
         if let Some(why) = report.failure() {
             return Ok((false, sim.episode_step(), Some(why)));

@@ -57,9 +57,9 @@ pub const MAX_IMAGE_SIDE: usize = 4096;
 /// working region stays in view: the cabinet from its (back) feet to its
 /// top at every placement, the jar's spawn region, and the hand-over at its
 /// highest (`tests/camera.rs` checks it).
-pub const FRONT_EYE: [f64; 3] = [1.45, 0.0, 0.95];
+pub const FRONT_EYE: [f64; 3] = [1.65, 0.0, 0.8];
 /// The point the front camera's optical axis goes through.
-pub const FRONT_TARGET: [f64; 3] = [0.45, 0.0, 0.05];
+pub const FRONT_TARGET: [f64; 3] = [0.3, 0.0, 0.0];
 /// RLBench's fields of view (deg): 40 for the front camera (fx = fy =
 /// 175.8 px at 128 px), 60 for the wrist cameras (110.9 px).
 pub const FRONT_FOV_DEG: f64 = 40.0;

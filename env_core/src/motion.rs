@@ -551,19 +551,25 @@ pub fn move_to(
         Err(e) => return MoveOutcome::Unreachable(e.to_string()),
     };
     // A straight TCP line first (what pulling a drawer or turning a lid needs),
-    // then a joint-space plan.
-    let line = cartesian_path(&arm.kin, &arm.base, &q0, &current, target).filter(|p| {
-        ignore_collisions || {
-            let checker = CollisionChecker::new(scene, side, cfg);
-            p.windows(2).all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
+    // then a joint-space plan: to the line's end when IK follows the line but
+    // the line collides (the branch the arm is on), else to the IK goal.
+    let checker = CollisionChecker::new(scene, side, cfg);
+    let cartesian = cartesian_path(&arm.kin, &arm.base, &q0, &current, target);
+    let line_free = |p: &Vec<JointVector>| {
+        ignore_collisions || p.windows(2).all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
+    };
+    let path = match cartesian.as_ref().filter(|p| line_free(p)) {
+        Some(p) => p.clone(),
+        None => {
+            let line_end = cartesian
+                .as_ref()
+                .and_then(|p| p.last().copied())
+                .filter(|q| ignore_collisions || checker.collision_at(q).is_none());
+            match plan(scene, side, &line_end.unwrap_or(goal), ignore_collisions, cfg, rng) {
+                Ok(p) => p,
+                Err(e) => return MoveOutcome::PlanningFailed(e),
+            }
         }
-    });
-    let path = match line {
-        Some(p) => p,
-        None => match plan(scene, side, &goal, ignore_collisions, cfg, rng) {
-            Ok(p) => p,
-            Err(e) => return MoveOutcome::PlanningFailed(e),
-        },
     };
     let vmax = scene.arm(side).kin.model.max_velocity();
     let traj = Trajectory::new(path, &vmax, cfg.velocity_scale);

@@ -341,6 +341,7 @@ pub fn top_down_at(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
 pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
     let Some(side) = plan.first().map(|w| w.side) else { return Some(0.0) };
     let arm = scene.arm(side);
+    let plan: Vec<Waypoint> = plan.iter().map(|w| Waypoint { pose: canonical(&w.pose), ..w.clone() }).collect();
     let motion = MotionConfig::default();
     let checker = CollisionChecker::new(scene, side, &motion);
     let resolution = motion.check_resolution;
@@ -348,23 +349,31 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
     let with_restarts = IkOptions::default();
     let mut q = arm.q(&scene.world);
     let mut cost = 0.0;
-    for wp in plan {
+    for wp in &plan {
         let current = arm.base * arm.kin.fk(&q);
         let free = |line: &Vec<JointVector>| {
             wp.ignore_collisions || line.windows(2).all(|w| checker.segment_free(&w[0], &w[1], resolution))
         };
-        let path = match motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose).filter(free) {
-            Some(line) => line,
+        let cartesian = motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose);
+        let path = match cartesian.as_ref().filter(|line| free(line)) {
+            Some(line) => line.clone(),
             None => {
-                let local = arm.base.inverse() * wp.pose;
-                // The seeded attempt first (cheap), then move_to's own restarts.
-                let solved = arm.kin.ik(&local, &q, &seeded_only).or_else(|_| arm.kin.ik(&local, &q, &with_restarts));
-                let Ok(goal) = solved else {
-                    if std::env::var("DEBUG_PLANS").is_ok() { eprintln!("  wp {:?}: ik fails", wp.pose.translation.vector.as_slice()); }
-                    return None;
+                // move_to's fallback goal: the line's end if it is free, else the IK goal.
+                let line_end = cartesian
+                    .as_ref()
+                    .and_then(|p| p.last().copied())
+                    .filter(|g| wp.ignore_collisions || checker.collision_at(g).is_none());
+                let goal = match line_end {
+                    Some(g) => g,
+                    None => {
+                        let local = arm.base.inverse() * wp.pose;
+                        // The seeded attempt first (cheap), then move_to's own restarts.
+                        let solved =
+                            arm.kin.ik(&local, &q, &seeded_only).or_else(|_| arm.kin.ik(&local, &q, &with_restarts));
+                        solved.ok()?
+                    }
                 };
                 if !wp.ignore_collisions && checker.collision_at(&goal).is_some() {
-                    if std::env::var("DEBUG_PLANS").is_ok() { eprintln!("  wp: goal collides with {:?}", checker.collision_at(&goal)); }
                     return None;
                 }
                 vec![q, goal]
@@ -374,10 +383,6 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
             // Such a move may touch what it grasps (and what it holds), nothing else.
             let contact = CollisionChecker::allowing(scene, side, wp.touches);
             if path.windows(2).any(|w| !contact.segment_free(&w[0], &w[1], resolution)) {
-                if std::env::var("DEBUG_PLANS").is_ok() {
-                    let hit = path.iter().find_map(|q| contact.collision_at(q));
-                    eprintln!("  contact wp touches {hit:?}");
-                }
                 return None;
             }
         }
@@ -407,9 +412,6 @@ pub fn approaches(side: Side, pre: &Isometry3<f64>, rest: Vec<Waypoint>) -> Vec<
 /// equivalent for the object: mirror-image wrists, symmetric grasp yaws.
 pub fn cheapest(scene: &Scene, candidates: Vec<Vec<Waypoint>>) -> Vec<Waypoint> {
     let costs: Vec<Option<f64>> = candidates.iter().map(|c| plan_cost(scene, c)).collect();
-    if std::env::var("DEBUG_PLANS").is_ok() {
-        eprintln!("candidates: {:?}", costs.iter().map(|c| c.map(|v| (v * 100.0).round() / 100.0)).collect::<Vec<_>>());
-    }
     let best = (0..candidates.len())
         .filter_map(|i| costs[i].map(|c| (c, i)))
         .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -490,13 +492,34 @@ impl Waypoint {
         let other = self.side.other();
         let held_at = scene.arm(other).commanded_tcp.unwrap_or_else(|| tcp(scene, other));
         let hold = ArmAction::from_pose(&held_at, scene.arm(other).gripper_open, true);
-        let this = ArmAction::from_pose(&self.pose, self.gripper_open, self.ignore_collisions);
+        let this = ArmAction::from_pose(&canonical(&self.pose), self.gripper_open, self.ignore_collisions);
         let arms = match self.side {
             Side::Left => [this, hold],
             Side::Right => [hold, this],
         };
         KeyframeAction { arms }
     }
+}
+
+/// `pose` as the simulator receives it in an action (position and a
+/// normalised x y z w quaternion, `KeyframeAction::from_slice`), so that the
+/// experts predict the motion layer from the very numbers it will get: IK
+/// restarts land on different branches for targets a rounding apart.
+pub fn canonical(pose: &Isometry3<f64>) -> Isometry3<f64> {
+    let p = crate::convert::pose7(pose);
+    let mut q = [p[3], p[4], p[5], p[6]];
+    // Normalise until it no longer changes, so that `from_slice` normalising
+    // it once more gives the same bits (a couple of rounds at most).
+    for _ in 0..8 {
+        let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let next = q.map(|x| x / n);
+        if next == q {
+            break;
+        }
+        q = next;
+    }
+    let a = ArmAction { position: [p[0], p[1], p[2]], quaternion: q, gripper_open: false, ignore_collisions: false };
+    a.pose()
 }
 
 /// The TCP pose of `side`, measured.

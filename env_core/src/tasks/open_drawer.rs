@@ -81,7 +81,7 @@ pub const HOLD_VOLUME_Z: [f64; 2] = [-0.01, 0.02];
 /// Cabinet placement (world x, y of the footprint centre, m) and the yaw
 /// range magnitude (the front turns towards the acting arm).
 const CABINET_X: [f64; 2] = [0.58, 0.66];
-const CABINET_Y: [f64; 2] = [-0.1, 0.1];
+const CABINET_Y: [f64; 2] = [-0.06, 0.06];
 const MAX_YAW: f64 = FRAC_PI_8;
 
 /// Expert distances (m): approach, how far it pulls the bottom drawer, and

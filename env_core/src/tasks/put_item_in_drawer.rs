@@ -43,7 +43,7 @@ pub const SMOOTH_DRAWER_FRICTION: f64 = 5.0;
 /// clear of its arm's base, and nearer the middle, so that the acting hand
 /// reaches the item on the top from either side.
 const CABINET_X: [f64; 2] = [0.62, 0.70];
-const CABINET_Y: [f64; 2] = [-0.08, 0.08];
+const CABINET_Y: [f64; 2] = [-0.06, 0.06];
 /// The reference's acting-arm start noise: xy +-1.25 cm (no height noise).
 const ACTING_NOISE_XY: f64 = 0.0125;
 /// How far the expert opens the top drawer (m, at scale 1): the reference's
