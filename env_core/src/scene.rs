@@ -140,15 +140,6 @@ impl Scene {
         world.integration_parameters.static_contact_softness =
             SpringCoefficients::new(2.0 * CONTACT_FREQUENCY, 1.0);
         world.integration_parameters.num_internal_pgs_iterations = 4;
-        if std::env::var("COULOMB").is_ok() { world.integration_parameters.friction_model = rapier3d::prelude::FrictionModel::Coulomb; }
-        if let Some(v) = std::env::var("PGS").ok().and_then(|s| s.parse().ok()) { world.integration_parameters.num_internal_pgs_iterations = v; }
-        if let Some(v) = std::env::var("ITERS").ok().and_then(|s| s.parse().ok()) { world.integration_parameters.num_solver_iterations = v; }
-        if let Some(v) = std::env::var("FREQ").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.contact_softness.natural_frequency = v; world.integration_parameters.static_contact_softness.natural_frequency = 2.0 * v; }
-        if let Some(v) = std::env::var("ZETA").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.contact_softness.damping_ratio = v; world.integration_parameters.static_contact_softness.damping_ratio = v; }
-        if let Some(v) = std::env::var("SZETA").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.static_contact_softness.damping_ratio = v; }
-        if let Some(v) = std::env::var("SFREQ").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.static_contact_softness.natural_frequency = v; }
-        if let Some(v) = std::env::var("WARM").ok().and_then(|s| s.parse::<f32>().ok()) { world.integration_parameters.warmstart_coefficient = v; }
-        if std::env::var("NOCLUSTER").is_ok() { world.integration_parameters.contact_clustering = false; }
         let half = Vector3::new(
             (TABLE_X[1] - TABLE_X[0]) / 2.0,
             (TABLE_Y[1] - TABLE_Y[0]) / 2.0,
@@ -289,7 +280,7 @@ impl Scene {
     /// by the hands holding it, only while nothing else supports it (no
     /// contact with anything but the arms, no joint but grasps). A jar on the
     /// table, a lid on its thread or a cabinet under a hand weigh nothing here.
-    fn payload(&self, side: Side) -> f64 {
+    pub fn payload(&self, side: Side) -> f64 {
         let Some(body) = self.held[side.index()] else { return 0.0 };
         if !self.carried(body) {
             return 0.0;
@@ -298,19 +289,53 @@ impl Scene {
         self.world.bodies[body].mass() as f64 / hands as f64
     }
 
-    /// Whether `body` hangs from the hands alone.
+    /// Whether `body` hangs from the hands alone: nothing supports it.
     fn carried(&self, body: RigidBodyHandle) -> bool {
-        let grasps: Vec<ImpulseJointHandle> =
-            self.arms.iter().filter_map(|a| a.grasp.as_ref().map(|g| g.joint)).collect();
-        if self.world.impulse_joints.attached_joints(body).any(|(_, _, j, _)| !grasps.contains(&j)) {
+        !self.supported(body, &mut Vec::new())
+    }
+
+    /// Whether the table bears (some of) `body`'s weight: it touches the
+    /// table, rests on an object that is supported, or is jointed (not by a
+    /// grasp) to one. `visited` cuts cycles (a jar and the lid on it).
+    fn supported(&self, body: RigidBodyHandle, visited: &mut Vec<RigidBodyHandle>) -> bool {
+        if visited.contains(&body) {
             return false;
         }
+        visited.push(body);
+        let grasps: Vec<ImpulseJointHandle> =
+            self.arms.iter().filter_map(|a| a.grasp.as_ref().map(|g| g.joint)).collect();
+        let jointed: Vec<RigidBodyHandle> = self
+            .world
+            .impulse_joints
+            .attached_joints(body)
+            .filter(|(_, _, j, _)| !grasps.contains(j))
+            .map(|(b1, b2, _, _)| if b1 == body { b2 } else { b1 })
+            .collect();
+        if jointed.into_iter().any(|other| self.supported(other, visited)) {
+            return true;
+        }
         let Some(object) = self.object_of_body(body) else { return false };
-        object.colliders.iter().all(|&c| {
-            self.touching(c).all(|other| {
-                self.world.colliders[other].parent().is_some_and(|b| self.arms.iter().any(|a| a.bodies.contains(&b)))
-            })
-        })
+        let mut below = Vec::new();
+        for &c in &object.colliders {
+            for p in self.world.narrow_phase.contact_pairs_with(c) {
+                let touch = p.manifolds().iter().any(|m| m.points.iter().any(|pt| pt.dist < TOUCH_DISTANCE));
+                if !touch {
+                    continue;
+                }
+                let (other, sign) = if p.collider1 == c { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
+                if other == self.table {
+                    return true;
+                }
+                // The other body lies below when the normal from it to this one points up.
+                let up = p.manifolds().iter().any(|m| sign * m.data.normal.z > 0.5);
+                if let Some(b) = self.world.colliders[other].parent() {
+                    if up && self.object_of_body(b).is_some() {
+                        below.push(b);
+                    }
+                }
+            }
+        }
+        below.into_iter().any(|b| self.supported(b, visited))
     }
 
     /// The colliders that touch `collider` (closer than `TOUCH_DISTANCE`).
@@ -391,28 +416,6 @@ impl Scene {
         self.steps += 1;
         self.update_threads();
         self.update_grasps();
-        if let Ok(names) = std::env::var("DEBUG_BODY") {
-            if self.steps % 5 == 0 {
-                let mut line = format!("step {}", self.steps);
-                for n in names.split(',') {
-                    if let Some(o) = self.object_by_name(n) {
-                        let b = &self.world.bodies[o.body];
-                        line += &format!(" {n} p ({:.4} {:.4} {:.4}) v ({:.3} {:.3} {:.3})", b.translation().x, b.translation().y, b.translation().z, b.linvel().x, b.linvel().y, b.linvel().z);
-                    }
-                }
-                eprintln!("{line}");
-            }
-        }
-        if std::env::var("DEBUG_CONTACT").is_ok() {
-            for side in Side::BOTH {
-                for o in &self.objects {
-                    let f = self.contact_force(side, o.body);
-                    if f > 1.0 {
-                        eprintln!("step {} {:?} arm pushes {} with {:.1} N", self.steps, side, o.name, f);
-                    }
-                }
-            }
-        }
         if self.record_every > 0 && self.steps % self.record_every as u64 == 0 {
             let frame = self.frame();
             self.frames.push(frame);
@@ -489,12 +492,8 @@ impl Scene {
             };
             let tcp = Point3::from(arm.tcp_world(&self.world).translation.vector);
             let on_object = crate::convert::from_pose(self.world.bodies[body].position()).inverse_transform_point(&tcp);
-            let dbg = if std::env::var("DEBUG_SLIP").is_ok() { Some((self.contact_force(Side::Left, body), self.contact_force(Side::Right, body))) } else { None };
             match &mut self.holds[i] {
                 Some(h) if h.body == body => {
-                    if std::env::var("DEBUG_SLIP").is_ok() && ((on_object - h.point).norm() / 0.005).floor() > (h.slip / 0.005).floor() {
-                        eprintln!("step {} side {:?} slip {:.4} tcp {:?} body {:?}", self.steps, side, (on_object - h.point).norm(), tcp.coords.as_slice(), self.world.bodies[body].translation()); eprintln!("   forces {:?}", dbg);
-                    }
                     h.slip = h.slip.max((on_object - h.point).norm());
                     self.max_slip[i] = self.max_slip[i].max(h.slip);
                 }

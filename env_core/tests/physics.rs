@@ -79,6 +79,58 @@ fn grasp_attaches_and_release_detaches_a_cube() {
 }
 
 #[test]
+fn a_70_n_squeeze_holds_a_cube_by_friction_through_a_lift() {
+    let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
+    // 6 cm, 15 g, not graspable: nothing attaches it.
+    let cube = scene.add_box("cube", [0.03; 3], &Isometry3::translation(0.45, -0.1, 0.03), 69.4, [0.8, 0.1, 0.1], false);
+    let body = scene.objects[cube].body;
+    let cfg = MotionConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let side = Side::Right;
+    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.13), false, &cfg, &mut rng), MoveOutcome::Reached);
+    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.03), true, &cfg, &mut rng), MoveOutcome::Reached);
+    motion::actuate_gripper(&mut scene, side, false, &cfg);
+    assert_eq!(scene.held_object(side), Some("cube"));
+    assert!(scene.arm(side).grasp.is_none(), "held by friction, not attached");
+    assert_eq!(scene.payload(side), 0.0, "on the table the cube weighs nothing in the hand");
+    let f = scene.arm(side).fingers(&scene.world);
+    // The pads meet the faces: each sinks less than a millimetre.
+    assert!((f[0] + f[1] - 0.06).abs() < 0.002 && (f[0] - f[1]).abs() < 1e-3, "fingers {f:?}");
+    let squeeze = scene.contact_force(side, body);
+    assert!((squeeze - 140.0).abs() < 20.0, "both pads press 70 N: {squeeze:.1} N in all");
+    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.3), false, &cfg, &mut rng), MoveOutcome::Reached);
+    for _ in 0..240 {
+        scene.step();
+    }
+    let z = scene.world.bodies[body].translation().z;
+    assert!(z > 0.29, "cube lifted with the hand: z = {z}");
+    assert!(scene.max_slip(side) < 0.003, "slip {} m", scene.max_slip(side));
+    let mass = scene.world.bodies[body].mass() as f64;
+    assert!((scene.payload(side) - mass).abs() < 1e-9, "carried, its weight counts");
+    motion::actuate_gripper(&mut scene, side, true, &cfg);
+    assert_eq!(scene.held_object(side), None);
+    for _ in 0..240 {
+        scene.step();
+    }
+    assert!(scene.world.bodies[body].translation().z < 0.04, "released, the cube falls");
+}
+
+#[test]
+fn fingertips_are_the_ends_of_the_finger_pads() {
+    let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
+    scene.step();
+    let arm = scene.arm(Side::Left);
+    let [a, b] = arm.fingertips(&scene.world);
+    let f = arm.fingers(&scene.world);
+    // Pad centres lie 1 cm outside their inner faces, which are at the joint positions.
+    assert!(((a - b).norm() - (f[0] + f[1] + 0.02)).abs() < 1e-4, "{}", (a - b).norm());
+    let hand = arm.hand_pose(&scene.world);
+    let mid = hand.inverse_transform_point(&nalgebra::Point3::from((a.coords + b.coords) / 2.0));
+    assert!((mid.z - 0.1124).abs() < 1e-4 && mid.x.abs() < 1e-4, "{mid:?}");
+    assert!((arm.open_fraction(&scene.world) - 1.0).abs() < 1e-3);
+}
+
+#[test]
 fn closing_on_nothing_grasps_nothing() {
     let (mut scene, _) = cube_scene();
     motion::actuate_gripper(&mut scene, Side::Left, false, &MotionConfig::default());

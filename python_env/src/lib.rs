@@ -104,10 +104,14 @@ struct PySim {
 
 #[pymethods]
 impl PySim {
+    /// `jar_thread`: open_jar's lid screwed on until turned 90 degrees (not
+    /// in the reference; an error for the other tasks).
     #[new]
-    fn new(task: &str) -> PyResult<Self> {
+    #[pyo3(signature = (task, *, jar_thread = false))]
+    fn new(task: &str, jar_thread: bool) -> PyResult<Self> {
         let task = TaskKind::parse(task).map_err(to_py)?;
-        Ok(Self { inner: Sim::new(task).map_err(to_py)? })
+        let options = env_core::tasks::TaskOptions { jar_thread };
+        Ok(Self { inner: Sim::with_options(task, options).map_err(to_py)? })
     }
 
     /// Starts an episode; `acting_arm` None derives it from the seed.
@@ -413,9 +417,27 @@ impl PySim {
         self.inner.instruction()
     }
 
+    /// The reference benchmark's success check.
     #[getter]
     fn success(&self) -> bool {
         self.inner.success()
+    }
+
+    /// The stricter success check (docs/tasks.md).
+    #[getter]
+    fn success_strict(&self) -> bool {
+        self.inner.success_strict()
+    }
+
+    /// Whether open_jar's lid is on a thread (the `jar_thread` option).
+    #[getter]
+    fn jar_thread(&self) -> bool {
+        self.inner.options().jar_thread
+    }
+
+    /// Worst slip (m) of an object held in `arm`'s hand since reset.
+    fn max_slip(&self, arm: &str) -> PyResult<f64> {
+        Ok(self.inner.max_slip(side(arm)?))
     }
 
     #[getter]

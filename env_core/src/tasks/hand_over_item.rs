@@ -27,8 +27,8 @@ const CUBE_FRICTION: f64 = 0.8;
 pub const MIN_HEIGHT: f64 = 0.2;
 /// Where the cube may lie (world x, y ranges, m); it lies nearer the
 /// stabilizing arm by `NEARER_MARGIN`.
-const CUBE_X: [f64; 2] = [0.3, 0.5];
-const CUBE_Y: [f64; 2] = [-0.25, 0.25];
+pub const CUBE_X: [f64; 2] = [0.3, 0.5];
+pub const CUBE_Y: [f64; 2] = [-0.25, 0.25];
 const NEARER_MARGIN: f64 = 0.05;
 /// The reference's motion (m): the stabilizing arm lifts the cube this far,
 /// the acting arm approaches from this far and retracts this far.

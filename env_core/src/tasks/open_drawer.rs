@@ -80,9 +80,9 @@ pub const HOLD_VOLUME_Z: [f64; 2] = [-0.01, 0.02];
 
 /// Cabinet placement (world x, y of the footprint centre, m) and the yaw
 /// range magnitude (the front turns towards the acting arm).
-const CABINET_X: [f64; 2] = [0.58, 0.66];
-const CABINET_Y: [f64; 2] = [-0.06, 0.06];
-const MAX_YAW: f64 = FRAC_PI_8;
+pub const CABINET_X: [f64; 2] = [0.58, 0.66];
+pub const CABINET_Y: [f64; 2] = [-0.06, 0.06];
+pub const MAX_YAW: f64 = FRAC_PI_8;
 
 /// Expert distances (m): approach, how far it pulls the bottom drawer, and
 /// how high above the top the stabilizing TCP is commanded to rest. The

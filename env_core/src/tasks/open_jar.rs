@@ -83,8 +83,8 @@ pub const HELD_OPEN_FRACTION: [f64; 2] = [0.5, 0.93];
 /// The reference's spawn region (0.43 x 0.48 m, world x, y), placed where
 /// both arms reach the jar: the jar stands nearer the acting arm by
 /// `NEARER_MARGIN`, with a random yaw.
-const JAR_X: [f64; 2] = [0.25, 0.68];
-const JAR_Y: [f64; 2] = [-0.24, 0.24];
+pub const JAR_X: [f64; 2] = [0.25, 0.68];
+pub const JAR_Y: [f64; 2] = [-0.24, 0.24];
 const NEARER_MARGIN: f64 = 0.02;
 /// The side grasp closes with its TCP this far below the body's shoulder
 /// (m): the finger pads (2.2 cm wide) then end 4 mm below the shoulder, on

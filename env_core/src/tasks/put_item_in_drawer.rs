@@ -42,13 +42,13 @@ pub const SMOOTH_DRAWER_FRICTION: f64 = 5.0;
 /// than in open_drawer, so that the hand opening the top drawer 17 cm stays
 /// clear of its arm's base, and nearer the middle, so that the acting hand
 /// reaches the item on the top from either side.
-const CABINET_X: [f64; 2] = [0.62, 0.70];
-const CABINET_Y: [f64; 2] = [-0.06, 0.06];
+pub const CABINET_X: [f64; 2] = [0.62, 0.70];
+pub const CABINET_Y: [f64; 2] = [-0.06, 0.06];
 /// The reference's acting-arm start noise: xy +-1.25 cm (no height noise).
 const ACTING_NOISE_XY: f64 = 0.0125;
 /// How far the expert opens the top drawer (m, at scale 1): the reference's
 /// ~0.17 m of exposed floor.
-const PULL: f64 = 0.17;
+pub const PULL: f64 = 0.17;
 /// Approach distance above the item (m), carrying height above the cabinet
 /// top (item bottom, m) and the release height above the drawer's walls
 /// (item bottom, m): the item drops into the drawer from there.

@@ -32,6 +32,7 @@ VALID_KWARGS: tuple[str, ...] = (
     "crop",
     "attention_input_size",
     "attention_precision",
+    "jar_thread",
 )
 #: DINOv2 ViT-S/14 has six heads in its last block.
 NUM_HEADS: int = 6
@@ -81,6 +82,15 @@ class BimanualEnv(gym.Env):
     slower on a CPU), ``attention_precision`` (``"auto"``: bfloat16 on CPUs with native
     bfloat16, else float32; or ``"float32"`` / ``"bfloat16"``), ``image_size`` (128),
     ``voxel_size`` (50), ``crop`` (True).
+
+    Scene kwarg: ``jar_thread`` (default False; open_jar only, ``ValueError`` for the other
+    tasks): the lid is screwed on and comes free only after a 90 degree anti-clockwise
+    turn (checked every physics step). The reference benchmark has no thread: its lid
+    lifts straight off, which is the default here.
+
+    Info: ``success`` is the reference benchmark's check (also the reward and what ends
+    the episode); ``success_strict`` the stricter one (``docs/tasks.md``: the lid really
+    unscrewed, the cabinet really held down, the item let go, the cube handed over).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -97,6 +107,7 @@ class BimanualEnv(gym.Env):
         crop: bool = True,
         attention_input_size: int = 224,
         attention_precision: str = "auto",
+        jar_thread: bool = False,
         **kwargs: Any,
     ):
         unknown = sorted(set(kwargs) - set(VALID_KWARGS))
@@ -129,7 +140,9 @@ class BimanualEnv(gym.Env):
         self.image_size = image_size
         self.voxel_size = voxel_size
         self.crop = bool(crop)
-        self.sim = _native.Sim(task)
+        if not isinstance(jar_thread, bool):
+            raise ValueError(f"jar_thread must be a bool, got {jar_thread!r}")
+        self.sim = _native.Sim(task, jar_thread=jar_thread)
         self.sim.set_image_size(image_size, image_size)
         self.featuriser = None
         if heads and obs_mode != "state":
@@ -278,6 +291,7 @@ class BimanualEnv(gym.Env):
         sim = self.sim
         info: dict[str, Any] = {
             "success": sim.success,
+            "success_strict": sim.success_strict,
             "instruction": sim.instruction,
             "acting_arm": sim.acting_arm,
             "task": sim.task,
