@@ -876,7 +876,9 @@ mod tests {
                     })
                     .min_by(|a, b| a.0.total_cmp(&b.0));
                 let (t, s) = nearest.unwrap_or((0.0, 0));
-                if s != img.segmentation[i] || (t - img.depth[i]).abs() > 1e-5 {
+                // f32 rays: the two casts round differently, ~1e-5 of the depth
+                // (the front camera looks from ~1.8 m).
+                if s != img.segmentation[i] || (t - img.depth[i]).abs() > 2e-5 * t.max(1.0) {
                     mismatches += 1;
                 }
             }

@@ -500,11 +500,14 @@ mod tests {
         for d in Drawer::ALL {
             assert!(cabinet.opening(&scene, d).abs() < 1e-3, "{d:?} starts closed");
         }
-        // Pulled hard outwards, a frictionless drawer stops at its travel.
+        // Pulled outwards with 10 N (user forces persist: reset each step), a
+        // frictionless drawer stops at its travel.
         let top = cabinet.drawers[Drawer::Top.bay()];
         let out = cabinet.handle(&scene, Drawer::Top).rotation * Vector3::x();
         for _ in 0..480 {
-            scene.world.bodies[top].add_force(crate::convert::to_vector(&(out * 10.0)), true);
+            let b = &mut scene.world.bodies[top];
+            b.reset_forces(true);
+            b.add_force(crate::convert::to_vector(&(out * 10.0)), true);
             scene.step();
         }
         let opening = cabinet.opening(&scene, Drawer::Top);
