@@ -151,10 +151,11 @@ impl<'a> CollisionChecker<'a> {
             })
             .collect();
         let mut held = Vec::new();
-        if let Some(g) = &arm.grasp {
+        // What the hand holds (attached, or squeezed by friction) moves with it.
+        if let Some(body) = scene.held_body(side) {
             let hand = arm.hand_pose(world);
             for (h, co) in world.colliders.iter() {
-                if co.parent() == Some(g.body) {
+                if co.parent() == Some(body) {
                     let rel = hand.inverse() * from_pose(co.position());
                     held.push((co.shared_shape().clone(), to_pose(&rel)));
                     excluded.push(h);

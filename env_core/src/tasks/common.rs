@@ -357,6 +357,7 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
         let cartesian = motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose);
         let path = match cartesian.as_ref().filter(|line| free(line)) {
             Some(line) => line.clone(),
+            None if wp.line_only => return None,
             None => {
                 // move_to's fallback goal: the line's end if it is free, else the IK goal.
                 let line_end = cartesian
@@ -461,12 +462,16 @@ pub struct Waypoint {
     /// The objects a move that ignores collisions is meant to touch; the
     /// expert's planning rejects one that would reach anything else.
     pub touches: &'static [&'static str],
+    /// Whether the move must follow the straight TCP line: a lift of what
+    /// the hand holds by friction, which a joint-space path could first
+    /// push down into the table (measured: 1 cm of slip).
+    pub line_only: bool,
 }
 
 impl Waypoint {
     /// A collision-checked move.
     pub fn free(side: Side, pose: Isometry3<f64>, gripper_open: bool) -> Self {
-        Self { side, pose, gripper_open, ignore_collisions: false, touches: &[] }
+        Self { side, pose, gripper_open, ignore_collisions: false, touches: &[], line_only: false }
     }
 
     /// A move that ignores collisions, touching only the objects named in
@@ -478,7 +483,12 @@ impl Waypoint {
         gripper_open: bool,
         touches: &'static [&'static str],
     ) -> Self {
-        Self { side, pose, gripper_open, ignore_collisions: true, touches }
+        Self { side, pose, gripper_open, ignore_collisions: true, touches, line_only: false }
+    }
+
+    /// This move, required to follow the straight TCP line.
+    pub fn straight(self) -> Self {
+        Self { line_only: true, ..self }
     }
 
     /// The bimanual action: this waypoint for its arm, the other arm's last

@@ -66,7 +66,8 @@ fn hand(y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
 impl HandOverItem {
     /// The reference's six keyframes: the stabilizing arm's pre-grasp above
     /// the cube, its grasp (fingers across x), the lift and turn to point at
-    /// the acting arm; the acting arm's pre-grasp (pointing back, fingers
+    /// the acting arm (two keyframes where the arm cannot do both along one
+    /// straight line); the acting arm's pre-grasp (pointing back, fingers
     /// vertical), its grasp and its retract. With `STABILIZING_HAND_OPENS`,
     /// the stabilizing hand opens in place before the retract.
     fn phase(&self, k: usize, scene: &Scene, acting: Side) -> Option<Vec<Vec<Waypoint>>> {
@@ -75,15 +76,24 @@ impl HandOverItem {
         let d = towards(acting, cube.y);
         match k {
             0 => {
-                let plans = [1.0, -1.0].iter().map(|&sx| {
+                // Lift and turn in one straight move where IK follows it; else
+                // lift, then turn (a joint-space path would first press the
+                // held cube into the table).
+                let plans = [1.0, -1.0].iter().flat_map(|&sx| {
                     let grasp = at(cube, hand(Vector3::x() * sx, -Vector3::z()));
-                    let lifted =
-                        at(cube + Vector3::z() * LIFT, hand(Vector3::x() * sx, Vector3::y() * d));
-                    vec![
+                    let up = cube + Vector3::z() * LIFT;
+                    let lifted = at(up, hand(Vector3::x() * sx, -Vector3::z()));
+                    let turned = at(up, hand(Vector3::x() * sx, Vector3::y() * d));
+                    let start = vec![
                         Waypoint::free(stab, shifted(&grasp, Vector3::z() * APPROACH), true),
                         Waypoint::contact(stab, grasp, false, &["cube"]),
-                        Waypoint::free(stab, lifted, false),
-                    ]
+                    ];
+                    let mut one = start.clone();
+                    one.push(Waypoint::free(stab, turned, false).straight());
+                    let mut two = start;
+                    two.push(Waypoint::free(stab, lifted, false).straight());
+                    two.push(Waypoint::free(stab, turned, false).straight());
+                    [one, two]
                 });
                 Some(plans.collect())
             }
