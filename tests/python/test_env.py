@@ -77,8 +77,9 @@ def test_spaces_and_info(env):
     assert env.action_space.dtype == np.float32
     obs, info = env.reset(seed=0)
     assert env.observation_space.contains(obs)
-    for key in ("success", "instruction", "acting_arm", "ee_pose", "joint_positions"):
+    for key in ("success", "success_strict", "instruction", "acting_arm", "ee_pose", "joint_positions"):
         assert key in info
+    assert info["success"] is False and info["success_strict"] is False
     assert info["acting_arm"] == "left"
     assert "left hand" in info["instruction"] and "right hand" in info["instruction"]
     for arm in ("left", "right"):
@@ -196,6 +197,33 @@ def test_unknown_kwargs_and_tasks_fail_at_make():
         bimanual.BimanualEnv(attention_heads=(1, 1))
     with pytest.raises(ValueError, match="voxel_size"):
         bimanual.BimanualEnv(attention_heads=(), voxel_size=0)
+
+
+def test_jar_thread_is_an_explicit_open_jar_kwarg_off_by_default():
+    assert gym.make("BimanualOpenJar-v0", **STATE).unwrapped.sim.jar_thread is False
+    threaded = gym.make("BimanualOpenJar-v0", jar_thread=True, **STATE).unwrapped
+    assert threaded.sim.jar_thread is True
+    threaded.reset(seed=0)
+    assert threaded.sim.jar_thread is True, "kept across resets"
+    with pytest.raises(ValueError, match="jar_thread applies to open_jar only"):
+        gym.make("BimanualOpenDrawer-v0", jar_thread=True, **STATE)
+    with pytest.raises(ValueError, match="jar_thread must be a bool"):
+        gym.make("BimanualOpenJar-v0", jar_thread="yes", **STATE)
+
+
+@pytest.mark.parametrize("jar_thread", [False, True])
+def test_the_jar_expert_succeeds_through_the_env_with_and_without_the_thread(jar_thread):
+    env = gym.make("BimanualOpenJar-v0", jar_thread=jar_thread, **STATE)
+    sim = env.unwrapped.sim
+    _, info = env.reset(seed=3)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = sim.expert_action()
+        assert action is not None, "the expert ran out of keyframes before success"
+        _, reward, terminated, truncated, info = env.step(action)
+    assert info["failure"] is None
+    assert reward == 1.0 and info["success"] and info["success_strict"]
+    assert info["held_objects"][info["acting_arm"]] == "lid"
 
 
 def test_same_seed_same_episode_bit_for_bit():

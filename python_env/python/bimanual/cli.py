@@ -51,7 +51,8 @@ def scripted_motion(cfg: ScriptedMotionConfig) -> dict:
     plan = [
         ((0.45, 0.20, 0.25), True, tuple(info["ee_pose"]["right"][:3]), True),
         ((0.45, 0.20, 0.25), True, (0.45, -0.20, 0.25), True),
-        ((0.40, 0.10, 0.15), False, (0.40, -0.10, 0.15), False),
+        # Hands 24 cm apart: each hand is 20 cm long across its fingers.
+        ((0.40, 0.12, 0.15), False, (0.40, -0.12, 0.15), False),
         ((0.55, 0.15, 0.40), True, (0.55, -0.15, 0.40), True),
         (tuple(info["ee_pose"]["left"][:3]), True, tuple(info["ee_pose"]["right"][:3]), True),
     ]
