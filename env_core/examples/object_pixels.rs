@@ -46,6 +46,11 @@ fn main() -> env_core::Result<()> {
                 let n = counts.get(&name).copied().unwrap_or(0);
                 samples.entry((name, "reset")).or_default().push(n);
             }
+            if task == TaskKind::OpenJar {
+                // The reference quotes the jar with its lid.
+                let n = ["jar", "lid"].iter().map(|k| counts.get(*k).copied().unwrap_or(0)).sum();
+                samples.entry(("jar + lid".into(), "reset")).or_default().push(n);
+            }
             if task == TaskKind::HandOverItem {
                 // The cube at its highest: after the stabilizing arm's lift.
                 let mut highest = (f64::NEG_INFINITY, 0);

@@ -519,10 +519,21 @@ impl Scene {
             let parent = crate::convert::from_pose(self.world.bodies[t.parent].position());
             let child = crate::convert::from_pose(self.world.bodies[t.child].position());
             let rel = parent.inverse() * child;
+            // The relative yaw, unwrapped step by step (it changes by far less
+            // than half a turn per step).
+            let yaw = crate::tasks::common::yaw_of(&rel.rotation);
+            let delta = (yaw - t.last_yaw + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                - std::f64::consts::PI;
+            t.last_yaw = yaw;
+            t.angle += delta;
             if (rel.translation.vector - t.seat).norm() > THREAD_SEATED_TOLERANCE {
                 continue;
             }
-            t.turned = t.turned.max(crate::tasks::common::yaw_of(&rel.rotation));
+            // Clockwise turns tighten the thread (down to its seat, no
+            // further); the anti-clockwise turn since the tightest point
+            // unscrews it.
+            t.tightest = t.tightest.min(t.angle);
+            t.turned = t.turned.max(t.angle - t.tightest);
             if t.turned >= t.release_angle {
                 t.released = true;
                 if let Some(j) = t.joint.take() {
@@ -546,9 +557,39 @@ pub struct Thread {
     pub seat: Vector3<f64>,
     pub joint: Option<ImpulseJointHandle>,
     pub release_angle: f64,
-    /// Largest anti-clockwise turn measured while seated (rad).
+    /// Largest anti-clockwise turn measured while seated (rad), from the
+    /// tightest (most clockwise) angle reached before it.
     pub turned: f64,
     pub released: bool,
+    /// The child's yaw on the parent, unwrapped (rad; 0 as built), its last
+    /// wrapped value, and its most clockwise value while seated.
+    pub angle: f64,
+    pub last_yaw: f64,
+    pub tightest: f64,
+}
+
+impl Thread {
+    /// A thread with the child seated at yaw 0, not turned yet.
+    pub fn new(
+        parent: RigidBodyHandle,
+        child: RigidBodyHandle,
+        seat: Vector3<f64>,
+        joint: Option<ImpulseJointHandle>,
+        release_angle: f64,
+    ) -> Self {
+        Self {
+            parent,
+            child,
+            seat,
+            joint,
+            release_angle,
+            turned: 0.0,
+            released: false,
+            angle: 0.0,
+            last_yaw: 0.0,
+            tightest: 0.0,
+        }
+    }
 }
 
 /// A child farther than this (m) from its seat is off the thread: turning it

@@ -48,8 +48,10 @@ pub const LID_HEIGHT: f64 = 0.017;
 /// its disc is (m).
 pub const LID_BOTTOM: f64 = 0.085;
 const LID_DISC: f64 = LID_HEIGHT - (NECK_TOP - LID_BOTTOM);
-/// Gap between the skirt and the neck (m).
-const SKIRT_CLEARANCE: f64 = 0.0003;
+/// Gap between the skirt and the neck (m). With 0.3 mm the skirt's contacts
+/// with the neck jittered and the lid fell off at rest in 1 seed of 100;
+/// with 1 mm it stays within 1.5 mm of its seat in all 100.
+const SKIRT_CLEARANCE: f64 = 0.001;
 const SKIRT_SEGMENTS: usize = 8;
 /// The body is a 16-sided prism, 7.2 cm across its flats: the stabilizing
 /// hand closes on two opposite faces. (A cylinder touches each flat finger
@@ -162,15 +164,13 @@ impl OpenJar {
                 .contacts_enabled(false);
             scene.world.impulse_joints.insert(jar, lid, thread, true)
         });
-        let thread = scene.add_thread(Thread {
-            parent: jar,
-            child: lid,
-            seat: Vector3::new(0.0, 0.0, seat),
+        let thread = scene.add_thread(Thread::new(
+            jar,
+            lid,
+            Vector3::new(0.0, 0.0, seat),
             joint,
-            release_angle: THREAD_RELEASE_DEG.to_radians(),
-            turned: 0.0,
-            released: false,
-        });
+            THREAD_RELEASE_DEG.to_radians(),
+        ));
         Jar { jar, lid, thread, scale }
     }
 
