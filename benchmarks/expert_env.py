@@ -43,7 +43,8 @@ def run(env_id: str, seeds: int, jar_thread: bool) -> str:
         if slip > worst_slip[0]:
             worst_slip = (slip, seed)
         if not info["success"]:
-            print(f"  {env_id} seed {seed} ({info['acting_arm']} acting): {info.get('failure') or 'goal not reached'}")
+            why = info.get("failure") or "goal not reached"
+            print(f"  {env_id} seed {seed} ({info['acting_arm']} acting): {why}")
     env.close()
     return (
         f"| {env_id} | {100 * ok / seeds:.0f}% | {100 * strict / seeds:.0f}% | {seeds} | "
@@ -59,7 +60,10 @@ def main() -> None:
     args = parser.parse_args()
     env_ids = [args.task] if args.task else list(TASKS.values())
     rows = [run(env_id, args.seeds, args.jar_thread and "Jar" in env_id) for env_id in env_ids]
-    print("| env | success | strict | episodes | worst slip mm (seed) | wall s / episode (mean) | wall s (max) |")
+    print(
+        "| env | success | strict | episodes | worst slip mm (seed) "
+        "| wall s / episode (mean) | wall s (max) |"
+    )
     print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(r)
