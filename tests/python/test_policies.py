@@ -107,8 +107,18 @@ def test_labels_match_the_recorded_keyframes(demos):
         item = d[(d.samples.index(first), None)]
         centre = labels.voxel_centre(item["translation"].numpy(), d.demos[0].bounds, 50)
         assert np.all(np.abs(centre - d.label(first)["position"]) <= 0.8 / 50 / 2 + 1e-6)
-        # demo augmentation: every 10th frame before the last keyframe is a start frame
-        assert {f for f in range(0, kfs[-1], 10)} <= {s.frame for s in mine}
+        # demo augmentation: every 10th frame before the last keyframe is a start frame, unless
+        # its label (the arm's next keyframe) lies outside the crop: such frames are skipped
+        bounds = d.demos[0].bounds
+        starts = set(range(0, kfs[-1], 10))
+        in_crop = {
+            f
+            for f in starts
+            if labels.voxel_index(demo.frames["tcp_pose"][min(k for k in kfs if k > f), a, :3], bounds, 50)
+            is not None
+        }
+        assert in_crop <= {s.frame for s in mine}
+        assert in_crop == starts or any("outside the crop" in m for m in d.skipped)
 
 
 def test_unaugmented_sample_is_the_env_observation(demos):
