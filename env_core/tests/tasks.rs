@@ -370,6 +370,23 @@ fn without_the_thread_the_lid_lifts_straight_off_and_only_the_strict_check_wants
 }
 
 #[test]
+fn the_unscrewing_counts_from_the_tightest_angle() {
+    // No thread joint: the strict check wants the lid turned 90 degrees
+    // anti-clockwise on its seat, counted from its most clockwise angle.
+    for (turns, unscrewed) in [(vec![60.0], false), (vec![-40.0, 100.0], true)] {
+        let mut sim = Sim::new(TaskKind::OpenJar).unwrap();
+        sim.reset(1, Some(Side::Left)).unwrap();
+        run_expert_until(&mut sim, 8, |sim| sim.held_object(Side::Left).as_deref() == Some("lid"));
+        for deg in &turns {
+            sim.step(&moved(&sim, Side::Left, [0.0; 3], f64::to_radians(*deg)));
+        }
+        sim.step(&moved(&sim, Side::Left, [0.0, 0.0, 0.1], 0.0));
+        assert!(sim.success(), "{turns:?}: lid off, jar held");
+        assert_eq!(sim.success_strict(), unscrewed, "{turns:?}");
+    }
+}
+
+#[test]
 fn with_the_thread_the_lid_comes_off_only_after_a_quarter_turn_checked_every_step() {
     let options = TaskOptions { jar_thread: true };
     assert!(Sim::with_options(TaskKind::OpenDrawer, options).is_err(), "the option is open_jar's");
