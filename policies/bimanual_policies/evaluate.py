@@ -91,12 +91,11 @@ def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
     """The oracle saliency observation: the env's grid with the ground-truth task-object mask in
     the saliency channel, built by the same observation builder as training."""
     from bimanual import _native
-    from bimanual_policies.saliency import NON_TASK_SEGMENTS
+    from bimanual_policies.saliency import task_object_mask
 
     sim = env.unwrapped.sim
     im = sim.render_cameras()
-    ids = [i for i, n in enumerate(sim.segment_names()) if n not in NON_TASK_SEGMENTS]
-    mask = np.isin(im["segmentation"], ids).astype(np.float32)[:, None]
+    mask = task_object_mask(im["segmentation"], sim.segment_names())
     return _native.ObservationBuilder().build(
         im["rgb"],
         im["depth"],

@@ -45,6 +45,13 @@ def _fingerprint(source: str) -> str:
     return h.hexdigest()[:16]
 
 
+def task_object_mask(segmentation: np.ndarray, segment_names: list[str]) -> np.ndarray:
+    """The oracle channel: 1.0 where a pixel shows a task object (any segment but background, table,
+    arms), (..., 1, H, W) float32 from segmentation ids (..., H, W)."""
+    ids = [i for i, n in enumerate(segment_names) if n not in NON_TASK_SEGMENTS]
+    return np.isin(segmentation, ids).astype(np.float32)[..., None, :, :]
+
+
 class SaliencySource:
     kind: str = "none"
     channels: int = 0
@@ -64,8 +71,7 @@ class OracleSaliency(SaliencySource):
     def maps(self, ds, demo, rgb, segmentation):
         if segmentation is None:
             raise ValueError(f"{demo.name}: the oracle saliency needs the stored segmentation images")
-        task_ids = [i for i, n in enumerate(demo.segment_names) if n not in NON_TASK_SEGMENTS]
-        return np.isin(segmentation, task_ids).astype(np.float32)[:, :, None]
+        return task_object_mask(segmentation, demo.segment_names)
 
     def describe(self) -> str:
         return "oracle (ground-truth task-object masks: an upper bound, not a learned saliency)"
