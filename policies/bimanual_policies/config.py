@@ -175,6 +175,21 @@ PAPER_MODEL = ModelConfig(
     final_dim=64,
 )
 
+#: What the two small variants (tests, smoke runs) shrink alike.
+_SMALL_MODEL: dict[str, Any] = dict(
+    voxel_size=20,
+    num_latents=16,
+    latent_dim=32,
+    depth=1,
+    latent_heads=2,
+    latent_dim_head=16,
+    cross_dim_head=16,
+    lang_tokens=16,
+    dropout=0.0,
+    attention_dropout=0.0,
+)
+_SMALL_RUN: dict[str, Any] = dict(steps=200, checkpoint_every=50, val_every=50)
+
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": TrainConfig(name="cpu", model=ModelConfig(attention_dropout=0.0), batch_size=8, steps=20_000),
     "paper": TrainConfig(
@@ -187,48 +202,17 @@ CONFIGS: dict[str, TrainConfig] = {
     ),
     "cpu-small": TrainConfig(
         name="cpu-small",
-        model=ModelConfig(
-            voxel_size=20,
-            token_dim=32,
-            num_latents=16,
-            latent_dim=32,
-            depth=1,
-            latent_heads=2,
-            latent_dim_head=16,
-            cross_dim_head=16,
-            head_hidden=64,
-            lang_tokens=16,
-            dropout=0.0,
-            attention_dropout=0.0,
-        ),
+        model=ModelConfig(**_SMALL_MODEL, token_dim=32, head_hidden=64),
+        **_SMALL_RUN,
         batch_size=4,
-        steps=200,
-        checkpoint_every=50,
-        val_every=50,
     ),
     "paper-small": TrainConfig(
         name="paper-small",
         model=dataclasses.replace(
-            PAPER_MODEL,
-            voxel_size=20,
-            voxel_feature_dim=8,
-            token_dim=16,
-            num_latents=16,
-            latent_dim=32,
-            depth=1,
-            latent_heads=2,
-            latent_dim_head=16,
-            cross_dim_head=16,
-            head_hidden=32,
-            final_dim=8,
-            lang_tokens=16,
-            dropout=0.0,
-            attention_dropout=0.0,
+            PAPER_MODEL, **_SMALL_MODEL, voxel_feature_dim=8, token_dim=16, head_hidden=32, final_dim=8
         ),
+        **_SMALL_RUN,
         batch_size=2,
-        steps=200,
-        checkpoint_every=50,
-        val_every=50,
     ),
 }
 

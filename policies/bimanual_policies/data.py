@@ -261,7 +261,9 @@ class KeyframeDataset(torch.utils.data.Dataset):
         s = self.samples[index]
         demo = self.demos[s.demo]
         lab = self.label(s)
-        transform = self.augmentation(index, seed)
+        transform = None
+        if self.augment and seed is not None:
+            transform = self._transform(demo, lab["position"], np.random.default_rng(seed))
         position, quat = lab["position"], lab["quaternion"]
         if transform is not None:
             position = transform[:3, :3] @ position + transform[:3, 3]
