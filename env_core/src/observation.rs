@@ -2,10 +2,15 @@
 //! back-project them to world points, attach per-pixel features (RGB and the
 //! attention maps computed in Python), and voxelise into VoxAct-B's grid.
 //!
-//! The voxel bounds follow VoxAct-B: a cube centred on the task object, whose
-//! centre is the mean of that object's points in the front camera's
-//! segmentation, computed once per episode (at the first observation after
-//! reset), with the task's half-width (0.3 m for open_jar, 0.4 m otherwise).
+//! The voxel bounds follow VoxAct-B: a cube centred on the task object, found
+//! from that object's points in the front camera's segmentation, computed once
+//! per episode (at the first observation after reset), with the task's
+//! half-width (0.3 m for open_jar, 0.4 m otherwise). The centre is the midpoint
+//! of those points' bounding box, not VoxAct-B's mean: the front camera faces
+//! the cabinet's back, so the mean of what it sees sat ~12 cm behind the
+//! cabinet's middle and a quarter of the drawer tasks' keyframes (the pulled
+//! drawer, the handle approach) fell outside the 0.4 m crop; the box midpoint
+//! does not depend on which faces are in view and keeps them all inside.
 //! With `crop = false` the fixed workspace cube below is used instead.
 
 use nalgebra::{Isometry3, Point3};
@@ -70,20 +75,23 @@ impl Observer {
         &self.clouds
     }
 
-    /// Mean of the front camera's points of segment `segment`, if it sees any.
+    /// Midpoint of the bounding box of the front camera's points of segment
+    /// `segment`, if it sees any (see the module doc for why not the mean).
     fn front_centre_of(&self, segment: u16) -> Option<[f32; 3]> {
         let front = self.clouds.first()?;
-        let mut sum = [0.0f64; 3];
-        let mut n = 0usize;
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        let mut any = false;
         for (p, &s) in front.points.iter().zip(&front.segment) {
             if s == segment {
                 for i in 0..3 {
-                    sum[i] += p[i] as f64;
+                    lo[i] = lo[i].min(p[i]);
+                    hi[i] = hi[i].max(p[i]);
                 }
-                n += 1;
+                any = true;
             }
         }
-        (n > 0).then(|| sum.map(|v| (v / n as f64) as f32))
+        any.then(|| std::array::from_fn(|i| 0.5 * (lo[i] + hi[i])))
     }
 
     /// The voxel grid of this episode: VoxAct-B's crop around the segment

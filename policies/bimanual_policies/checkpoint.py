@@ -13,6 +13,10 @@ Layout of a run folder::
         acting.safetensors, stabilizing.safetensors   network weights
         optimizer.safetensors                         optimiser tensors (+ JSON in its metadata)
         state.json                                    step, metrics
+      selection.json         (optional) the checkpoint per role that loading defaults to, as
+                             written by checkpoint selection (``bimanual ablate``)
+
+An exported run (``results/``) holds only the selected weights of each role, in float16.
 """
 
 from __future__ import annotations
@@ -42,6 +46,35 @@ def list_checkpoints(run: Path) -> list[int]:
         if p.name.startswith("step_") and (p / "state.json").is_file():
             steps.append(int(p.name[5:]))
     return sorted(steps)
+
+
+def default_steps(run: Path, step: int | None = None) -> dict[str, int]:
+    """The checkpoint of each role to load: ``step`` for both when given, else the run's
+    ``selection.json`` (checkpoint selection), else the last checkpoint."""
+    run = Path(run)
+    available = list_checkpoints(run)
+    if not available:
+        raise FileNotFoundError(f"{run} has no checkpoints")
+    if step is None and (run / "selection.json").is_file():
+        chosen = json.loads((run / "selection.json").read_text())["chosen"]
+        return {role: int(chosen[role]) for role in ROLES}
+    s = available[-1] if step is None else step
+    return {role: s for role in ROLES}
+
+
+def export_weights(run: Path, steps: dict[str, int], out: Path, dtype: torch.dtype = torch.float16) -> None:
+    """Copies each role's selected weights (cast to ``dtype``, without optimiser state) into the
+    run folder ``out``, which must already hold the run's JSON files."""
+    for role, s in steps.items():
+        src = step_dir(run, s)
+        dst = step_dir(out, s)
+        dst.mkdir(parents=True, exist_ok=True)
+        w = load_file(str(src / f"{role}.safetensors"))
+        save_file(
+            {k: v.to(dtype) if v.is_floating_point() else v for k, v in w.items()},
+            str(dst / f"{role}.safetensors"),
+        )
+        shutil.copyfile(src / "state.json", dst / "state.json")
 
 
 def _optimizer_to_flat(state: dict[str, Any]) -> tuple[dict[str, torch.Tensor], dict[str, str]]:

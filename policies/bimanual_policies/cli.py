@@ -10,6 +10,7 @@ import argparse
 import logging
 import sys
 
+from bimanual_policies.ablate import ablate_command, add_ablate_arguments
 from bimanual_policies.config import CONFIGS, get_config
 
 
@@ -157,6 +158,7 @@ def eval_command(args: argparse.Namespace) -> int:
 COMMANDS = {
     "train": ("train the acting and stabilizing policy networks", add_train_arguments, train_command),
     "eval": ("evaluate a trained run with the reference protocol", add_eval_arguments, eval_command),
+    "ablate": ("train, select, test and export each saliency setting", add_ablate_arguments, ablate_command),
 }
 
 

@@ -72,17 +72,58 @@ def _env_kwargs(cfg) -> dict[str, Any]:
     return kw
 
 
+#: ``evaluate(EXPERT, ...)``: the task's scripted expert, driven through the same loop.
+EXPERT = "expert"
+
+
+class ExpertPolicy:
+    """The scripted expert behind the policy interface (``reset(env)``, ``act(obs, info)``), so
+    the evaluation loop that scores a trained run scores the expert the same way. Its actions are
+    ``env.unwrapped.sim.expert_action()``; when the expert has no further step it holds both arms."""
+
+    saliency = "none"
+
+    def __init__(self) -> None:
+        self._sim = None
+
+    def reset(self, env) -> None:
+        self._sim = env.unwrapped.sim
+
+    def act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+        if self._sim is None:
+            raise RuntimeError("ExpertPolicy.act before reset(env)")
+        a = self._sim.expert_action()
+        if a is not None:
+            return np.asarray(a, np.float32)
+        from bimanual.demos.dataset import ARMS
+
+        hold = []
+        for arm in ARMS:
+            hold.extend(
+                [*np.asarray(info["ee_pose"][arm], np.float32), float(self._sim.gripper_open(arm)), 0.0]
+            )
+        return np.asarray(hold, np.float32)
+
+
+def _load(run: str, steps: dict[str, int | None]):
+    """The policy and the env kwargs it needs (a run folder, or ``EXPERT``)."""
+    if run == EXPERT:
+        return ExpertPolicy(), {"obs_mode": "state"}
+    from bimanual_policies.policy import BimanualPolicy
+
+    policy = BimanualPolicy.load(run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"])
+    return policy, _env_kwargs(policy.cfg)
+
+
 def _init(run: str, steps: dict[str, int | None], task: str, video: bool) -> None:
     import gymnasium as gym
     import torch
 
     import bimanual  # noqa: F401  (registers the envs)
     from bimanual.envs import TASKS
-    from bimanual_policies.policy import BimanualPolicy
 
     torch.set_num_threads(1)
-    policy = BimanualPolicy.load(run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"])
-    kw = _env_kwargs(policy.cfg)
+    policy, kw = _load(run, steps)
     env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
     _WORKER.update(policy=policy, env=env, video=video)
 
@@ -112,10 +153,11 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
     policy, env = _WORKER["policy"], _WORKER["env"]
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed, options={"acting_arm": arm})
+    policy.reset(env)
     frames = [env.render()] if video_dir else []
     steps, outcome, reason = 0, "timeout", ""
     while True:
-        if policy.cfg.saliency == "oracle":
+        if policy.saliency == "oracle":
             obs = {**obs, "voxels": _oracle_voxels(env, info, policy.cfg.model.voxel_size)}
         action = policy.act(obs, info)
         obs, _, terminated, truncated, info = env.step(action)
@@ -153,13 +195,19 @@ def evaluate(
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
 
+    expert = str(run) == EXPERT
     run = Path(run)
-    cfg = TrainConfig.load(run / "config.json")
-    available = ckpt.list_checkpoints(run)
-    if not available:
-        raise FileNotFoundError(f"{run} has no checkpoints")
-    default = step or available[-1]
-    steps = {"acting": acting_step or default, "stabilizing": stabilizing_step or default}
+    if expert:
+        cfg, steps = None, {"acting": None, "stabilizing": None}
+        if out is None:
+            raise ValueError("evaluating the expert needs an output folder (out=...)")
+    else:
+        cfg = TrainConfig.load(run / "config.json")
+        default = ckpt.default_steps(run, step)
+        steps = {
+            "acting": acting_step or default["acting"],
+            "stabilizing": stabilizing_step or default["stabilizing"],
+        }
     out = Path(out) if out else run / f"eval_{task}_seed{seed}"
     out.mkdir(parents=True, exist_ok=True)
     video_dir = str(out / "videos") if video else None
@@ -210,11 +258,11 @@ def evaluate(
         "success_rate": k / max(len(results), 1),
         "wilson95": [lo, hi],
         "checkpoints": steps,
-        "config": cfg.name,
-        "saliency": cfg.saliency,
-        "attention_heads": list(cfg.attention_heads),
-        "dinov2": cfg.dinov2 if cfg.saliency == "dinov2" else None,
-        "language": json.loads((run / "language.json").read_text())["name"],
+        "config": cfg.name if cfg else EXPERT,
+        "saliency": cfg.saliency if cfg else "none",
+        "attention_heads": list(cfg.attention_heads) if cfg else [],
+        "dinov2": cfg.dinov2 if cfg and cfg.saliency == "dinov2" else None,
+        "language": json.loads((run / "language.json").read_text())["name"] if cfg else None,
         "outcomes": {o: sum(r.outcome == o for r in results) for o in ("success", "failure", "timeout")},
         "wall_s": time.perf_counter() - t0,
         "workers": workers,

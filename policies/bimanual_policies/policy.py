@@ -72,7 +72,8 @@ class BimanualPolicy:
         stabilizing_step: int | None = None,
         device: str = "cpu",
     ) -> BimanualPolicy:
-        """The run's networks at ``step`` (default: the last checkpoint); ``acting_step`` /
+        """The run's networks at ``step`` (default: the run's ``selection.json``, else the last
+        checkpoint); ``acting_step`` /
         ``stabilizing_step`` pick each role's checkpoint separately (checkpoint selection)."""
         run = Path(run)
         if not (run / "config.json").is_file():
@@ -80,16 +81,24 @@ class BimanualPolicy:
         cfg = TrainConfig.load(run / "config.json")
         language = encoder_from_state(json.loads((run / "language.json").read_text()))
         available = ckpt.list_checkpoints(run)
-        if not available:
-            raise FileNotFoundError(f"{run} has no checkpoints yet")
-        default = available[-1] if step is None else step
-        steps = {"acting": acting_step or default, "stabilizing": stabilizing_step or default}
+        default = ckpt.default_steps(run, step)
+        steps = {
+            "acting": acting_step or default["acting"],
+            "stabilizing": stabilizing_step or default["stabilizing"],
+        }
         models = build_models(cfg, language.dim)
         for role, m in models.items():
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")
             ckpt.load_weights(ckpt.step_dir(run, steps[role]) / f"{role}.safetensors", m)
         return cls(cfg, models, language, run, steps, device)
+
+    @property
+    def saliency(self) -> str:
+        return self.cfg.saliency
+
+    def reset(self, env: Any = None) -> None:
+        """Start of an episode (the networks keep no state between steps)."""
 
     def describe(self) -> str:
         return f"{self.run} (config {self.cfg.name}, saliency {self.cfg.saliency}, steps {self.steps})"

@@ -159,7 +159,7 @@ def plot_losses(log_csv: Path, out_png: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader(log_csv.open()))
+    rows = list(csv.DictReader(log_csv.open())) if log_csv.is_file() else []
     if not rows:
         return
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -338,4 +338,3 @@ def train(
     if env.world > 1:
         dist.barrier()
     return metrics
-

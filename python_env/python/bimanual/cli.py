@@ -7,6 +7,8 @@
 ``bimanual train``            train the acting/stabilizing policy (needs the learning package,
                               ``pip install -e policies``: ``bimanual_policies``).
 ``bimanual eval``             evaluate a trained run (reference protocol, Wilson interval).
+``bimanual ablate``           train, select, test and export each saliency setting of a task
+                              (the attention-head ablation), with a table and a bar plot.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+
+#: The commands that the learning package (``bimanual_policies``) provides.
+LEARNING_COMMANDS = ("train", "eval", "ablate")
 
 
 @dataclass
@@ -129,18 +134,18 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("viz", help="picture of the observation: cameras, attention, voxels")
     for f, default in asdict(VizConfig()).items():
         p.add_argument(f"--{f.replace('_', '-')}", dest=f, type=type(default), default=default)
-    try:  # the learning package's commands (train, eval), when it is installed
+    try:  # the learning package's commands (train, eval, ablate), when it is installed
         from bimanual_policies.cli import COMMANDS as learning
     except ImportError:
         learning = {}
-        for name in ("train", "eval"):
+        for name in LEARNING_COMMANDS:
             sub.add_parser(name, help="needs the learning package (pip install -e policies)").add_argument(
                 "rest", nargs=argparse.REMAINDER
             )
     for name, (help_, add, _) in learning.items():
         add(sub.add_parser(name, help=help_))
     args = parser.parse_args(argv)
-    if args.command in ("train", "eval"):
+    if args.command in LEARNING_COMMANDS:
         if not learning:
             print(
                 f"error: 'bimanual {args.command}' needs the learning package: pip install -e policies "

@@ -1,0 +1,144 @@
+"""Evaluation and experiments: the expert through the evaluation loop, the oracle saliency
+channel, checkpoint selection, export and the ablation table."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("bimanual_policies")
+
+from bimanual import _native  # noqa: E402
+from bimanual.demos.record import record_dataset  # noqa: E402
+from bimanual_policies import ablate  # noqa: E402
+from bimanual_policies import checkpoint as ckpt  # noqa: E402
+from bimanual_policies.config import get_config  # noqa: E402
+from bimanual_policies.evaluate import EXPERT, SEED_STRIDE, _oracle_voxels, episode_arm, evaluate  # noqa: E402
+from bimanual_policies.saliency import NON_TASK_SEGMENTS  # noqa: E402
+
+TASK = "open_drawer"
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("demos") / "drawer.h5"
+    record_dataset(path, TASK, 2, seed=30, progress=False)
+    return path
+
+
+def _expert_rollout(task: str, seed: int, arm: str) -> tuple[bool, int]:
+    """The expert on its own: step its actions until it has none or the episode ends."""
+    sim = _native.Sim(task)
+    sim.reset(seed, arm)
+    steps = 0
+    while (a := sim.expert_action()) is not None and steps < 25:
+        sim.step(a)
+        steps += 1
+        if sim.success:
+            break
+    return bool(sim.success), steps
+
+
+@pytest.mark.parametrize("task", ["open_drawer", "hand_over_item"])
+def test_the_expert_through_the_evaluation_loop_scores_what_the_expert_scores(task, tmp_path):
+    n, seed = 4, 7
+    s = evaluate(EXPERT, task, episodes=n, seed=seed, workers=2, out=tmp_path / "e", progress=False)
+    rows = [json.loads(line) for line in (tmp_path / "e" / "episodes.jsonl").open()]
+    direct = [_expert_rollout(task, seed * SEED_STRIDE + e, episode_arm(e, n)) for e in range(n)]
+    assert [(r["success"], r["steps"]) for r in rows] == direct
+    assert s["successes"] == sum(ok for ok, _ in direct) and s["config"] == EXPERT
+    assert s["successes"] >= n - 1  # the experts solve 98-100 % of seeds
+    with pytest.raises(ValueError, match="output folder"):
+        evaluate(EXPERT, task, episodes=1, progress=False)
+
+
+def test_oracle_saliency_is_one_on_task_object_voxels_and_zero_elsewhere():
+    size = 30
+    env = gym.make("BimanualPutItemInDrawer-v0", attention_heads=(), voxel_size=size, obs_mode="voxels+rgbd")
+    obs, info = env.reset(seed=12)
+    vox = _oracle_voxels(env, info, size)
+    sim = env.unwrapped.sim
+    names = sim.segment_names()
+    task_ids = [i for i, n in enumerate(names) if n not in NON_TASK_SEGMENTS]
+    assert {names[i] for i in task_ids} >= {"cabinet", "item"}
+    bounds = np.asarray(info["voxel_bounds"], np.float32)
+    clouds = sim.point_clouds()
+    pts = np.concatenate([c["points"] for c in clouds]).astype(np.float32)
+    rgb = np.concatenate([c["rgb"] for c in clouds]).astype(np.float32)
+    is_task = np.isin(np.concatenate([c["segment"] for c in clouds]), task_ids)
+    occ = lambda m: _native.voxelize(pts[m], rgb[m], bounds, size)[-1] > 0  # noqa: E731
+    task, other = occ(is_task), occ(~is_task)
+    sal = vox[3]
+    assert np.array_equal(vox[-1] > 0, task | other)
+    assert np.all(sal[task & ~other] == 1.0) and (task & ~other).sum() > 50
+    assert np.all(sal[~task] == 0.0)
+    mixed = sal[task & other]
+    assert np.all((mixed > 0) & (mixed < 1))
+    # The rest of the grid is the env's own observation.
+    assert np.array_equal(np.delete(vox, 3, axis=0), obs["voxels"])
+    env.close()
+
+
+def test_settings_from_the_command_line():
+    s = ablate.settings_from([0, 1, 3, 5], "random-init", oracle=True)
+    assert [x.name for x in s] == ["none", "random-init_h1", "random-init_h3", "random-init_h5", "oracle"]
+    assert s[2].config(get_config("cpu")).attention_heads == (0, 1, 2)
+    assert "ORACLE" in s[-1].label and "RANDOM-INIT" in s[1].label
+    assert ablate.settings_from([1], "facebook/dinov2-small", False)[0].name == "dinov2_h1"
+    with pytest.raises(ValueError, match="--dinov2"):
+        ablate.settings_from([0, 1], None, False)
+    with pytest.raises(ValueError, match="0..6"):
+        ablate.settings_from([7], "random-init", False)
+    with pytest.raises(ValueError, match="nothing to run"):
+        ablate.settings_from([], None, False)
+    assert ablate.paper_number("open_jar", s[2], ablation=True) is None  # random-init has no paper row
+    assert ablate.paper_number("open_jar", s[0], ablation=True) == 40.8
+    assert ablate.paper_number("open_drawer", ablate.Setting("dinov2", 1, "facebook/dinov2-small")) == 81.6
+
+
+def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    from bimanual_policies.cli import main
+
+    argv = [
+        "ablate", "--task", TASK, "--data", str(demos), "--heads", "0", "--saliency", "oracle",
+        "--config", "cpu-small", "--steps", "4", "--checkpoint-every", "2", "--val-every", "0",
+        "--val-episodes", "2", "--episodes", "2", "--workers", "1", "--no-progress",
+    ]  # fmt: skip
+    assert main(argv) == 0
+    for name in ("none", "oracle"):
+        run, out = tmp_path / "runs/ablate" / TASK / name, tmp_path / "results" / TASK / name
+        sel = json.loads((run / "selection.json").read_text())
+        assert [e["acting"] for e in sel["sweeps"]["acting"]] == [2, 4]
+        assert all(e["stabilizing"] == 4 for e in sel["sweeps"]["acting"])
+        assert all(e["acting"] == sel["chosen"]["acting"] for e in sel["sweeps"]["stabilizing"])
+        # The export holds only the chosen weights, in float16, and is what the test scored.
+        files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.safetensors"))
+        chosen = sel["chosen"]
+        assert files == sorted(
+            f"checkpoints/step_{chosen[r]:07d}/{r}.safetensors" for r in ("acting", "stabilizing")
+        ) or (chosen["acting"] == chosen["stabilizing"] and len(files) == 2)
+        assert not list(out.rglob("optimizer.safetensors"))
+        assert ckpt.default_steps(out) == chosen
+        from safetensors.torch import load_file
+
+        w = load_file(str(ckpt.step_dir(out, chosen["acting"]) / "acting.safetensors"))
+        assert all(str(v.dtype) == "torch.float16" for v in w.values() if v.is_floating_point())
+        summ = json.loads((out / f"eval_{TASK}_seed88" / "summary.json").read_text())
+        assert summ["checkpoints"] == chosen and summ["episodes"] == 2 and summ["setting"] == name
+    table = (tmp_path / "results" / TASK / "ablation.md").read_text()
+    assert "no attention" in table and "ORACLE" in table and "73.6 %" in table
+    assert (tmp_path / "results" / TASK / "ablation.png").stat().st_size > 5000
+    # A second call reuses the complete runs (no retraining) and a changed config is refused.
+    before = (tmp_path / "runs/ablate" / TASK / "none" / "log.csv").read_text()
+    assert main(argv) == 0
+    assert (tmp_path / "runs/ablate" / TASK / "none" / "log.csv").read_text() == before
+    assert main([*argv[:-1], "--seed", "3", "--no-progress"]) == 2
+    # The exported run is re-evaluated on other seeds by the plain eval command.
+    res = evaluate(tmp_path / "results" / TASK / "none", TASK, episodes=1, seed=5, progress=False)
+    sel = json.loads((tmp_path / "runs/ablate" / TASK / "none" / "selection.json").read_text())
+    assert res["checkpoints"] == sel["chosen"]
