@@ -178,6 +178,26 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
     return res, frames
 
 
+def episode_frames(run: str | Path, task: str, *, seed: int = 88, episode: int = 0, episodes: int = 25):
+    """Test episode ``episode`` of ``evaluate(run, task, seed=seed, episodes=episodes)`` run in this
+    process: its result and the front camera's frames (reset, then one per step)."""
+    steps = ckpt_steps(run)
+    _init(str(run), steps, task, True)
+    try:
+        return _run_episode((episode, seed * SEED_STRIDE + episode, episode_arm(episode, episodes), "frames"))
+    finally:
+        _WORKER.pop("env").close()
+        _WORKER.clear()
+
+
+def ckpt_steps(run: str | Path) -> dict[str, int | None]:
+    if str(run) == EXPERT:
+        return {"acting": None, "stabilizing": None}
+    from bimanual_policies import checkpoint as ckpt
+
+    return dict(ckpt.default_steps(Path(run)))
+
+
 def evaluate(
     run: str | Path,
     task: str,

@@ -1,17 +1,20 @@
-"""The project's main job at a small, honest scale, with a report.
+"""The project's main job at a small, honest scale, with a report: demos -> train -> evaluate.
 
-    bimanual main-job --out outputs/main [--episodes 2]
+    bimanual main-job --out outputs/main        # ~30 min on 2 CPU cores
 
 1. a scripted keyframe motion of both arms (pictures + JSON);
-2. expert demonstrations of every task into HDF5 (success rates, wall time), each
-   dataset's first demo replayed and checked bit-identical;
+2. expert demonstrations: ``train_demos`` of ``train_task`` (training data) and ``episodes`` of
+   every other task into HDF5 (success rates, wall time), each dataset's first demo replayed and
+   checked bit-identical;
 3. a picture of the voxel observation with DINOv2 attention. No pretrained weights can be
    downloaded on the development machines, so unless ``--dinov2`` names real weights the
    attention uses the explicit ``random-init`` weights, and the report says so;
-4. a short training run of the ``cpu`` policy (both roles) on the open_drawer demos, with its
-   loss curves (needs the learning package ``bimanual_policies``; skipped, and said so, without it).
-
-Evaluation of the trained policy joins this job with the evaluation issue.
+4. training of the ``cpu`` policy (both roles, no saliency channel) on the ``train_task`` demos,
+   with its loss curves (needs the learning package ``bimanual_policies``; skipped, and said so,
+   without it);
+5. evaluation of the trained run with the reference protocol (``eval_episodes`` on the test seed
+   88, Wilson interval) beside the scripted expert on the same episodes, and one episode's front
+   camera frames.
 """
 
 from __future__ import annotations
@@ -28,8 +31,11 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    train_steps: int = 150
     train_task: str = "open_drawer"
+    train_demos: int = 10
+    train_steps: int = 1500
+    eval_episodes: int = 25
+    eval_workers: int = 2
 
 
 def main_job(cfg: MainJobConfig) -> Path:
@@ -43,7 +49,7 @@ def main_job(cfg: MainJobConfig) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     lines = ["# Main job report", "", f"config: `{json.dumps(asdict(cfg))}`", ""]
 
-    print("== 1/4 scripted motion")
+    print("== 1/5 scripted motion")
     motion = scripted_motion(ScriptedMotionConfig(seed=cfg.seed, out=str(out / "scripted_motion")))
     reached = sum(r["outcome"] in ("reached", "already_there") for r in motion["keyframes"])
     lines += [
@@ -56,15 +62,18 @@ def main_job(cfg: MainJobConfig) -> Path:
         "",
     ]
 
-    print(f"== 2/4 expert demonstrations ({cfg.episodes} per task)")
+    print(
+        f"== 2/5 expert demonstrations ({cfg.train_demos} of {cfg.train_task}, {cfg.episodes} of the others)"
+    )
     lines += ["## Expert demonstrations", "", "| task | demos | failed attempts | wall s / demo | replay |"]
     lines += ["|---|---|---|---|---|"]
     for task in TASKS:
-        path = out / "demos" / f"{task}_{cfg.episodes}.h5"
+        n = cfg.train_demos if task == cfg.train_task else cfg.episodes
+        path = _demos_path(cfg, out, task)
         path.parent.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
         try:
-            summary = record_dataset(path, task, cfg.episodes, cfg.seed, progress=False)
+            summary = record_dataset(path, task, n, cfg.seed, progress=False)
         except (DemoRecordingError, ValueError, RuntimeError) as e:
             print(f"{task}: no demos: {e}")
             lines.append(f"| {task} | 0 | - | - | not recorded: {str(e).splitlines()[0]} |")
@@ -75,7 +84,7 @@ def main_job(cfg: MainJobConfig) -> Path:
         lines.append(f"| {task} | {summary.total} | {summary.failed} | {wall:.2f} | {replay} |")
     lines.append("")
 
-    print("== 3/4 observation picture")
+    print("== 3/5 observation picture")
     weights = (
         "RANDOM weights (random-init): the attention maps are meaningless"
         if cfg.dinov2 == "random-init"
@@ -84,22 +93,28 @@ def main_job(cfg: MainJobConfig) -> Path:
     picture = viz_command(VizConfig(seed=cfg.seed, out=str(out / "observation.png"), dinov2=cfg.dinov2))
     lines += ["## Observation", "", f"DINOv2 weights: {weights}.", "", f"![observation]({picture.name})", ""]
     lines += _train_section(cfg, out)
+    lines += _eval_section(cfg, out)
     report = out / "report.md"
     report.write_text("\n".join(lines))
     print(f"report: {report}")
     return report
 
 
+def _demos_path(cfg: MainJobConfig, out: Path, task: str) -> Path:
+    n = cfg.train_demos if task == cfg.train_task else cfg.episodes
+    return out / "demos" / f"{task}_{n}.h5"
+
+
 def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
-    """Step 4: a short ``cpu`` training run on the job's demos of ``train_task``."""
-    print(f"== 4/4 policy training ({cfg.train_steps} steps, config cpu, {cfg.train_task})")
+    """Step 4: ``cpu`` training on the job's demos of ``train_task``."""
+    print(f"== 4/5 policy training ({cfg.train_steps} steps, config cpu, {cfg.train_task})")
     lines = ["## Policy training", ""]
     try:
         from bimanual_policies.config import get_config
         from bimanual_policies.train import train
     except ImportError:
         return lines + ["Skipped: the learning package is not installed (`pip install -e policies`).", ""]
-    data = out / "demos" / f"{cfg.train_task}_{cfg.episodes}.h5"
+    data = _demos_path(cfg, out, cfg.train_task)
     if cfg.train_steps <= 0 or not data.exists():
         return lines + [f"Skipped: train_steps {cfg.train_steps}, demos {data} present: {data.exists()}.", ""]
     run = out / "run"
@@ -108,7 +123,11 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
 
         shutil.rmtree(run)
     tcfg = get_config("cpu").replace(
-        steps=cfg.train_steps, log_every=10, val_every=0, checkpoint_every=cfg.train_steps, seed=cfg.seed
+        steps=cfg.train_steps,
+        log_every=max(1, min(20, cfg.train_steps // 10)),
+        val_every=0,
+        checkpoint_every=cfg.train_steps,
+        seed=cfg.seed,
     )
     t0 = time.perf_counter()
     train(tcfg, data, run, progress=True)
@@ -118,10 +137,9 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
     rows = list(csv.DictReader((run / "log.csv").open()))
     first, last = rows[0], rows[-1]
     lines += [
-        f"`cpu` config, {cfg.train_steps} steps of batch {tcfg.batch_size} per role on {cfg.episodes} "
-        f"{cfg.train_task} demos, "
-        f"no saliency channel, language `{tcfg.language}`; {wall:.0f} s on this machine "
-        f"({float(last['samples_per_s']):.1f} samples/s at the end).",
+        f"`cpu` config, {cfg.train_steps} steps of batch {tcfg.batch_size} per role on {cfg.train_demos} "
+        f"{cfg.train_task} demos, no saliency channel, language `{tcfg.language}`, seed {cfg.seed}; "
+        f"{wall:.0f} s on this machine ({float(last['samples_per_s']):.1f} samples/s at the end).",
         "",
         f"| role | loss at step {first['step']} | loss at step {last['step']} | "
         "translation within 3 voxels (train) |",
@@ -132,12 +150,78 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
             f"| {role} | {float(first[f'train/{role}/loss']):.2f} | "
             f"{float(last[f'train/{role}/loss']):.2f} | {float(last[f'train/{role}/trans_within3']):.2f} |"
         )
+    lines += ["", "![loss](run/loss.png)", ""]
+    return lines
+
+
+def _eval_section(cfg: MainJobConfig, out: Path) -> list[str]:
+    """Step 5: the trained run and the expert on the same test episodes; one episode's frames."""
+    run = out / "run"
+    if not (run / "config.json").is_file():
+        return []
+    from bimanual_policies.evaluate import EXPERT, evaluate
+
+    print(f"== 5/5 evaluation ({cfg.eval_episodes} episodes of {cfg.train_task}, seed 88)")
+    rows = []
+    for name, who in (("trained `cpu` policy (no saliency)", run), ("scripted expert", EXPERT)):
+        s = evaluate(
+            who,
+            cfg.train_task,
+            episodes=cfg.eval_episodes,
+            seed=88,
+            workers=cfg.eval_workers,
+            out=out / ("eval_policy" if who == run else "eval_expert"),
+            progress=True,
+        )
+        lo, hi = s["wilson95"]
+        rows.append(
+            f"| {name} | {s['successes']}/{s['episodes']} = {100 * s['success_rate']:.0f} % "
+            f"| {100 * lo:.0f}-{100 * hi:.0f} % | {s['wall_s']:.0f} s |"
+        )
+    lines = [
+        "## Evaluation",
+        "",
+        f"The reference protocol: {cfg.eval_episodes} test episodes (seed 88; the first half left-acting), "
+        "at most 25 steps, even steps the stabilizing network, odd steps the acting one; a failed move ends "
+        "the episode. Per-episode results: `eval_policy/episodes.jsonl`.",
+        "",
+        "| who | success | 95 % Wilson | wall |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+    ]
+    strip = _episode_strip(run, cfg.train_task, out)
+    if strip is not None:
+        lines += ["One test episode of the trained policy (front camera, one frame per step):", ""]
+        lines += [f"![episode]({strip.relative_to(out).as_posix()})", ""]
     lines += [
-        "",
-        "![loss](run/loss.png)",
-        "",
-        "A run this short only shows the pipeline working and the losses falling; success rates need the "
-        "evaluation (not part of this job yet) and budgets of an hour or more (README, Results).",
+        "A run this size shows the whole pipeline working on a CPU; it is far from the paper's budget "
+        "(the README's Results table has the measured numbers per task and the command for each).",
         "",
     ]
     return lines
+
+
+def _episode_strip(run: Path, task: str, out: Path) -> Path | None:
+    """Test episode 0's front-camera frames side by side in one PNG."""
+    from matplotlib.figure import Figure
+
+    from bimanual_policies.evaluate import episode_frames
+
+    res, frames = episode_frames(run, task, seed=88, episode=0)
+    n = len(frames)
+    if n == 0:
+        return None
+    cols = min(n, 9)
+    fig = Figure(figsize=(1.9 * cols, 2.2 * ((n + cols - 1) // cols)))
+    axes = fig.subplots((n + cols - 1) // cols, cols, squeeze=False)
+    for i, ax in enumerate(axes.flat):
+        ax.axis("off")
+        if i < n:
+            ax.imshow(frames[i])
+            ax.set_title("reset" if i == 0 else f"step {i}", fontsize=8)
+    fig.suptitle(f"{task}, test episode 0 ({res.acting_arm} arm acting): {res.outcome}", fontsize=9)
+    fig.tight_layout()
+    path = out / "episode.png"
+    fig.savefig(path, dpi=90)
+    return path
