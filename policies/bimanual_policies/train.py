@@ -153,16 +153,15 @@ def evaluate(
     return metrics
 
 
-def plot_losses(log_csv: Path, out_png: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def loss_figure(log_csv: Path):
+    """Both networks' training and validation loss from a run's ``log.csv`` (None when empty)."""
+    from matplotlib.figure import Figure  # the object API: no pyplot state, no global backend
 
     rows = list(csv.DictReader(log_csv.open())) if log_csv.is_file() else []
     if not rows:
-        return
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        return None
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
     for ax, role in zip(axes, ROLES, strict=True):
         tr = [(int(r["step"]), float(r[f"train/{role}/loss"])) for r in rows if r.get(f"train/{role}/loss")]
         va = [(int(r["step"]), float(r[f"val/{role}/loss"])) for r in rows if r.get(f"val/{role}/loss")]
@@ -176,8 +175,13 @@ def plot_losses(log_csv: Path, out_png: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend()
     fig.tight_layout()
-    fig.savefig(out_png, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def plot_losses(log_csv: Path, out_png: Path) -> None:
+    fig = loss_figure(log_csv)
+    if fig is not None:
+        fig.savefig(out_png, dpi=110)
 
 
 def _write_log(path: Path, rows: list[dict[str, Any]]) -> None:

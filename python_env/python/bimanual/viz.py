@@ -18,12 +18,9 @@ ARM_COLORS = {"left": "#1f77b4", "right": "#d62728"}
 
 
 def _figure(sim: _native.Sim, title: str | None = None):
-    import matplotlib
+    from matplotlib.figure import Figure  # the object API: no pyplot state, no global backend
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(10, 5), dpi=80)
+    fig = Figure(figsize=(10, 5), dpi=80)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
     lo, hi = np.array(_native.WORKSPACE_MIN), np.array(_native.WORKSPACE_MAX)
@@ -63,13 +60,10 @@ def _figure(sim: _native.Sim, title: str | None = None):
 
 
 def save_figure(fig, path: str | Path) -> Path:
-    """Writes a matplotlib figure as PNG (creating the folder), closes it, returns the path."""
-    import matplotlib.pyplot as plt
-
+    """Writes a matplotlib figure as PNG (creating the folder) and returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
-    plt.close(fig)
     return path
 
 

@@ -43,17 +43,15 @@ def _voxel_scatter(ax, voxels: np.ndarray, colors: np.ndarray, title: str, max_p
 
 def observation_figure(env, title: str | None = None):
     """A matplotlib figure of the env's current observation (env: an unwrapped BimanualEnv)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure  # the object API: no pyplot state, no global backend
 
     images = env.sim.render_cameras()
     attention = env.attention_maps() if env.featuriser is not None else None
     voxels, bounds = env.sim.voxelize(env.voxel_size, env.crop, attention)
     names = images["names"]
     n_seg = max(len(env.sim.segment_names()), 2)
-    fig = plt.figure(figsize=(13, 9), dpi=80)
+    fig = Figure(figsize=(13, 9), dpi=80)
     grid = fig.add_gridspec(4, 4, height_ratios=[1, 1, 1, 1.6])
     for c, name in enumerate(names):
         cells = [
@@ -81,7 +79,7 @@ def observation_figure(env, title: str | None = None):
     if k:
         att = voxels[3]
         _voxel_scatter(
-            ax, voxels, plt.get_cmap("jet")(att)[..., :3].transpose(3, 0, 1, 2), "voxels by attention"
+            ax, voxels, colormaps["jet"](att)[..., :3].transpose(3, 0, 1, 2), "voxels by attention"
         )
     else:
         _voxel_scatter(ax, voxels, voxels[0:3] * 0 + 0.5, "voxels (no attention)")
