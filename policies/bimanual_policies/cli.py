@@ -12,6 +12,7 @@ import sys
 
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
 from bimanual_policies.config import CONFIGS, get_config
+from bimanual_policies.qmap import add_qmap_arguments, qmap_command
 
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
@@ -159,6 +160,7 @@ COMMANDS = {
     "train": ("train the acting and stabilizing policy networks", add_train_arguments, train_command),
     "eval": ("evaluate a trained run with the reference protocol", add_eval_arguments, eval_command),
     "ablate": ("train, select, test and export each saliency setting", add_ablate_arguments, ablate_command),
+    "qmap": ("a run's translation Q-map against the expert's keyframes", add_qmap_arguments, qmap_command),
 }
 
 

@@ -142,3 +142,22 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     res = evaluate(tmp_path / "results" / TASK / "none", TASK, episodes=1, seed=5, progress=False)
     sel = json.loads((tmp_path / "runs/ablate" / TASK / "none" / "selection.json").read_text())
     assert res["checkpoints"] == sel["chosen"]
+    # The Q-map diagnostic of an exported run on held-out demos: a figure and its numbers.
+    q = tmp_path / "qmap.png"
+    assert (
+        main(
+            [
+                "qmap",
+                "--run",
+                str(tmp_path / "results" / TASK / "oracle"),
+                "--data",
+                str(demos),
+                "--out",
+                str(q),
+            ]
+        )
+        == 0
+    )
+    stats = json.loads(q.with_suffix(".json").read_text())
+    assert set(stats) == {"acting", "stabilizing"} and stats["acting"]["samples"] > 0
+    assert 0 <= stats["acting"]["translation_within_3_voxels"] <= 1 and q.stat().st_size > 10000

@@ -9,6 +9,7 @@
 ``bimanual eval``             evaluate a trained run (reference protocol, Wilson interval).
 ``bimanual ablate``           train, select, test and export each saliency setting of a task
                               (the attention-head ablation), with a table and a bar plot.
+``bimanual qmap``             a run's translation Q-map against the expert's keyframes.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 #: The commands that the learning package (``bimanual_policies``) provides.
-LEARNING_COMMANDS = ("train", "eval", "ablate")
+LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap")
 
 
 @dataclass
