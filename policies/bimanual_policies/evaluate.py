@@ -79,22 +79,24 @@ EXPERT = "expert"
 class ExpertPolicy:
     """The scripted expert behind the policy interface (``reset(env)``, ``act(obs, info)``), so
     the evaluation loop that scores a trained run scores the expert the same way. Its actions are
-    ``env.unwrapped.sim.expert_action()``; when the expert has no further step it holds both arms."""
+    ``env.unwrapped.expert_action()``; when the expert has no further step it holds both arms."""
 
     saliency = "none"
 
     def __init__(self) -> None:
+        self._env = None
         self._sim = None
 
     def reset(self, env) -> None:
-        self._sim = env.unwrapped.sim
+        self._env = env.unwrapped
+        self._sim = self._env.sim
 
     def act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         if self._sim is None:
             raise RuntimeError("ExpertPolicy.act before reset(env)")
-        a = self._sim.expert_action()
+        a = self._env.expert_action()
         if a is not None:
-            return np.asarray(a, np.float32)
+            return a
         from bimanual.demos.dataset import ARMS
 
         hold = []

@@ -246,3 +246,17 @@ def test_render_rgb_array_is_the_front_camera():
     img = env.render()
     assert img.dtype == np.uint8 and img.shape == (96, 96, 3)
     assert img.std() > 10  # table, arms and background differ
+
+
+def test_spec_declares_the_episode_length_and_the_env_exposes_the_expert():
+    env = gym.make("BimanualHandOverItem-v0", obs_mode="state")
+    assert env.spec.max_episode_steps == bimanual.envs.MAX_EPISODE_STEPS == 25
+    obs, info = env.reset(seed=4)
+    steps, truncated, terminated = 0, False, False
+    while not (terminated or truncated):
+        a = env.unwrapped.expert_action()
+        assert a is not None and a.shape == (18,) and a.dtype == np.float32
+        obs, r, terminated, truncated, info = env.step(a)
+        steps += 1
+    assert info["success"] and terminated and steps <= 25
+    env.close()

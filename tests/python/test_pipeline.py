@@ -7,7 +7,9 @@ from bimanual.pipeline import MainJobConfig, main_job
 
 def test_main_job_writes_a_report(tmp_path):
     report = main_job(
-        MainJobConfig(out=str(tmp_path), episodes=1, train_demos=2, train_steps=4, eval_episodes=2, eval_workers=1)
+        MainJobConfig(
+            out=str(tmp_path), episodes=1, train_demos=2, train_steps=4, eval_episodes=2, eval_workers=1
+        )
     )
     text = report.read_text()
     assert "## Scripted motion" in text and "## Expert demonstrations" in text

@@ -188,6 +188,12 @@ class BimanualEnv(gym.Env):
         truncated = (not terminated) and self.sim.truncated
         return self._obs(), float(success), terminated, truncated, self._info()
 
+    def expert_action(self) -> np.ndarray | None:
+        """The scripted expert's next action (18,) from the current state, or None when the
+        expert has no further step (``env.unwrapped.expert_action()``)."""
+        a = self.sim.expert_action()
+        return None if a is None else np.asarray(a, dtype=np.float32)
+
     def render(self) -> np.ndarray | None:
         """The front camera's RGB image (H, W, 3) uint8 with ``render_mode="rgb_array"``."""
         if self.render_mode != "rgb_array":
@@ -324,6 +330,8 @@ def register_envs() -> None:
                 id=env_id,
                 entry_point="bimanual.envs:BimanualEnv",
                 kwargs={"task": task},
-                max_episode_steps=None,
+                # The env truncates at MAX_EPISODE_STEPS itself; declaring it lets wrappers that read
+                # env.spec.max_episode_steps (TimeLimit, SB3's monitors) see the episode length.
+                max_episode_steps=MAX_EPISODE_STEPS,
                 disable_env_checker=False,
             )
