@@ -100,6 +100,13 @@ class BimanualPolicy:
     def reset(self, env: Any = None) -> None:
         """Start of an episode (the networks keep no state between steps)."""
 
+    def sb3(self, env: Any):
+        """SB3's ``predict(observation, state, episode_start, deterministic)`` for this policy
+        acting in ``env`` (see :class:`bimanual_policies.sb3.SB3PolicyAdapter`)."""
+        from bimanual_policies.sb3 import SB3PolicyAdapter
+
+        return SB3PolicyAdapter(self, env)
+
     def describe(self) -> str:
         return f"{self.run} (config {self.cfg.name}, saliency {self.cfg.saliency}, steps {self.steps})"
 

@@ -188,6 +188,10 @@ class BimanualEnv(gym.Env):
         truncated = (not terminated) and self.sim.truncated
         return self._obs(), float(success), terminated, truncated, self._info()
 
+    def current_info(self) -> dict[str, Any]:
+        """The ``info`` of the current state (what the last ``reset`` / ``step`` returned)."""
+        return self._info()
+
     def expert_action(self) -> np.ndarray | None:
         """The scripted expert's next action (18,) from the current state, or None when the
         expert has no further step (``env.unwrapped.expert_action()``)."""
