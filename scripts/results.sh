@@ -29,3 +29,4 @@ if [ "${ABLATION:-1}" = 1 ]; then
   "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_10.h5" --val-data "data/${t}_val5.h5" \
     --heads 0 1 3 5 --dinov2 random-init --saliency oracle "${COMMON[@]}"
 fi
+"$PY" -m bimanual_policies.ablate results   # results/table.md: every task beside the seed paper

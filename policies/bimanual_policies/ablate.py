@@ -408,3 +408,44 @@ def ablate_command(args: argparse.Namespace) -> int:
     print(md.read_text())
     print(f"table {md}, plot {md.with_suffix('.png')}")
     return 0
+
+
+# -- the table of every task ----------------------------------------------------------------
+
+_COLUMNS = ("none", "random-init_h1", "oracle")
+
+
+def results_table(out: Path) -> str:
+    """Markdown table of every exported task under ``out``: test success with the 95 % Wilson
+    interval of ``none`` / ``random-init_h1`` / ``oracle``, beside the seed paper's VoxAct-B and
+    VoxAct-B + attention columns (10 demos)."""
+    out = Path(out)
+    head = (
+        "| task | no attention (VoxAct-B channels) | RANDOM-INIT DINOv2, 1 head (control) "
+        "| ORACLE saliency (upper bound) | paper: VoxAct-B | paper: + DINOv2 attention |"
+    )
+    lines = [head, "|---|---|---|---|---|---|"]
+    budget = None
+    for task in ("open_jar", "open_drawer", "put_item_in_drawer", "hand_over_item"):
+        cells = []
+        for name in _COLUMNS:
+            f = out / task / name / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
+            if not f.is_file():
+                cells.append("not run")
+                continue
+            s = json.loads(f.read_text())
+            budget = budget or (s.get("config"), s.get("steps"))
+            lo, hi = s["wilson95"]
+            cells.append(f"{s['successes']}/{s['episodes']} ({100 * lo:.0f}-{100 * hi:.0f} %)")
+        if all(c == "not run" for c in cells):
+            continue
+        paper = (PAPER["voxact_b"][task], PAPER["attention_h1"][task])
+        lines.append(f"| {task} | " + " | ".join(cells) + f" | {paper[0]:.1f} % | {paper[1]:.1f} % |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    target = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
+    text = results_table(target)
+    (target / "table.md").write_text(text)
+    print(text)

@@ -133,6 +133,9 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     table = (tmp_path / "results" / TASK / "ablation.md").read_text()
     assert "no attention" in table and "ORACLE" in table and "73.6 %" in table
     assert (tmp_path / "results" / TASK / "ablation.png").stat().st_size > 5000
+    rows = ablate.results_table(tmp_path / "results").splitlines()
+    assert len(rows) == 3 and rows[2].startswith(f"| {TASK} | ") and "not run" in rows[2]  # no random-init
+    assert rows[2].count("/2 (") == 2 and rows[2].endswith("| 73.6 % | 81.6 % |")
     # A second call reuses the complete runs (no retraining) and a changed config is refused.
     before = (tmp_path / "runs/ablate" / TASK / "none" / "log.csv").read_text()
     assert main(argv) == 0
