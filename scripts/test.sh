@@ -8,7 +8,8 @@ source scripts/env.sh
 echo "== cargo test (env_core)"
 # The release profile, as the extension that install.sh just built: the dependencies compile once.
 cargo test --release -p env_core
-echo "== ruff"
+echo "== ruff (lint and format)"
 "$PY" -m ruff check python_env/python policies tests benchmarks
+"$PY" -m ruff format --check python_env/python policies tests benchmarks
 echo "== pytest"
 "$PY" -m pytest -q tests/python

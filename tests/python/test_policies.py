@@ -396,8 +396,9 @@ def test_attention_maps_are_cached_per_setting(demos, monkeypatch):
     from bimanual_policies.saliency import DinoSaliency
 
     # Explicit random weights (the tests make their own) at a small input size, to keep it quick.
-    cfg = get_config("cpu").replace(saliency="dinov2", attention_heads=(0,), dinov2="random-init",
-                                    attention_input_size=56)
+    cfg = get_config("cpu").replace(
+        saliency="dinov2", attention_heads=(0,), dinov2="random-init", attention_input_size=56
+    )
     sal = DinoSaliency("random-init", (0,), 56, "float32")
     d = KeyframeDataset(demos, "acting", cfg, learned(demos), sal)
     cache = sal.cache_path(demos)
@@ -409,8 +410,13 @@ def test_attention_maps_are_cached_per_setting(demos, monkeypatch):
     demo = d.demos[s.demo]
     maps = sal.featuriser()(demo.rgb[s.image])
     expected = _native.ObservationBuilder().build(
-        demo.rgb[s.image], demo.depth[s.image], demo.intrinsics[s.image], demo.extrinsics[s.image],
-        demo.bounds, 50, attention=maps,
+        demo.rgb[s.image],
+        demo.depth[s.image],
+        demo.intrinsics[s.image],
+        demo.extrinsics[s.image],
+        demo.bounds,
+        50,
+        attention=maps,
     )
     assert np.array_equal(item["voxels"].numpy(), expected)
     # A second dataset with the same settings reads the cache and never runs DINOv2.
@@ -421,8 +427,9 @@ def test_attention_maps_are_cached_per_setting(demos, monkeypatch):
     # Other heads are another cache entry.
     other = DinoSaliency("random-init", (0, 3), 56, "float32")
     assert other.cache_path(demos) != cache
-    oracle = KeyframeDataset(demos, "acting", get_config("cpu").replace(saliency="oracle"), learned(demos),
-                             make_saliency("oracle"))
+    oracle = KeyframeDataset(
+        demos, "acting", get_config("cpu").replace(saliency="oracle"), learned(demos), make_saliency("oracle")
+    )
     ch = oracle[(0, None)]["voxels"][3].numpy()
     assert set(np.unique(ch)) <= {0.0, 1.0} or (ch.min() >= 0 and ch.max() <= 1)
     assert ch.max() == 1.0  # the cabinet is seen
@@ -434,10 +441,32 @@ def test_torchrun_trains_with_two_cpu_processes(demos, tmp_path):
 
     run = tmp_path / "ddp"
     cmd = [
-        sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2",
-        "-m", "bimanual_policies.cli", "train", "--data", str(demos), "--config", "cpu-small", "--steps", "2",
-        "--checkpoint-every", "2", "--log-every", "1", "--language", "learned", "--workers", "0",
-        "--out", str(run), "--no-progress",
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--standalone",
+        "--nproc-per-node",
+        "2",
+        "-m",
+        "bimanual_policies.cli",
+        "train",
+        "--data",
+        str(demos),
+        "--config",
+        "cpu-small",
+        "--steps",
+        "2",
+        "--checkpoint-every",
+        "2",
+        "--log-every",
+        "1",
+        "--language",
+        "learned",
+        "--workers",
+        "0",
+        "--out",
+        str(run),
+        "--no-progress",
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
@@ -477,8 +506,22 @@ def test_train_cli_reports_bad_input(demos, tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["train", "--data", str(demos), "--config", "nope", "--out", str(tmp_path / "r3")])
     run = tmp_path / "ok"
-    args = ["train", "--data", str(demos), "--config", "cpu-small", "--steps", "1", "--language", "learned",
-            "--workers", "0", "--no-progress", "--out", str(run)]
+    args = [
+        "train",
+        "--data",
+        str(demos),
+        "--config",
+        "cpu-small",
+        "--steps",
+        "1",
+        "--language",
+        "learned",
+        "--workers",
+        "0",
+        "--no-progress",
+        "--out",
+        str(run),
+    ]
     assert main(args) == 0
     assert "done:" in capsys.readouterr().out
     assert main(args) == 2  # the run exists: no silent overwrite
