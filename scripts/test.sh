@@ -5,6 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install.sh
 source scripts/env.sh
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
 echo "== cargo test (env_core)"
 # The release profile, as the extension that install.sh just built: the dependencies compile once.
 cargo test --release -p env_core

@@ -22,14 +22,26 @@ fn kinematics(c: &mut Criterion) {
     q[0] += 0.4;
     q[3] += 0.3;
     let target = kin.fk(&q);
-    c.bench_function("ik_from_home", |b| b.iter(|| kin.ik(black_box(&target), &HOME_Q, &IkOptions::default()).unwrap()));
+    c.bench_function("ik_from_home", |b| {
+        b.iter(|| {
+            kin.ik(black_box(&target), &HOME_Q, &IkOptions::default())
+                .unwrap()
+        })
+    });
 }
 
 /// Both arms track sinusoidal joint targets: the motors, gravity
 /// compensation and contacts of two moving multibodies every step.
 fn physics_steps(c: &mut Criterion) {
     let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
-    scene.add_box("cube", [0.025; 3], &Isometry3::translation(0.45, 0.0, 0.025), 500.0, [0.8, 0.1, 0.1], true);
+    scene.add_box(
+        "cube",
+        [0.025; 3],
+        &Isometry3::translation(0.45, 0.0, 0.025),
+        500.0,
+        [0.8, 0.1, 0.1],
+        true,
+    );
     let mut k = 0u64;
     c.bench_function("physics_step_both_arms_moving", |b| {
         b.iter(|| {

@@ -44,9 +44,9 @@ fn episode(sim: &mut Sim, seed: u64) -> env_core::Result<(bool, usize, Option<St
 fn main() -> env_core::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let seeds: u64 = match args.first() {
-        Some(n) => n
-            .parse()
-            .map_err(|_| env_core::SimError::InvalidArgument(format!("SEEDS must be a count, got '{n}'")))?,
+        Some(n) => n.parse().map_err(|_| {
+            env_core::SimError::InvalidArgument(format!("SEEDS must be a count, got '{n}'"))
+        })?,
         None => 50,
     };
     let tasks = match args.get(1) {
@@ -56,8 +56,15 @@ fn main() -> env_core::Result<()> {
     let mut rows = Vec::new();
     for task in tasks {
         let mut sim = Sim::new(task)?;
-        let mut row =
-            Row { task, successes: 0, strict: 0, slip: (0.0, 0), episodes: 0, keyframes: 0, times: Vec::new() };
+        let mut row = Row {
+            task,
+            successes: 0,
+            strict: 0,
+            slip: (0.0, 0),
+            episodes: 0,
+            keyframes: 0,
+            times: Vec::new(),
+        };
         for seed in 0..seeds {
             let start = Instant::now();
             let (ok, keyframes, why) = episode(&mut sim, seed)?;
@@ -66,9 +73,16 @@ fn main() -> env_core::Result<()> {
             row.keyframes += keyframes;
             row.strict += sim.success_strict() as usize;
             if ok && !sim.success_strict() {
-                eprintln!("{} seed {seed} ({} acting): reference success, strict check fails", task.name(), sim.acting_arm().name());
+                eprintln!(
+                    "{} seed {seed} ({} acting): reference success, strict check fails",
+                    task.name(),
+                    sim.acting_arm().name()
+                );
             }
-            let slip = Side::BOTH.map(|s| sim.max_slip(s)).into_iter().fold(0.0, f64::max);
+            let slip = Side::BOTH
+                .map(|s| sim.max_slip(s))
+                .into_iter()
+                .fold(0.0, f64::max);
             if slip > row.slip.0 {
                 row.slip = (slip, seed);
             }

@@ -15,14 +15,26 @@ fn main() -> env_core::Result<()> {
     let acting = args.get(2).map(|s| Side::parse(s)).transpose()?;
     let mut sim = Sim::new(task)?;
     sim.reset(seed, acting)?;
-    println!("{} seed {seed}, {} acting: {}", task.name(), sim.acting_arm().name(), sim.instruction());
+    println!(
+        "{} seed {seed}, {} acting: {}",
+        task.name(),
+        sim.acting_arm().name(),
+        sim.instruction()
+    );
     let show = |sim: &Sim| {
         for o in &sim.scene.objects {
             let pose = sim.scene.body_pose(o.body);
             let p = pose.translation.vector;
-            let tilt = (pose.rotation * nalgebra::Vector3::z()).z.clamp(-1.0, 1.0).acos().to_degrees();
+            let tilt = (pose.rotation * nalgebra::Vector3::z())
+                .z
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees();
             let yaw = env_core::tasks::common::yaw_of(&pose.rotation).to_degrees();
-            print!("  {} ({:.3} {:.3} {:.3} tilt {:.1} yaw {:.1})", o.name, p.x, p.y, p.z, tilt, yaw);
+            print!(
+                "  {} ({:.3} {:.3} {:.3} tilt {:.1} yaw {:.1})",
+                o.name, p.x, p.y, p.z, tilt, yaw
+            );
         }
         println!();
     };
@@ -63,11 +75,19 @@ fn main() -> env_core::Result<()> {
         let right_bodies = sim.scene.arm(Side::Right).bodies.clone();
         for c in &sim.scene.arm(Side::Left).colliders {
             for p in sim.scene.world.narrow_phase.contact_pairs_with(c.handle) {
-                let other = if p.collider1 == c.handle { p.collider2 } else { p.collider1 };
+                let other = if p.collider1 == c.handle {
+                    p.collider2
+                } else {
+                    p.collider1
+                };
                 if let Some(b) = sim.scene.world.colliders[other].parent() {
                     if let Some(k) = right_bodies.iter().position(|x| *x == b) {
                         if p.total_impulse_magnitude() > 0.0 {
-                            print!("  ARMS TOUCH: left link {} / right link {k} {:.1} N", c.link, p.total_impulse_magnitude() / (1.0 / 240.0));
+                            print!(
+                                "  ARMS TOUCH: left link {} / right link {k} {:.1} N",
+                                c.link,
+                                p.total_impulse_magnitude() / (1.0 / 240.0)
+                            );
                         }
                     }
                 }

@@ -29,9 +29,9 @@ fn front_pixels(sim: &Sim) -> env_core::Result<BTreeMap<String, usize>> {
 
 fn main() -> env_core::Result<()> {
     let seeds: u64 = match std::env::args().nth(1) {
-        Some(n) => n
-            .parse()
-            .map_err(|_| env_core::SimError::InvalidArgument(format!("SEEDS must be a count, got '{n}'")))?,
+        Some(n) => n.parse().map_err(|_| {
+            env_core::SimError::InvalidArgument(format!("SEEDS must be a count, got '{n}'"))
+        })?,
         None => 20,
     };
     println!("| task | object | when | pixels min | pixels median |");
@@ -48,8 +48,14 @@ fn main() -> env_core::Result<()> {
             }
             if task == TaskKind::OpenJar {
                 // The reference quotes the jar with its lid.
-                let n = ["jar", "lid"].iter().map(|k| counts.get(*k).copied().unwrap_or(0)).sum();
-                samples.entry(("jar + lid".into(), "reset")).or_default().push(n);
+                let n = ["jar", "lid"]
+                    .iter()
+                    .map(|k| counts.get(*k).copied().unwrap_or(0))
+                    .sum();
+                samples
+                    .entry(("jar + lid".into(), "reset"))
+                    .or_default()
+                    .push(n);
             }
             if task == TaskKind::HandOverItem {
                 // The cube at its highest: after the stabilizing arm's lift.
@@ -64,12 +70,20 @@ fn main() -> env_core::Result<()> {
                         highest = (z, front_pixels(&sim)?.get("cube").copied().unwrap_or(0));
                     }
                 }
-                samples.entry(("cube".into(), "highest")).or_default().push(highest.1);
+                samples
+                    .entry(("cube".into(), "highest"))
+                    .or_default()
+                    .push(highest.1);
             }
         }
         for ((name, when), mut v) in samples {
             v.sort_unstable();
-            println!("| {} | {name} | {when} | {} | {} |", task.name(), v[0], v[v.len() / 2]);
+            println!(
+                "| {} | {name} | {when} | {} | {} |",
+                task.name(),
+                v[0],
+                v[v.len() / 2]
+            );
         }
     }
     Ok(())

@@ -2,11 +2,11 @@
 //! gravity compensation, the gripper and RLBench-style grasping.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use rapier3d::prelude::{
-    ColliderHandle, FixedJointBuilder, ImpulseJointHandle, JointAxis, MotorModel, MultibodyDofCoupling, MultibodyIndex,
-    RigidBodyBuilder, RigidBodyHandle,
-};
 use rapier3d::pipeline::PhysicsWorld;
+use rapier3d::prelude::{
+    ColliderHandle, FixedJointBuilder, ImpulseJointHandle, JointAxis, MotorModel,
+    MultibodyDofCoupling, MultibodyIndex, RigidBodyBuilder, RigidBodyHandle,
+};
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use crate::convert::{from_pose, to_pose};
@@ -105,7 +105,12 @@ const FINGERTIPS: [[f64; 3]; 2] = [[0.0, 0.01, 0.054], [0.0, -0.01, 0.054]];
 impl Arm {
     /// Loads the Panda URDF into `world` as a reduced-coordinate multibody with a
     /// fixed base at `base`, at configuration `q` with the gripper open.
-    pub fn spawn(world: &mut PhysicsWorld, side: Side, base: Isometry3<f64>, q: &JointVector) -> Result<Self> {
+    pub fn spawn(
+        world: &mut PhysicsWorld,
+        side: Side,
+        base: Isometry3<f64>,
+        q: &JointVector,
+    ) -> Result<Self> {
         let kin = Kinematics::panda()?;
         let open = kin.model.gripper.upper;
         let options = UrdfLoaderOptions {
@@ -114,27 +119,48 @@ impl Arm {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
         };
-        let (urdf, model) = UrdfRobot::from_str(robot::PANDA_URDF, options, std::path::Path::new("."))
-            .map_err(|e| SimError::RobotDescription { path: "panda.urdf".into(), reason: e.to_string() })?;
-        let link_names: Vec<String> = urdf.links.iter().map(|l| model.links[l.urdf_link_index].name.clone()).collect();
+        let (urdf, model) =
+            UrdfRobot::from_str(robot::PANDA_URDF, options, std::path::Path::new(".")).map_err(
+                |e| SimError::RobotDescription {
+                    path: "panda.urdf".into(),
+                    reason: e.to_string(),
+                },
+            )?;
+        let link_names: Vec<String> = urdf
+            .links
+            .iter()
+            .map(|l| model.links[l.urdf_link_index].name.clone())
+            .collect();
         let handles = urdf.insert_using_multibody_joints(
             &mut world.bodies,
             &mut world.colliders,
             &mut world.multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
-        let missing = |n: &str| SimError::RobotDescription { path: "panda.urdf".into(), reason: format!("link '{n}' missing after loading") };
+        let missing = |n: &str| SimError::RobotDescription {
+            path: "panda.urdf".into(),
+            reason: format!("link '{n}' missing after loading"),
+        };
         let mut bodies = Vec::new();
         let mut colliders = Vec::new();
         for (li, name) in kin.model.link_names.iter().enumerate() {
-            let idx = link_names.iter().position(|n| n == name).ok_or_else(|| missing(name))?;
+            let idx = link_names
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| missing(name))?;
             bodies.push(handles.links[idx].body);
             for c in &handles.links[idx].colliders {
-                colliders.push(ArmCollider { handle: c.handle, link: li });
+                colliders.push(ArmCollider {
+                    handle: c.handle,
+                    link: li,
+                });
             }
         }
         let link_id = |body: RigidBodyHandle| -> Result<(MultibodyIndex, usize)> {
-            let l = world.multibody_joints.rigid_body_link(body).ok_or_else(|| missing("multibody link"))?;
+            let l = world
+                .multibody_joints
+                .rigid_body_link(body)
+                .ok_or_else(|| missing("multibody link"))?;
             Ok((l.multibody, l.id))
         };
         let (multibody, _) = link_id(bodies[1])?;
@@ -142,7 +168,10 @@ impl Arm {
         for (i, jl) in joint_links.iter_mut().enumerate() {
             *jl = link_id(bodies[i + 1])?.1;
         }
-        let finger_links = [link_id(bodies[FINGERS[0]])?.1, link_id(bodies[FINGERS[1]])?.1];
+        let finger_links = [
+            link_id(bodies[FINGERS[0]])?.1,
+            link_id(bodies[FINGERS[1]])?.1,
+        ];
         let mut arm = Self {
             side,
             base,
@@ -170,16 +199,28 @@ impl Arm {
     fn configure_motors(&self, world: &mut PhysicsWorld) {
         let joints = self.kin.model.joints.clone();
         let grip = self.kin.model.gripper.clone();
-        let mb = world.multibody_joints.get_multibody_mut(self.multibody).expect("arm multibody exists");
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("arm multibody exists");
         for (i, &lid) in self.joint_links.iter().enumerate() {
             let link = mb.link_mut(lid).expect("arm link exists");
-            link.joint.data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-            link.joint.data.set_motor_max_force(JointAxis::AngX, joints[i].max_effort as f32);
+            link.joint
+                .data
+                .set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+            link.joint
+                .data
+                .set_motor_max_force(JointAxis::AngX, joints[i].max_effort as f32);
         }
         for &lid in &self.finger_links {
             let link = mb.link_mut(lid).expect("finger link exists");
-            link.joint.data.set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
-            link.joint.data.set_motor_max_force(JointAxis::LinX, robot::FINGER_MAX_FORCE.min(grip.max_effort) as f32);
+            link.joint
+                .data
+                .set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
+            link.joint.data.set_motor_max_force(
+                JointAxis::LinX,
+                robot::FINGER_MAX_FORCE.min(grip.max_effort) as f32,
+            );
         }
         // The second finger mimics the first, as the hand's single drive makes
         // them: q_right = q_left. The pair then squeezes with one finger's
@@ -209,7 +250,10 @@ impl Arm {
 
     /// Sets the joint state directly (no dynamics): used at reset.
     pub fn teleport(&mut self, world: &mut PhysicsWorld, q: &JointVector, finger: f64) {
-        let mb = world.multibody_joints.get_multibody_mut(self.multibody).expect("arm multibody exists");
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("arm multibody exists");
         let mut disp = vec![0.0f32; mb.ndofs()];
         for (i, &lid) in self.joint_links.iter().enumerate() {
             let link = mb.link(lid).expect("arm link");
@@ -226,30 +270,58 @@ impl Arm {
         self.q_target = *q;
         self.qd_target = [0.0; ARM_DOF];
         self.finger_target = finger;
-        world.bodies.propagate_modified_body_positions_to_colliders(&mut world.colliders);
+        world
+            .bodies
+            .propagate_modified_body_positions_to_colliders(&mut world.colliders);
     }
 
     /// Measured joint positions.
     pub fn q(&self, world: &PhysicsWorld) -> JointVector {
-        let mb = world.multibody_joints.get_multibody(self.multibody).expect("arm multibody exists");
-        std::array::from_fn(|i| mb.link(self.joint_links[i]).expect("arm link").joint.coords()[3] as f64)
+        let mb = world
+            .multibody_joints
+            .get_multibody(self.multibody)
+            .expect("arm multibody exists");
+        std::array::from_fn(|i| {
+            mb.link(self.joint_links[i])
+                .expect("arm link")
+                .joint
+                .coords()[3] as f64
+        })
     }
 
     /// Measured joint velocities.
     pub fn qd(&self, world: &PhysicsWorld) -> JointVector {
-        let mb = world.multibody_joints.get_multibody(self.multibody).expect("arm multibody exists");
-        std::array::from_fn(|i| mb.joint_velocity(mb.link(self.joint_links[i]).expect("arm link"))[0] as f64)
+        let mb = world
+            .multibody_joints
+            .get_multibody(self.multibody)
+            .expect("arm multibody exists");
+        std::array::from_fn(|i| {
+            mb.joint_velocity(mb.link(self.joint_links[i]).expect("arm link"))[0] as f64
+        })
     }
 
     /// Finger positions (left, right), 0 = closed, 0.04 = open.
     pub fn fingers(&self, world: &PhysicsWorld) -> [f64; 2] {
-        let mb = world.multibody_joints.get_multibody(self.multibody).expect("arm multibody exists");
-        std::array::from_fn(|i| mb.link(self.finger_links[i]).expect("finger link").joint.coords()[0] as f64)
+        let mb = world
+            .multibody_joints
+            .get_multibody(self.multibody)
+            .expect("arm multibody exists");
+        std::array::from_fn(|i| {
+            mb.link(self.finger_links[i])
+                .expect("finger link")
+                .joint
+                .coords()[0] as f64
+        })
     }
 
     pub fn finger_velocities(&self, world: &PhysicsWorld) -> [f64; 2] {
-        let mb = world.multibody_joints.get_multibody(self.multibody).expect("arm multibody exists");
-        std::array::from_fn(|i| mb.joint_velocity(mb.link(self.finger_links[i]).expect("finger link"))[0] as f64)
+        let mb = world
+            .multibody_joints
+            .get_multibody(self.multibody)
+            .expect("arm multibody exists");
+        std::array::from_fn(|i| {
+            mb.joint_velocity(mb.link(self.finger_links[i]).expect("finger link"))[0] as f64
+        })
     }
 
     /// TCP pose in the world frame, from the measured joints.
@@ -271,8 +343,13 @@ impl Arm {
         let tau = self.kin.gravity_torques(&q, &self.base.rotation, payload);
         let grip = &self.kin.model.gripper;
         // A closed gripper's target lies past fully closed (force-limited squeeze).
-        let finger_target = self.finger_target.clamp(grip.lower - robot::GRIP_OVERDRIVE, grip.upper);
-        let mb = world.multibody_joints.get_multibody_mut(self.multibody).expect("arm multibody exists");
+        let finger_target = self
+            .finger_target
+            .clamp(grip.lower - robot::GRIP_OVERDRIVE, grip.upper);
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("arm multibody exists");
         for i in 0..ARM_DOF {
             let target = self.q_target[i] + tau[i] / robot::KP[i];
             let link = mb.link_mut(self.joint_links[i]).expect("arm link");
@@ -347,7 +424,11 @@ impl Arm {
             .contacts_enabled(false)
             .build();
         let joint = world.impulse_joints.insert(hand_body, body, joint, true);
-        self.grasp = Some(Grasp { body, joint, hand_to_object: rel });
+        self.grasp = Some(Grasp {
+            body,
+            joint,
+            hand_to_object: rel,
+        });
     }
 
     /// Releases whatever the hand holds.

@@ -130,7 +130,10 @@ impl Kinematics {
             .map(|(m, p): (f64, nalgebra::Point3<f64>)| (m, p.coords))
             .collect();
         let hand = self.model.masses[ARM_DOF];
-        coms.push((hand.mass, (frames.links[ARM_DOF - 1] * nalgebra::Point3::from(hand.com)).coords));
+        coms.push((
+            hand.mass,
+            (frames.links[ARM_DOF - 1] * nalgebra::Point3::from(hand.com)).coords,
+        ));
         if payload > 0.0 {
             coms.push((payload, frames.tcp.translation.vector));
         }
@@ -166,7 +169,12 @@ impl Kinematics {
     }
 
     /// One damped-least-squares attempt from `start`.
-    fn solve_from(&self, target: &Isometry3<f64>, start: JointVector, opts: &IkOptions) -> Option<JointVector> {
+    fn solve_from(
+        &self,
+        target: &Isometry3<f64>,
+        start: JointVector,
+        opts: &IkOptions,
+    ) -> Option<JointVector> {
         let mut q = start;
         self.clamp(&mut q);
         let target_rot = target.rotation;
@@ -179,8 +187,16 @@ impl Kinematics {
             }
             let mut e = Vector6::zeros();
             // Limit the step so that the linearisation stays valid.
-            let dp_c = if dp.norm() > 0.1 { dp * (0.1 / dp.norm()) } else { dp };
-            let dr_c = if dr.norm() > 0.4 { dr * (0.4 / dr.norm()) } else { dr };
+            let dp_c = if dp.norm() > 0.1 {
+                dp * (0.1 / dp.norm())
+            } else {
+                dp
+            };
+            let dr_c = if dr.norm() > 0.4 {
+                dr * (0.4 / dr.norm())
+            } else {
+                dr
+            };
             e.fixed_rows_mut::<3>(0).copy_from(&dp_c);
             e.fixed_rows_mut::<3>(3).copy_from(&dr_c);
             let jac = self.jacobian_from(&frames);
@@ -200,9 +216,15 @@ impl Kinematics {
 
     /// Inverse kinematics of the TCP pose `target` (base frame), starting from
     /// `seed` and then from random configurations. Deterministic for `opts.rng_seed`.
-    pub fn ik(&self, target: &Isometry3<f64>, seed: &JointVector, opts: &IkOptions) -> Result<JointVector> {
+    pub fn ik(
+        &self,
+        target: &Isometry3<f64>,
+        seed: &JointVector,
+        opts: &IkOptions,
+    ) -> Result<JointVector> {
         let t = target.translation.vector;
-        if !t.iter().all(|v| v.is_finite()) || !target.rotation.coords.iter().all(|v| v.is_finite()) {
+        if !t.iter().all(|v| v.is_finite()) || !target.rotation.coords.iter().all(|v| v.is_finite())
+        {
             return Err(SimError::InvalidArgument("IK target is not finite".into()));
         }
         // Beyond this distance from the shoulder no configuration reaches.
@@ -218,8 +240,9 @@ impl Kinematics {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(opts.rng_seed);
         for _ in 0..opts.restarts {
-            let start: JointVector =
-                std::array::from_fn(|i| rng.random_range(self.model.joints[i].lower..=self.model.joints[i].upper));
+            let start: JointVector = std::array::from_fn(|i| {
+                rng.random_range(self.model.joints[i].lower..=self.model.joints[i].upper)
+            });
             if let Some(q) = self.solve_from(target, start, opts) {
                 return Ok(q);
             }
@@ -242,17 +265,31 @@ mod tests {
     fn dh_flange(q: &JointVector) -> Matrix4<f64> {
         let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088, 0.0];
         let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0, 0.107];
-        let alpha = [0.0, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, 0.0];
+        let alpha = [
+            0.0, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, 0.0,
+        ];
         let mut t = Matrix4::identity();
         for i in 0..8 {
             let th = if i < 7 { q[i] } else { 0.0 };
             let (ca, sa) = (alpha[i].cos(), alpha[i].sin());
             let (ct, st) = (th.cos(), th.sin());
             let m = Matrix4::new(
-                ct, -st, 0.0, a[i],
-                st * ca, ct * ca, -sa, -d[i] * sa,
-                st * sa, ct * sa, ca, d[i] * ca,
-                0.0, 0.0, 0.0, 1.0,
+                ct,
+                -st,
+                0.0,
+                a[i],
+                st * ca,
+                ct * ca,
+                -sa,
+                -d[i] * sa,
+                st * sa,
+                ct * sa,
+                ca,
+                d[i] * ca,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
             );
             t *= m;
         }
@@ -260,7 +297,9 @@ mod tests {
     }
 
     fn random_q(kin: &Kinematics, rng: &mut ChaCha8Rng) -> JointVector {
-        std::array::from_fn(|i| rng.random_range(kin.model.joints[i].lower..=kin.model.joints[i].upper))
+        std::array::from_fn(|i| {
+            rng.random_range(kin.model.joints[i].lower..=kin.model.joints[i].upper)
+        })
     }
 
     #[test]
@@ -268,7 +307,8 @@ mod tests {
         let kin = Kinematics::panda().unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         // hand -> flange is the fixed -pi/4 yaw; TCP is 0.1034 along the hand z.
-        let flange_to_hand = Rotation3::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_4);
+        let flange_to_hand =
+            Rotation3::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_4);
         for _ in 0..100 {
             let q = random_q(&kin, &mut rng);
             let dh = dh_flange(&q);
@@ -314,12 +354,24 @@ mod tests {
         for n in 0..200 {
             let q = random_q(&kin, &mut rng);
             let target = kin.fk(&q);
-            let sol = kin.ik(&target, &home, &IkOptions { rng_seed: n, ..opts.clone() }).unwrap_or_else(|e| panic!("pose {n}: {e}"));
+            let sol = kin
+                .ik(
+                    &target,
+                    &home,
+                    &IkOptions {
+                        rng_seed: n,
+                        ..opts.clone()
+                    },
+                )
+                .unwrap_or_else(|e| panic!("pose {n}: {e}"));
             assert!(kin.within_limits(&sol, 1e-12));
             let got = kin.fk(&sol);
             let dp = (got.translation.vector - target.translation.vector).norm();
             let dr = got.rotation.angle_to(&target.rotation);
-            assert!(dp <= 1e-3 && dr <= 0.5f64.to_radians(), "pose {n}: {dp} m, {dr} rad");
+            assert!(
+                dp <= 1e-3 && dr <= 0.5f64.to_radians(),
+                "pose {n}: {dp} m, {dr} rad"
+            );
         }
     }
 
@@ -327,7 +379,9 @@ mod tests {
     fn ik_reports_unreachable_poses() {
         let kin = Kinematics::panda().unwrap();
         let far = Isometry3::translation(2.0, 0.0, 0.5);
-        let e = kin.ik(&far, &crate::robot::HOME_Q, &IkOptions::default()).unwrap_err();
+        let e = kin
+            .ik(&far, &crate::robot::HOME_Q, &IkOptions::default())
+            .unwrap_err();
         assert!(matches!(e, SimError::IkFailed(_)));
     }
 

@@ -7,10 +7,10 @@
 use nalgebra::Isometry3;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use rapier3d::math::Pose;
 use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier3d::parry::query;
 use rapier3d::prelude::{ColliderHandle, SharedShape};
-use rapier3d::math::Pose;
 
 use crate::arm::{Side, HAND};
 use crate::convert::{from_pose, to_pose};
@@ -77,7 +77,10 @@ pub enum MoveOutcome {
     /// No collision-free path was found.
     PlanningFailed(String),
     /// The motion ran but the TCP stopped outside tolerance (blocked, e.g.).
-    NotReached { position_error: f64, rotation_error: f64 },
+    NotReached {
+        position_error: f64,
+        rotation_error: f64,
+    },
 }
 
 impl MoveOutcome {
@@ -98,7 +101,10 @@ impl MoveOutcome {
     pub fn detail(&self) -> String {
         match self {
             MoveOutcome::Unreachable(s) | MoveOutcome::PlanningFailed(s) => s.clone(),
-            MoveOutcome::NotReached { position_error, rotation_error } => format!(
+            MoveOutcome::NotReached {
+                position_error,
+                rotation_error,
+            } => format!(
                 "stopped {:.1} mm / {:.2} deg from the target",
                 position_error * 1e3,
                 rotation_error.to_degrees()
@@ -127,7 +133,11 @@ pub struct CollisionChecker<'a> {
 impl<'a> CollisionChecker<'a> {
     /// A checker that keeps `cfg`'s clearances (m) from everything.
     pub fn new(scene: &'a Scene, side: Side, cfg: &MotionConfig) -> Self {
-        Self { clearance: cfg.clearance, table_clearance: cfg.table_clearance, ..Self::allowing(scene, side, &[]) }
+        Self {
+            clearance: cfg.clearance,
+            table_clearance: cfg.table_clearance,
+            ..Self::allowing(scene, side, &[])
+        }
     }
 
     /// A checker (of contact, no clearance) that also lets the arm touch the
@@ -137,7 +147,11 @@ impl<'a> CollisionChecker<'a> {
         let arm = scene.arm(side);
         let world = &scene.world;
         let mut excluded: Vec<ColliderHandle> = arm.colliders.iter().map(|c| c.handle).collect();
-        for o in scene.objects.iter().filter(|o| allowed.contains(&o.name.as_str())) {
+        for o in scene
+            .objects
+            .iter()
+            .filter(|o| allowed.contains(&o.name.as_str()))
+        {
             excluded.extend(&o.colliders);
         }
         // The base (link 0) never moves and rests on the table: not checked.
@@ -147,7 +161,11 @@ impl<'a> CollisionChecker<'a> {
             .filter(|c| c.link > 0)
             .map(|c| {
                 let co = &world.colliders[c.handle];
-                (c.link, co.shared_shape().clone(), co.position_wrt_parent().copied().unwrap_or_default())
+                (
+                    c.link,
+                    co.shared_shape().clone(),
+                    co.position_wrt_parent().copied().unwrap_or_default(),
+                )
             })
             .collect();
         let mut held = Vec::new();
@@ -168,9 +186,25 @@ impl<'a> CollisionChecker<'a> {
             .colliders
             .iter()
             .filter(|(h, _)| !excluded.contains(h))
-            .map(|(h, co)| (h, *co.position(), co.shared_shape().clone(), co.compute_aabb()))
+            .map(|(h, co)| {
+                (
+                    h,
+                    *co.position(),
+                    co.shared_shape().clone(),
+                    co.compute_aabb(),
+                )
+            })
             .collect();
-        Self { scene, side, shapes, held, obstacles, finger, clearance: 0.0, table_clearance: 0.0 }
+        Self {
+            scene,
+            side,
+            shapes,
+            held,
+            obstacles,
+            finger,
+            clearance: 0.0,
+            table_clearance: 0.0,
+        }
     }
 
     /// Name of what the arm would hit at `q`, if anything.
@@ -182,20 +216,39 @@ impl<'a> CollisionChecker<'a> {
             .shapes
             .iter()
             .map(|(link, shape, local)| (to_pose(&poses[*link]) * *local, shape))
-            .chain(self.held.iter().map(|(shape, local)| (hand * *local, shape)));
+            .chain(
+                self.held
+                    .iter()
+                    .map(|(shape, local)| (hand * *local, shape)),
+            );
         for (pose, shape) in shapes {
             let aabb = shape.compute_aabb(&pose).loosened(self.clearance as f32);
             for (h, obstacle_pose, obstacle, obstacle_aabb) in &self.obstacles {
                 if !aabb.intersects(obstacle_aabb) {
                     continue;
                 }
-                let clearance = if *h == self.scene.table { self.table_clearance } else { self.clearance };
+                let clearance = if *h == self.scene.table {
+                    self.table_clearance
+                } else {
+                    self.clearance
+                };
                 let hit = if clearance > 0.0 {
-                    let c = query::contact(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref(), clearance as f32);
+                    let c = query::contact(
+                        &pose,
+                        shape.as_ref(),
+                        obstacle_pose,
+                        obstacle.as_ref(),
+                        clearance as f32,
+                    );
                     c.is_ok_and(|c| c.is_some())
                 } else {
-                    query::intersection_test(&pose, shape.as_ref(), obstacle_pose, obstacle.as_ref())
-                        .is_ok_and(|h| h.intersecting)
+                    query::intersection_test(
+                        &pose,
+                        shape.as_ref(),
+                        obstacle_pose,
+                        obstacle.as_ref(),
+                    )
+                    .is_ok_and(|h| h.intersecting)
                 };
                 if hit {
                     return Some(self.describe(*h));
@@ -210,7 +263,12 @@ impl<'a> CollisionChecker<'a> {
         if h == scene.table {
             return "the table".into();
         }
-        if scene.arm(self.side.other()).colliders.iter().any(|c| c.handle == h) {
+        if scene
+            .arm(self.side.other())
+            .colliders
+            .iter()
+            .any(|c| c.handle == h)
+        {
             return format!("the {} arm", self.side.other().name());
         }
         scene
@@ -224,12 +282,18 @@ impl<'a> CollisionChecker<'a> {
     /// Whether the straight joint-space segment a -> b is collision-free.
     pub fn segment_free(&self, a: &JointVector, b: &JointVector, resolution: f64) -> bool {
         let n = (max_abs_diff(a, b) / resolution).ceil().max(1.0) as usize;
-        (1..=n).all(|k| self.collision_at(&lerp(a, b, k as f64 / n as f64)).is_none())
+        (1..=n).all(|k| {
+            self.collision_at(&lerp(a, b, k as f64 / n as f64))
+                .is_none()
+        })
     }
 }
 
 fn max_abs_diff(a: &JointVector, b: &JointVector) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 fn lerp(a: &JointVector, b: &JointVector, t: f64) -> JointVector {
@@ -237,7 +301,11 @@ fn lerp(a: &JointVector, b: &JointVector, t: f64) -> JointVector {
 }
 
 fn dist(a: &JointVector, b: &JointVector) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// Bidirectional RRT-Connect in joint space with a seeded RNG (deterministic).
@@ -251,7 +319,8 @@ fn rrt_connect(
     rng: &mut ChaCha8Rng,
 ) -> Option<Vec<JointVector>> {
     // Trees as (node, parent) lists.
-    let mut trees: [Vec<(JointVector, usize)>; 2] = [vec![(*start, usize::MAX)], vec![(*goal, usize::MAX)]];
+    let mut trees: [Vec<(JointVector, usize)>; 2] =
+        [vec![(*start, usize::MAX)], vec![(*goal, usize::MAX)]];
     let nearest = |tree: &Vec<(JointVector, usize)>, q: &JointVector| -> usize {
         let mut best = (f64::INFINITY, 0);
         for (i, (n, _)) in tree.iter().enumerate() {
@@ -264,7 +333,11 @@ fn rrt_connect(
     };
     let steer = |from: &JointVector, to: &JointVector| -> JointVector {
         let d = dist(from, to);
-        if d <= cfg.rrt_step { *to } else { lerp(from, to, cfg.rrt_step / d) }
+        if d <= cfg.rrt_step {
+            *to
+        } else {
+            lerp(from, to, cfg.rrt_step / d)
+        }
     };
     let path_to_root = |tree: &Vec<(JointVector, usize)>, mut i: usize| -> Vec<JointVector> {
         let mut out = Vec::new();
@@ -310,7 +383,12 @@ fn rrt_connect(
 }
 
 /// Random shortcutting of a path (deterministic for the RNG).
-fn shortcut(path: &mut Vec<JointVector>, free: &dyn Fn(&JointVector, &JointVector) -> bool, attempts: usize, rng: &mut ChaCha8Rng) {
+fn shortcut(
+    path: &mut Vec<JointVector>,
+    free: &dyn Fn(&JointVector, &JointVector) -> bool,
+    attempts: usize,
+    rng: &mut ChaCha8Rng,
+) {
     for _ in 0..attempts {
         if path.len() < 3 {
             return;
@@ -354,8 +432,21 @@ pub fn plan(
         return Ok(vec![start, *goal]);
     }
     let kin = &scene.arm(side).kin;
-    let mut path = rrt_connect(&start, goal, &kin.model.lower(), &kin.model.upper(), &free, cfg, rng)
-        .ok_or_else(|| format!("RRT-Connect found no collision-free path in {} iterations", cfg.rrt_iterations))?;
+    let mut path = rrt_connect(
+        &start,
+        goal,
+        &kin.model.lower(),
+        &kin.model.upper(),
+        &free,
+        cfg,
+        rng,
+    )
+    .ok_or_else(|| {
+        format!(
+            "RRT-Connect found no collision-free path in {} iterations",
+            cfg.rrt_iterations
+        )
+    })?;
     shortcut(&mut path, &free, cfg.shortcut_attempts, rng);
     Ok(path)
 }
@@ -391,7 +482,11 @@ impl Trajectory {
             }
         }
         let duration = (1.5 * rate).max(4.0 * DT);
-        Self { waypoints, knots, duration }
+        Self {
+            waypoints,
+            knots,
+            duration,
+        }
     }
 
     pub fn duration(&self) -> f64 {
@@ -407,11 +502,18 @@ impl Trajectory {
         let s = (t / self.duration).clamp(0.0, 1.0);
         let u = 3.0 * s * s - 2.0 * s * s * s;
         let du_dt = (6.0 * s - 6.0 * s * s) / self.duration;
-        let k = self.knots.windows(2).position(|w| u <= w[1]).unwrap_or(self.knots.len() - 2);
+        let k = self
+            .knots
+            .windows(2)
+            .position(|w| u <= w[1])
+            .unwrap_or(self.knots.len() - 2);
         let (a, b) = (&self.waypoints[k], &self.waypoints[k + 1]);
         let span = (self.knots[k + 1] - self.knots[k]).max(1e-12);
         let f = ((u - self.knots[k]) / span).clamp(0.0, 1.0);
-        (lerp(a, b, f), std::array::from_fn(|i| (b[i] - a[i]) / span * du_dt))
+        (
+            lerp(a, b, f),
+            std::array::from_fn(|i| (b[i] - a[i]) / span * du_dt),
+        )
     }
 }
 
@@ -429,12 +531,19 @@ pub fn cartesian_path(
     let dp = (to.translation.vector - from.translation.vector).norm();
     let dr = from.rotation.angle_to(&to.rotation);
     let n = ((dp / 0.01).max(dr / 3f64.to_radians())).ceil().max(1.0) as usize;
-    let opts = IkOptions { restarts: 0, max_iterations: 60, ..IkOptions::default() };
+    let opts = IkOptions {
+        restarts: 0,
+        max_iterations: 60,
+        ..IkOptions::default()
+    };
     let mut path = vec![*q0];
     for k in 1..=n {
         let t = k as f64 / n as f64;
         let pose = Isometry3::from_parts(
-            from.translation.vector.lerp(&to.translation.vector, t).into(),
+            from.translation
+                .vector
+                .lerp(&to.translation.vector, t)
+                .into(),
             from.rotation.slerp(&to.rotation, t),
         );
         let prev = *path.last().expect("non-empty");
@@ -520,7 +629,11 @@ pub fn actuate_gripper(scene: &mut Scene, side: Side, open: bool, cfg: &MotionCo
         let arm = scene.arm(side);
         let v = arm.finger_velocities(&scene.world);
         let at_target = (arm.finger_target - goal).abs() < 1e-9;
-        still = if at_target && v.iter().all(|x| x.abs() < 1e-3) { still + 1 } else { 0 };
+        still = if at_target && v.iter().all(|x| x.abs() < 1e-3) {
+            still + 1
+        } else {
+            0
+        };
         if still >= 3 {
             break;
         }
@@ -557,7 +670,9 @@ pub fn move_to(
     let checker = CollisionChecker::new(scene, side, cfg);
     let cartesian = cartesian_path(&arm.kin, &arm.base, &q0, &current, target);
     let line_free = |p: &Vec<JointVector>| {
-        ignore_collisions || p.windows(2).all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
+        ignore_collisions
+            || p.windows(2)
+                .all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
     };
     let path = match cartesian.as_ref().filter(|p| line_free(p)) {
         Some(p) => p.clone(),
@@ -566,7 +681,14 @@ pub fn move_to(
                 .as_ref()
                 .and_then(|p| p.last().copied())
                 .filter(|q| ignore_collisions || checker.collision_at(q).is_none());
-            match plan(scene, side, &line_end.unwrap_or(goal), ignore_collisions, cfg, rng) {
+            match plan(
+                scene,
+                side,
+                &line_end.unwrap_or(goal),
+                ignore_collisions,
+                cfg,
+                rng,
+            ) {
                 Ok(p) => p,
                 Err(e) => return MoveOutcome::PlanningFailed(e),
             }
@@ -580,6 +702,9 @@ pub fn move_to(
     if pe <= cfg.position_tolerance && re <= cfg.rotation_tolerance {
         MoveOutcome::Reached
     } else {
-        MoveOutcome::NotReached { position_error: pe, rotation_error: re }
+        MoveOutcome::NotReached {
+            position_error: pe,
+            rotation_error: re,
+        }
     }
 }

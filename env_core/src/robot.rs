@@ -131,10 +131,17 @@ impl ArmModel {
 
     /// Parses a Panda-like URDF (7 revolute joints, a hand, two prismatic fingers).
     pub fn from_urdf_str(text: &str, path: &str) -> Result<Self> {
-        let err = |reason: String| SimError::RobotDescription { path: path.to_string(), reason };
+        let err = |reason: String| SimError::RobotDescription {
+            path: path.to_string(),
+            reason,
+        };
         let robot = urdf_rs::read_from_string(text).map_err(|e| err(e.to_string()))?;
         let child_joints = |link: &str| -> Vec<&urdf_rs::Joint> {
-            robot.joints.iter().filter(|j| j.parent.link == link).collect()
+            robot
+                .joints
+                .iter()
+                .filter(|j| j.parent.link == link)
+                .collect()
         };
         let link_by_name = |name: &str| robot.links.iter().find(|l| l.name == name);
         // The root is the link that is nobody's child.
@@ -150,9 +157,13 @@ impl ArmModel {
         let mut pending_fixed = Isometry3::identity();
         let mut current = root.name.clone();
         let mass_of = |name: &str, offset: &Isometry3<f64>| -> Result<LinkMass> {
-            let link = link_by_name(name).ok_or_else(|| err(format!("joint names missing link '{name}'")))?;
+            let link = link_by_name(name)
+                .ok_or_else(|| err(format!("joint names missing link '{name}'")))?;
             let com = offset * pose_of(&link.inertial.origin).translation.vector;
-            Ok(LinkMass { mass: link.inertial.mass.value, com })
+            Ok(LinkMass {
+                mass: link.inertial.mass.value,
+                com,
+            })
         };
         // Walk the serial chain until the link that carries the fingers.
         loop {
@@ -179,12 +190,20 @@ impl ArmModel {
                 urdf_rs::JointType::Fixed => {
                     pending_fixed *= pose_of(&j.origin);
                 }
-                _ => return Err(err(format!("unexpected joint type in the arm chain at '{}'", j.name))),
+                _ => {
+                    return Err(err(format!(
+                        "unexpected joint type in the arm chain at '{}'",
+                        j.name
+                    )))
+                }
             }
             current = j.child.link.clone();
         }
         if joints.len() != ARM_DOF {
-            return Err(err(format!("expected {ARM_DOF} revolute arm joints, found {}", joints.len())));
+            return Err(err(format!(
+                "expected {ARM_DOF} revolute arm joints, found {}",
+                joints.len()
+            )));
         }
         let hand = current.clone();
         let fingers = child_joints(&hand);
@@ -193,7 +212,10 @@ impl ArmModel {
             .filter(|j| j.joint_type == urdf_rs::JointType::Prismatic)
             .collect();
         if fingers.len() != 2 {
-            return Err(err(format!("expected 2 prismatic fingers on '{hand}', found {}", fingers.len())));
+            return Err(err(format!(
+                "expected 2 prismatic fingers on '{hand}', found {}",
+                fingers.len()
+            )));
         }
         let link7_to_hand = pending_fixed;
         // Hand and fingers move together for gravity purposes (fingers are 15 g).
@@ -205,7 +227,10 @@ impl ArmModel {
             total += m.mass;
             moment += m.com * m.mass;
         }
-        masses.push(LinkMass { mass: total, com: moment / total });
+        masses.push(LinkMass {
+            mass: total,
+            com: moment / total,
+        });
         link_names.push(hand.clone());
         for f in &fingers {
             link_names.push(f.child.link.clone());
@@ -225,7 +250,11 @@ impl ArmModel {
                 let material = visual.and_then(|v| v.material.as_ref());
                 let rgba = material.and_then(|m| {
                     m.color.as_ref().map(|c| c.rgba.0).or_else(|| {
-                        robot.materials.iter().find(|rm| rm.name == m.name).and_then(|rm| rm.color.as_ref().map(|c| c.rgba.0))
+                        robot
+                            .materials
+                            .iter()
+                            .find(|rm| rm.name == m.name)
+                            .and_then(|rm| rm.color.as_ref().map(|c| c.rgba.0))
                     })
                 });
                 let [r, g, b, _] = rgba.unwrap_or([0.7, 0.7, 0.7, 1.0]);

@@ -10,7 +10,9 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::dynamics::SpringCoefficients;
 use rapier3d::pipeline::PhysicsWorld;
-use rapier3d::prelude::{ColliderBuilder, ColliderHandle, ImpulseJointHandle, RigidBodyBuilder, RigidBodyHandle};
+use rapier3d::prelude::{
+    ColliderBuilder, ColliderHandle, ImpulseJointHandle, RigidBodyBuilder, RigidBodyHandle,
+};
 
 use crate::arm::{Arm, Side, FINGERS};
 use crate::convert::{to_pose, to_vector};
@@ -136,7 +138,8 @@ impl Scene {
         // cube (`tests/physics.rs`). Four inner solver iterations: with two,
         // a squeezed jar standing on the table creeps into a tilt (3-13
         // degrees in 2 s, measured), with four it stays within 0.3 degrees.
-        world.integration_parameters.contact_softness = SpringCoefficients::new(CONTACT_FREQUENCY, 1.0);
+        world.integration_parameters.contact_softness =
+            SpringCoefficients::new(CONTACT_FREQUENCY, 1.0);
         world.integration_parameters.static_contact_softness =
             SpringCoefficients::new(2.0 * CONTACT_FREQUENCY, 1.0);
         world.integration_parameters.num_internal_pgs_iterations = 4;
@@ -158,10 +161,22 @@ impl Scene {
         let left = Arm::spawn(&mut world, Side::Left, base_pose(Side::Left), q_left)?;
         let right = Arm::spawn(&mut world, Side::Right, base_pose(Side::Right), q_right)?;
         let mut appearance = HashMap::new();
-        appearance.insert(table, Appearance { segment: SEGMENT_TABLE, color: TABLE_COLOR });
+        appearance.insert(
+            table,
+            Appearance {
+                segment: SEGMENT_TABLE,
+                color: TABLE_COLOR,
+            },
+        );
         for (arm, segment) in [(&left, SEGMENT_LEFT_ARM), (&right, SEGMENT_RIGHT_ARM)] {
             for c in &arm.colliders {
-                appearance.insert(c.handle, Appearance { segment, color: arm.kin.model.link_colors[c.link] });
+                appearance.insert(
+                    c.handle,
+                    Appearance {
+                        segment,
+                        color: arm.kin.model.link_colors[c.link],
+                    },
+                );
             }
         }
         Ok(Self {
@@ -188,7 +203,9 @@ impl Scene {
 
     /// Name of every segmentation id, indexed by id.
     pub fn segment_names(&self) -> Vec<String> {
-        let mut names: Vec<String> = ["background", "table", "left_arm", "right_arm"].map(String::from).to_vec();
+        let mut names: Vec<String> = ["background", "table", "left_arm", "right_arm"]
+            .map(String::from)
+            .to_vec();
         names.extend(self.objects.iter().map(|o| o.name.clone()));
         names
     }
@@ -208,7 +225,13 @@ impl Scene {
         for &c in &colliders {
             self.appearance.insert(c, Appearance { segment, color });
         }
-        self.objects.push(SceneObject { name: name.to_string(), body, colliders, graspable, color });
+        self.objects.push(SceneObject {
+            name: name.to_string(),
+            body,
+            colliders,
+            graspable,
+            color,
+        });
         self.objects.len() - 1
     }
 
@@ -237,14 +260,20 @@ impl Scene {
         color: [f32; 3],
         graspable: bool,
     ) -> usize {
-        let body = RigidBodyBuilder::dynamic().pose(to_pose(pose)).can_sleep(false).build();
+        let body = RigidBodyBuilder::dynamic()
+            .pose(to_pose(pose))
+            .can_sleep(false)
+            .build();
         let body = self.world.bodies.insert(body);
         let [x, y, z] = half_extents;
         let collider = ColliderBuilder::cuboid(x as f32, y as f32, z as f32)
             .density(density as f32)
             .friction(1.0)
             .build();
-        let c = self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies);
+        let c = self
+            .world
+            .colliders
+            .insert_with_parent(collider, body, &mut self.world.bodies);
         self.register_object(name, body, vec![c], color, graspable)
     }
 
@@ -281,11 +310,18 @@ impl Scene {
     /// contact with anything but the arms, no joint but grasps). A jar on the
     /// table, a lid on its thread or a cabinet under a hand weigh nothing here.
     pub fn payload(&self, side: Side) -> f64 {
-        let Some(body) = self.held[side.index()] else { return 0.0 };
+        let Some(body) = self.held[side.index()] else {
+            return 0.0;
+        };
         if !self.carried(body) {
             return 0.0;
         }
-        let hands = self.held.iter().filter(|h| **h == Some(body)).count().max(1);
+        let hands = self
+            .held
+            .iter()
+            .filter(|h| **h == Some(body))
+            .count()
+            .max(1);
         self.world.bodies[body].mass() as f64 / hands as f64
     }
 
@@ -302,8 +338,11 @@ impl Scene {
             return false;
         }
         visited.push(body);
-        let grasps: Vec<ImpulseJointHandle> =
-            self.arms.iter().filter_map(|a| a.grasp.as_ref().map(|g| g.joint)).collect();
+        let grasps: Vec<ImpulseJointHandle> = self
+            .arms
+            .iter()
+            .filter_map(|a| a.grasp.as_ref().map(|g| g.joint))
+            .collect();
         let jointed: Vec<RigidBodyHandle> = self
             .world
             .impulse_joints
@@ -311,18 +350,30 @@ impl Scene {
             .filter(|(_, _, j, _)| !grasps.contains(j))
             .map(|(b1, b2, _, _)| if b1 == body { b2 } else { b1 })
             .collect();
-        if jointed.into_iter().any(|other| self.supported(other, visited)) {
+        if jointed
+            .into_iter()
+            .any(|other| self.supported(other, visited))
+        {
             return true;
         }
-        let Some(object) = self.object_of_body(body) else { return false };
+        let Some(object) = self.object_of_body(body) else {
+            return false;
+        };
         let mut below = Vec::new();
         for &c in &object.colliders {
             for p in self.world.narrow_phase.contact_pairs_with(c) {
-                let touch = p.manifolds().iter().any(|m| m.points.iter().any(|pt| pt.dist < TOUCH_DISTANCE));
+                let touch = p
+                    .manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|pt| pt.dist < TOUCH_DISTANCE));
                 if !touch {
                     continue;
                 }
-                let (other, sign) = if p.collider1 == c { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
+                let (other, sign) = if p.collider1 == c {
+                    (p.collider2, -1.0)
+                } else {
+                    (p.collider1, 1.0)
+                };
                 if other == self.table {
                     return true;
                 }
@@ -340,11 +391,23 @@ impl Scene {
 
     /// The colliders that touch `collider` (closer than `TOUCH_DISTANCE`).
     fn touching(&self, collider: ColliderHandle) -> impl Iterator<Item = ColliderHandle> + '_ {
-        self.world.narrow_phase.contact_pairs_with(collider).filter_map(move |p| {
-            // Rapier keeps speculative contacts up to 2 cm apart: count real touches only.
-            let touch = p.manifolds().iter().any(|m| m.points.iter().any(|c| c.dist < TOUCH_DISTANCE));
-            touch.then(|| if p.collider1 == collider { p.collider2 } else { p.collider1 })
-        })
+        self.world
+            .narrow_phase
+            .contact_pairs_with(collider)
+            .filter_map(move |p| {
+                // Rapier keeps speculative contacts up to 2 cm apart: count real touches only.
+                let touch = p
+                    .manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|c| c.dist < TOUCH_DISTANCE));
+                touch.then(|| {
+                    if p.collider1 == collider {
+                        p.collider2
+                    } else {
+                        p.collider1
+                    }
+                })
+            })
     }
 
     /// Bodies of the scene objects that touch the finger `finger` (0 or 1) of `side`.
@@ -366,8 +429,15 @@ impl Scene {
 
     /// The objects that touch both fingers of `side`, in scene order.
     pub fn objects_between_fingers(&self, side: Side) -> Vec<RigidBodyHandle> {
-        let (a, b) = (self.objects_touching_finger(side, 0), self.objects_touching_finger(side, 1));
-        self.objects.iter().map(|o| o.body).filter(|o| a.contains(o) && b.contains(o)).collect()
+        let (a, b) = (
+            self.objects_touching_finger(side, 0),
+            self.objects_touching_finger(side, 1),
+        );
+        self.objects
+            .iter()
+            .map(|o| o.body)
+            .filter(|o| a.contains(o) && b.contains(o))
+            .collect()
     }
 
     /// The graspable object that touches both fingers of `side`, if any.
@@ -380,7 +450,8 @@ impl Scene {
     /// Whether any collider of `side`'s arm touches a collider of `body`.
     pub fn arm_touches(&self, side: Side, body: RigidBodyHandle) -> bool {
         self.arm(side).colliders.iter().any(|c| {
-            self.touching(c.handle).any(|o| self.world.colliders[o].parent() == Some(body))
+            self.touching(c.handle)
+                .any(|o| self.world.colliders[o].parent() == Some(body))
         })
     }
 
@@ -390,7 +461,11 @@ impl Scene {
         let mut impulse = 0.0;
         for c in &self.arm(side).colliders {
             for p in self.world.narrow_phase.contact_pairs_with(c.handle) {
-                let other = if p.collider1 == c.handle { p.collider2 } else { p.collider1 };
+                let other = if p.collider1 == c.handle {
+                    p.collider2
+                } else {
+                    p.collider1
+                };
                 if self.world.colliders[other].parent() == Some(body) {
                     impulse += p.total_impulse_magnitude() as f64;
                 }
@@ -423,8 +498,8 @@ impl Scene {
             self.frames_recorded += 1;
             if self.capture_frames.binary_search(&ordinal).is_ok() {
                 // Cameras were validated when the capture was set: rendering cannot fail here.
-                if let Ok(images) =
-                    crate::camera::scene_cameras(self, &self.capture_cameras).and_then(|c| crate::camera::render(self, &c))
+                if let Ok(images) = crate::camera::scene_cameras(self, &self.capture_cameras)
+                    .and_then(|c| crate::camera::render(self, &c))
                 {
                     self.captures.push((ordinal, images));
                 }
@@ -491,13 +566,20 @@ impl Scene {
                 continue;
             };
             let tcp = Point3::from(arm.tcp_world(&self.world).translation.vector);
-            let on_object = crate::convert::from_pose(self.world.bodies[body].position()).inverse_transform_point(&tcp);
+            let on_object = crate::convert::from_pose(self.world.bodies[body].position())
+                .inverse_transform_point(&tcp);
             match &mut self.holds[i] {
                 Some(h) if h.body == body => {
                     h.slip = h.slip.max((on_object - h.point).norm());
                     self.max_slip[i] = self.max_slip[i].max(h.slip);
                 }
-                _ => self.holds[i] = Some(Hold { body, point: on_object, slip: 0.0 }),
+                _ => {
+                    self.holds[i] = Some(Hold {
+                        body,
+                        point: on_object,
+                        slip: 0.0,
+                    })
+                }
             }
         }
     }
@@ -522,7 +604,8 @@ impl Scene {
             // The relative yaw, unwrapped step by step (it changes by far less
             // than half a turn per step).
             let yaw = crate::tasks::common::yaw_of(&rel.rotation);
-            let delta = (yaw - t.last_yaw + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            let delta = (yaw - t.last_yaw + std::f64::consts::PI)
+                .rem_euclid(2.0 * std::f64::consts::PI)
                 - std::f64::consts::PI;
             t.last_yaw = yaw;
             t.angle += delta;

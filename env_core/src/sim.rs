@@ -25,7 +25,17 @@ pub const MAX_EPISODE_STEPS: usize = 25;
 /// Quaternions shorter than this cannot be normalised and are rejected.
 pub const MIN_QUATERNION_NORM: f64 = 1e-6;
 
-const FIELD_NAMES: [&str; ARM_ACTION_DIM] = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open", "ignore_collisions"];
+const FIELD_NAMES: [&str; ARM_ACTION_DIM] = [
+    "x",
+    "y",
+    "z",
+    "qx",
+    "qy",
+    "qz",
+    "qw",
+    "gripper_open",
+    "ignore_collisions",
+];
 
 /// One arm's keyframe: a world-frame TCP pose and the two discrete flags.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,16 +59,28 @@ impl ArmAction {
 
     pub fn from_pose(pose: &Isometry3<f64>, gripper_open: bool, ignore_collisions: bool) -> Self {
         let p = pose7(pose);
-        Self { position: [p[0], p[1], p[2]], quaternion: [p[3], p[4], p[5], p[6]], gripper_open, ignore_collisions }
+        Self {
+            position: [p[0], p[1], p[2]],
+            quaternion: [p[3], p[4], p[5], p[6]],
+            gripper_open,
+            ignore_collisions,
+        }
     }
 
     /// Whether the target lies in the documented workspace box.
     pub fn outside_workspace(&self) -> Option<String> {
-        let inside = (0..3).all(|i| self.position[i] >= scene::WORKSPACE_MIN[i] && self.position[i] <= scene::WORKSPACE_MAX[i]);
+        let inside = (0..3).all(|i| {
+            self.position[i] >= scene::WORKSPACE_MIN[i]
+                && self.position[i] <= scene::WORKSPACE_MAX[i]
+        });
         (!inside).then(|| {
             format!(
                 "target position [{:.3}, {:.3}, {:.3}] is outside the workspace [{:?} .. {:?}]",
-                self.position[0], self.position[1], self.position[2], scene::WORKSPACE_MIN, scene::WORKSPACE_MAX
+                self.position[0],
+                self.position[1],
+                self.position[2],
+                scene::WORKSPACE_MIN,
+                scene::WORKSPACE_MAX
             )
         })
     }
@@ -107,7 +129,9 @@ impl KeyframeAction {
                 ignore_collisions: v[8] > 0.5,
             })
         };
-        Ok(Self { arms: [arm(Side::Left)?, arm(Side::Right)?] })
+        Ok(Self {
+            arms: [arm(Side::Left)?, arm(Side::Right)?],
+        })
     }
 
     pub fn to_vec(&self) -> Vec<f64> {
@@ -148,12 +172,14 @@ impl StepReport {
         if let Some(r) = &self.invalid_action {
             return Some(format!("invalid_action: {r}"));
         }
-        Side::BOTH.iter().find_map(|&s| match &self.arms[s.index()].outcome {
-            o @ (MoveOutcome::Unreachable(_) | MoveOutcome::PlanningFailed(_)) => {
-                Some(format!("{} arm {}: {}", s.name(), o.name(), o.detail()))
-            }
-            _ => None,
-        })
+        Side::BOTH
+            .iter()
+            .find_map(|&s| match &self.arms[s.index()].outcome {
+                o @ (MoveOutcome::Unreachable(_) | MoveOutcome::PlanningFailed(_)) => {
+                    Some(format!("{} arm {}: {}", s.name(), o.name(), o.detail()))
+                }
+                _ => None,
+            })
     }
 }
 
@@ -202,7 +228,11 @@ impl Sim {
     /// The acting arm an episode gets when none is requested: even seeds
     /// left, odd seeds right, so that a run of seeds alternates.
     pub fn default_acting_arm(seed: u64) -> Side {
-        if seed % 2 == 0 { Side::Left } else { Side::Right }
+        if seed % 2 == 0 {
+            Side::Left
+        } else {
+            Side::Right
+        }
     }
 
     /// Starts a new episode. The world is rebuilt from scratch so that the
@@ -217,26 +247,33 @@ impl Sim {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.task_impl = tasks::make(self.task, self.options);
         self.observer.reset();
-        self.task_impl.build(&mut self.scene, self.acting, &mut self.rng)
+        self.task_impl
+            .build(&mut self.scene, self.acting, &mut self.rng)
     }
 
     /// Segmentation id of the task object, if the scene has it.
     pub fn task_segment(&self) -> Option<u16> {
         let name = self.task_impl.task_object();
-        self.scene.segment_names().iter().position(|n| n == name).map(|i| i as u16)
+        self.scene
+            .segment_names()
+            .iter()
+            .position(|n| n == name)
+            .map(|i| i as u16)
     }
 
     /// This episode's voxel grid (VoxAct-B's crop around the task object,
     /// or the fixed workspace cube). Needs a render first.
     pub fn voxel_spec(&mut self, crop: bool, size: usize) -> Result<crate::voxel::VoxelGridSpec> {
         let segment = self.task_segment();
-        self.observer.grid_spec(segment, self.task.crop_half_width() as f32, crop, size)
+        self.observer
+            .grid_spec(segment, self.task.crop_half_width() as f32, crop, size)
     }
 
     /// The scripted expert's next keyframe for the current state, if its plan
     /// is not finished.
     pub fn expert_action(&mut self) -> Option<KeyframeAction> {
-        self.task_impl.expert_action(&self.scene, self.acting, self.episode_step)
+        self.task_impl
+            .expert_action(&self.scene, self.acting, self.episode_step)
     }
 
     /// Name of the task-relevant object (the voxel crop's centre).
@@ -251,13 +288,22 @@ impl Sim {
         self.scene.keyframe_index = self.episode_step as i32;
         self.episode_step += 1;
         let invalid = Side::BOTH.iter().find_map(|&s| {
-            action.arms[s.index()].outside_workspace().map(|r| format!("{} arm: {r}", s.name()))
+            action.arms[s.index()]
+                .outside_workspace()
+                .map(|r| format!("{} arm: {r}", s.name()))
         });
         let mut outcomes = [MoveOutcome::AlreadyThere, MoveOutcome::AlreadyThere];
         if invalid.is_none() {
             for side in Side::BOTH {
                 let a = &action.arms[side.index()];
-                let out = motion::move_to(&mut self.scene, side, &a.pose(), a.ignore_collisions, &self.motion, &mut self.rng);
+                let out = motion::move_to(
+                    &mut self.scene,
+                    side,
+                    &a.pose(),
+                    a.ignore_collisions,
+                    &self.motion,
+                    &mut self.rng,
+                );
                 if out.is_success() || matches!(out, MoveOutcome::NotReached { .. }) {
                     self.scene.arm_mut(side).commanded_tcp = Some(a.pose());
                     motion::actuate_gripper(&mut self.scene, side, a.gripper_open, &self.motion);
@@ -274,7 +320,11 @@ impl Sim {
                 rotation_error: tcp.rotation.angle_to(&target.rotation),
             }
         });
-        StepReport { arms, invalid_action: invalid, physics_steps: self.scene.steps - start_steps }
+        StepReport {
+            arms,
+            invalid_action: invalid,
+            physics_steps: self.scene.steps - start_steps,
+        }
     }
 
     /// Records a control frame every `n` physics steps from now on (0 stops).
@@ -288,7 +338,11 @@ impl Sim {
     /// frame after reset) is recorded. Set after `reset`; `take_captures`
     /// collects the images.
     pub fn set_capture_frames(&mut self, mut ordinals: Vec<usize>) -> Result<()> {
-        crate::camera::Intrinsics::from_fov(self.observer.cameras.width, self.observer.cameras.height, 60.0)?;
+        crate::camera::Intrinsics::from_fov(
+            self.observer.cameras.width,
+            self.observer.cameras.height,
+            60.0,
+        )?;
         ordinals.sort_unstable();
         ordinals.dedup();
         self.scene.capture_frames = ordinals;
@@ -391,8 +445,22 @@ impl Sim {
             let p = b.position();
             let (v, w) = (b.linvel(), b.angvel());
             out.extend(
-                [p.translation.x, p.translation.y, p.translation.z, p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w, v.x, v.y, v.z, w.x, w.y, w.z]
-                    .map(f64::from),
+                [
+                    p.translation.x,
+                    p.translation.y,
+                    p.translation.z,
+                    p.rotation.x,
+                    p.rotation.y,
+                    p.rotation.z,
+                    p.rotation.w,
+                    v.x,
+                    v.y,
+                    v.z,
+                    w.x,
+                    w.y,
+                    w.z,
+                ]
+                .map(f64::from),
             );
         }
         out
@@ -417,15 +485,23 @@ mod tests {
         let sim = Sim::new(TaskKind::OpenJar).unwrap();
         let good = home_action(&sim);
         assert!(KeyframeAction::from_slice(&good).is_ok());
-        let e = KeyframeAction::from_slice(&good[..17]).unwrap_err().to_string();
-        assert!(e.contains("expected 18 values") && e.contains("got 17"), "{e}");
+        let e = KeyframeAction::from_slice(&good[..17])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("expected 18 values") && e.contains("got 17"),
+            "{e}"
+        );
         let mut nan = good.clone();
         nan[12] = f64::NAN;
         let e = KeyframeAction::from_slice(&nan).unwrap_err().to_string();
         assert!(e.contains("right qx is NaN (index 12)"), "{e}");
         let mut inf = good.clone();
         inf[0] = f64::INFINITY;
-        assert!(KeyframeAction::from_slice(&inf).unwrap_err().to_string().contains("left x is inf"));
+        assert!(KeyframeAction::from_slice(&inf)
+            .unwrap_err()
+            .to_string()
+            .contains("left x is inf"));
         let mut zero = good.clone();
         zero[3..7].copy_from_slice(&[0.0; 4]);
         let e = KeyframeAction::from_slice(&zero).unwrap_err().to_string();
@@ -451,7 +527,11 @@ mod tests {
         a[0] = 3.0;
         let before = sim.state_vector();
         let r = sim.step(&KeyframeAction::from_slice(&a).unwrap());
-        assert!(r.invalid_action.as_deref().unwrap().contains("outside the workspace"));
+        assert!(r
+            .invalid_action
+            .as_deref()
+            .unwrap()
+            .contains("outside the workspace"));
         assert!(r.failure().is_some());
         assert_eq!(before, sim.state_vector());
         // The simulator stays usable.
@@ -466,7 +546,12 @@ mod tests {
         // Inside the workspace box but far beyond the left arm's reach.
         a[0..3].copy_from_slice(&[1.0, -0.75, 0.05]);
         let r = sim.step(&KeyframeAction::from_slice(&a).unwrap());
-        assert_eq!(r.arms[0].outcome.name(), "unreachable", "{:?}", r.arms[0].outcome);
+        assert_eq!(
+            r.arms[0].outcome.name(),
+            "unreachable",
+            "{:?}",
+            r.arms[0].outcome
+        );
         assert!(r.failure().unwrap().contains("left arm unreachable"));
     }
 

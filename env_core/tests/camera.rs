@@ -364,11 +364,22 @@ fn bad_configurations_are_errors() {
 fn the_cameras_have_rlbench_intrinsics() {
     let scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
     let cams = scene_cameras(&scene, &CameraConfig::default()).unwrap();
-    assert_eq!((cams[0].intrinsics.width, cams[0].intrinsics.height), (128, 128));
+    assert_eq!(
+        (cams[0].intrinsics.width, cams[0].intrinsics.height),
+        (128, 128)
+    );
     // RLBench: front 40 deg (fx = fy = 175.8 px), wrists 60 deg (110.9 px).
-    assert!((cams[0].intrinsics.fx - 175.85).abs() < 0.05, "{}", cams[0].intrinsics.fx);
+    assert!(
+        (cams[0].intrinsics.fx - 175.85).abs() < 0.05,
+        "{}",
+        cams[0].intrinsics.fx
+    );
     for c in &cams[1..] {
-        assert!((c.intrinsics.fx - 110.85).abs() < 0.05, "{}", c.intrinsics.fx);
+        assert!(
+            (c.intrinsics.fx - 110.85).abs() < 0.05,
+            "{}",
+            c.intrinsics.fx
+        );
     }
 }
 
@@ -377,7 +388,9 @@ fn the_cameras_have_rlbench_intrinsics() {
 /// range, turned either way, at the largest scale, from its feet to its top
 /// and with its top drawer pulled out; the hand-over cube at its highest.
 fn working_region() -> Vec<nalgebra::Point3<f64>> {
-    use env_core::tasks::{hand_over_item as hand, open_drawer as drawer, open_jar as jar, put_item_in_drawer as put};
+    use env_core::tasks::{
+        hand_over_item as hand, open_drawer as drawer, open_jar as jar, put_item_in_drawer as put,
+    };
     use nalgebra::Vector3;
     let mut points = Vec::new();
     let lid_lifted = (jar::LID_BOTTOM + jar::LID_HEIGHT) * 1.01 + 0.12;
@@ -396,11 +409,21 @@ fn working_region() -> Vec<nalgebra::Point3<f64>> {
         }
     }
     let s = 1.01;
-    let (w, d, h) = (drawer::CABINET_WIDTH * s, drawer::CABINET_DEPTH * s, drawer::CABINET_HEIGHT * s);
-    for (xs, ys) in [(drawer::CABINET_X, drawer::CABINET_Y), (put::CABINET_X, put::CABINET_Y)] {
+    let (w, d, h) = (
+        drawer::CABINET_WIDTH * s,
+        drawer::CABINET_DEPTH * s,
+        drawer::CABINET_HEIGHT * s,
+    );
+    for (xs, ys) in [
+        (drawer::CABINET_X, drawer::CABINET_Y),
+        (put::CABINET_X, put::CABINET_Y),
+    ] {
         for (cx, cy) in xs.iter().flat_map(|&x| ys.map(|y| (x, y))) {
             for yaw in [-drawer::MAX_YAW, drawer::MAX_YAW] {
-                let frame = Isometry3::new(Vector3::new(cx, cy, 0.0), Vector3::z() * (std::f64::consts::PI + yaw));
+                let frame = Isometry3::new(
+                    Vector3::new(cx, cy, 0.0),
+                    Vector3::z() * (std::f64::consts::PI + yaw),
+                );
                 for x in [-d / 2.0, d / 2.0 + put::PULL * s] {
                     for y in [-w / 2.0, w / 2.0] {
                         for z in [0.0, h] {
@@ -417,12 +440,19 @@ fn working_region() -> Vec<nalgebra::Point3<f64>> {
 #[test]
 fn every_tasks_working_region_stays_in_the_front_view() {
     let scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
-    let front = scene_cameras(&scene, &CameraConfig::default()).unwrap().remove(0);
+    let front = scene_cameras(&scene, &CameraConfig::default())
+        .unwrap()
+        .remove(0);
     let k = front.intrinsics;
     let camera_from_world = front.world_from_camera.inverse();
     for p in working_region() {
         let c = camera_from_world * p;
         let (u, v) = (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy);
-        assert!(c.z > 0.0 && (0.0..=(k.width - 1) as f64).contains(&u) && (0.0..=(k.height - 1) as f64).contains(&v), "{p:?} projects to ({u:.1}, {v:.1})");
+        assert!(
+            c.z > 0.0
+                && (0.0..=(k.width - 1) as f64).contains(&u)
+                && (0.0..=(k.height - 1) as f64).contains(&v),
+            "{p:?} projects to ({u:.1}, {v:.1})"
+        );
     }
 }

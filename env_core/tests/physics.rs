@@ -36,7 +36,10 @@ fn keyframe_move_reaches_its_target() {
     let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
     let cfg = MotionConfig::default();
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    for (side, target) in [(Side::Left, pose(0.45, 0.25, 0.2)), (Side::Right, pose(0.5, -0.1, 0.15))] {
+    for (side, target) in [
+        (Side::Left, pose(0.45, 0.25, 0.2)),
+        (Side::Right, pose(0.5, -0.1, 0.15)),
+    ] {
         let out = motion::move_to(&mut scene, side, &target, false, &cfg, &mut rng);
         let reached = scene.arm(side).tcp_world(&scene.world);
         let dp = (reached.translation.vector - target.translation.vector).norm();
@@ -49,7 +52,14 @@ fn keyframe_move_reaches_its_target() {
 
 fn cube_scene() -> (Scene, usize) {
     let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
-    let cube = scene.add_box("cube", [0.025; 3], &Isometry3::translation(0.45, -0.1, 0.025), 500.0, [0.8, 0.1, 0.1], true);
+    let cube = scene.add_box(
+        "cube",
+        [0.025; 3],
+        &Isometry3::translation(0.45, -0.1, 0.025),
+        500.0,
+        [0.8, 0.1, 0.1],
+        true,
+    );
     (scene, cube)
 }
 
@@ -59,14 +69,47 @@ fn grasp_attaches_and_release_detaches_a_cube() {
     let cfg = MotionConfig::default();
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let side = Side::Right;
-    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.12), false, &cfg, &mut rng), MoveOutcome::Reached);
+    assert_eq!(
+        motion::move_to(
+            &mut scene,
+            side,
+            &pose(0.45, -0.1, 0.12),
+            false,
+            &cfg,
+            &mut rng
+        ),
+        MoveOutcome::Reached
+    );
     // The last approach enters the cube's neighbourhood: collisions ignored, as PerAct's grasp keyframes.
-    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.025), true, &cfg, &mut rng), MoveOutcome::Reached);
+    assert_eq!(
+        motion::move_to(
+            &mut scene,
+            side,
+            &pose(0.45, -0.1, 0.025),
+            true,
+            &cfg,
+            &mut rng
+        ),
+        MoveOutcome::Reached
+    );
     motion::actuate_gripper(&mut scene, side, false, &cfg);
     assert_eq!(scene.held_object(side), Some("cube"));
     let fingers = scene.arm(side).fingers(&scene.world);
-    assert!(fingers[0] > 0.02 && fingers[0] < 0.03, "fingers stop on the cube: {fingers:?}");
-    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.3), false, &cfg, &mut rng), MoveOutcome::Reached);
+    assert!(
+        fingers[0] > 0.02 && fingers[0] < 0.03,
+        "fingers stop on the cube: {fingers:?}"
+    );
+    assert_eq!(
+        motion::move_to(
+            &mut scene,
+            side,
+            &pose(0.45, -0.1, 0.3),
+            false,
+            &cfg,
+            &mut rng
+        ),
+        MoveOutcome::Reached
+    );
     let z = scene.world.bodies[scene.objects[cube].body].translation().z;
     assert!(z > 0.25, "cube lifted with the hand: z = {z}");
     motion::actuate_gripper(&mut scene, side, true, &cfg);
@@ -82,37 +125,97 @@ fn grasp_attaches_and_release_detaches_a_cube() {
 fn a_70_n_squeeze_holds_a_cube_by_friction_through_a_lift() {
     let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
     // 6 cm, 15 g, not graspable: nothing attaches it.
-    let cube = scene.add_box("cube", [0.03; 3], &Isometry3::translation(0.45, -0.1, 0.03), 69.4, [0.8, 0.1, 0.1], false);
+    let cube = scene.add_box(
+        "cube",
+        [0.03; 3],
+        &Isometry3::translation(0.45, -0.1, 0.03),
+        69.4,
+        [0.8, 0.1, 0.1],
+        false,
+    );
     let body = scene.objects[cube].body;
     let cfg = MotionConfig::default();
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let side = Side::Right;
-    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.13), false, &cfg, &mut rng), MoveOutcome::Reached);
-    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.03), true, &cfg, &mut rng), MoveOutcome::Reached);
+    assert_eq!(
+        motion::move_to(
+            &mut scene,
+            side,
+            &pose(0.45, -0.1, 0.13),
+            false,
+            &cfg,
+            &mut rng
+        ),
+        MoveOutcome::Reached
+    );
+    assert_eq!(
+        motion::move_to(
+            &mut scene,
+            side,
+            &pose(0.45, -0.1, 0.03),
+            true,
+            &cfg,
+            &mut rng
+        ),
+        MoveOutcome::Reached
+    );
     motion::actuate_gripper(&mut scene, side, false, &cfg);
     assert_eq!(scene.held_object(side), Some("cube"));
-    assert!(scene.arm(side).grasp.is_none(), "held by friction, not attached");
-    assert_eq!(scene.payload(side), 0.0, "on the table the cube weighs nothing in the hand");
+    assert!(
+        scene.arm(side).grasp.is_none(),
+        "held by friction, not attached"
+    );
+    assert_eq!(
+        scene.payload(side),
+        0.0,
+        "on the table the cube weighs nothing in the hand"
+    );
     let f = scene.arm(side).fingers(&scene.world);
     // The pads meet the faces: each sinks less than a millimetre.
-    assert!((f[0] + f[1] - 0.06).abs() < 0.002 && (f[0] - f[1]).abs() < 1e-3, "fingers {f:?}");
+    assert!(
+        (f[0] + f[1] - 0.06).abs() < 0.002 && (f[0] - f[1]).abs() < 1e-3,
+        "fingers {f:?}"
+    );
     let squeeze = scene.contact_force(side, body);
-    assert!((squeeze - 140.0).abs() < 20.0, "both pads press 70 N: {squeeze:.1} N in all");
-    assert_eq!(motion::move_to(&mut scene, side, &pose(0.45, -0.1, 0.3), false, &cfg, &mut rng), MoveOutcome::Reached);
+    assert!(
+        (squeeze - 140.0).abs() < 20.0,
+        "both pads press 70 N: {squeeze:.1} N in all"
+    );
+    assert_eq!(
+        motion::move_to(
+            &mut scene,
+            side,
+            &pose(0.45, -0.1, 0.3),
+            false,
+            &cfg,
+            &mut rng
+        ),
+        MoveOutcome::Reached
+    );
     for _ in 0..240 {
         scene.step();
     }
     let z = scene.world.bodies[body].translation().z;
     assert!(z > 0.29, "cube lifted with the hand: z = {z}");
-    assert!(scene.max_slip(side) < 0.003, "slip {} m", scene.max_slip(side));
+    assert!(
+        scene.max_slip(side) < 0.003,
+        "slip {} m",
+        scene.max_slip(side)
+    );
     let mass = scene.world.bodies[body].mass() as f64;
-    assert!((scene.payload(side) - mass).abs() < 1e-9, "carried, its weight counts");
+    assert!(
+        (scene.payload(side) - mass).abs() < 1e-9,
+        "carried, its weight counts"
+    );
     motion::actuate_gripper(&mut scene, side, true, &cfg);
     assert_eq!(scene.held_object(side), None);
     for _ in 0..240 {
         scene.step();
     }
-    assert!(scene.world.bodies[body].translation().z < 0.04, "released, the cube falls");
+    assert!(
+        scene.world.bodies[body].translation().z < 0.04,
+        "released, the cube falls"
+    );
 }
 
 #[test]
@@ -123,10 +226,17 @@ fn fingertips_are_the_ends_of_the_finger_pads() {
     let [a, b] = arm.fingertips(&scene.world);
     let f = arm.fingers(&scene.world);
     // Pad centres lie 1 cm outside their inner faces, which are at the joint positions.
-    assert!(((a - b).norm() - (f[0] + f[1] + 0.02)).abs() < 1e-4, "{}", (a - b).norm());
+    assert!(
+        ((a - b).norm() - (f[0] + f[1] + 0.02)).abs() < 1e-4,
+        "{}",
+        (a - b).norm()
+    );
     let hand = arm.hand_pose(&scene.world);
     let mid = hand.inverse_transform_point(&nalgebra::Point3::from((a.coords + b.coords) / 2.0));
-    assert!((mid.z - 0.1124).abs() < 1e-4 && mid.x.abs() < 1e-4, "{mid:?}");
+    assert!(
+        (mid.z - 0.1124).abs() < 1e-4 && mid.x.abs() < 1e-4,
+        "{mid:?}"
+    );
     assert!((arm.open_fraction(&scene.world) - 1.0).abs() < 1e-3);
 }
 
@@ -143,7 +253,15 @@ fn state_bits(scene: &Scene) -> Vec<u32> {
     let mut bits = Vec::new();
     for (_, b) in scene.world.bodies.iter() {
         let p = b.position();
-        for v in [p.translation.x, p.translation.y, p.translation.z, p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w] {
+        for v in [
+            p.translation.x,
+            p.translation.y,
+            p.translation.z,
+            p.rotation.x,
+            p.rotation.y,
+            p.rotation.z,
+            p.rotation.w,
+        ] {
             bits.push(v.to_bits());
         }
         let v = b.linvel();
@@ -158,7 +276,8 @@ fn same_inputs_give_bit_identical_state_after_500_steps() {
         let (mut scene, _) = cube_scene();
         // Drop the cube from a height and swing both arms so that contacts and motors matter.
         let body = scene.objects[0].body;
-        scene.world.bodies[body].set_translation(rapier3d::math::Vector::new(0.45, -0.1, 0.3), true);
+        scene.world.bodies[body]
+            .set_translation(rapier3d::math::Vector::new(0.45, -0.1, 0.3), true);
         for k in 0..500 {
             let s = (k as f64 * DT * 3.0).sin();
             scene.arm_mut(Side::Left).q_target[0] = 0.5 * s;

@@ -39,16 +39,30 @@ fn run_expert_until(sim: &mut Sim, max: usize, done: impl Fn(&Sim) -> bool) {
         }
         let a = sim.expert_action().expect("the expert has keyframes left");
         let report = sim.step(&a);
-        assert!(report.failure().is_none(), "seed {}: {:?}", sim.seed(), report.failure());
+        assert!(
+            report.failure().is_none(),
+            "seed {}: {:?}",
+            sim.seed(),
+            report.failure()
+        );
     }
-    assert!(done(sim), "seed {}: not reached within {max} keyframes", sim.seed());
+    assert!(
+        done(sim),
+        "seed {}: not reached within {max} keyframes",
+        sim.seed()
+    );
 }
 
 /// Runs the expert's keyframes to the end of its plan, past success.
 fn run_expert_to_the_end(sim: &mut Sim) {
     while let Some(action) = sim.expert_action() {
         let report = sim.step(&action);
-        assert!(report.failure().is_none(), "seed {}: {:?}", sim.seed(), report.failure());
+        assert!(
+            report.failure().is_none(),
+            "seed {}: {:?}",
+            sim.seed(),
+            report.failure()
+        );
     }
 }
 
@@ -64,7 +78,9 @@ fn hold(sim: &Sim, side: Side) -> ArmAction {
 }
 
 fn hold_both(sim: &Sim) -> KeyframeAction {
-    KeyframeAction { arms: [hold(sim, Side::Left), hold(sim, Side::Right)] }
+    KeyframeAction {
+        arms: [hold(sim, Side::Left), hold(sim, Side::Right)],
+    }
 }
 
 /// `side`'s current TCP moved by `d` and turned by `yaw` (rad, about world z);
@@ -110,12 +126,30 @@ fn expert_succeeds(task: TaskKind, seeds: &[u64]) {
     for &seed in seeds {
         for acting in Side::BOTH {
             sim.reset(seed, Some(acting)).unwrap();
-            assert!(!sim.success(), "{} seed {seed}: solved before acting", task.name());
-            assert!(run_expert(&mut sim), "{} seed {seed} {} acting: expert failed", task.name(), acting.name());
-            assert!(sim.success_strict(), "{} seed {seed} {} acting: strict check fails", task.name(), acting.name());
+            assert!(
+                !sim.success(),
+                "{} seed {seed}: solved before acting",
+                task.name()
+            );
+            assert!(
+                run_expert(&mut sim),
+                "{} seed {seed} {} acting: expert failed",
+                task.name(),
+                acting.name()
+            );
+            assert!(
+                sim.success_strict(),
+                "{} seed {seed} {} acting: strict check fails",
+                task.name(),
+                acting.name()
+            );
             // What the friction-held objects slipped in their hands (m).
             let slip = Side::BOTH.map(|s| sim.max_slip(s));
-            assert!(slip.iter().all(|&s| s < 0.03), "{} seed {seed}: slip {slip:?}", task.name());
+            assert!(
+                slip.iter().all(|&s| s < 0.03),
+                "{} seed {seed}: slip {slip:?}",
+                task.name()
+            );
         }
     }
 }
@@ -149,7 +183,11 @@ fn idle_arms_never_succeed() {
             for _ in 0..3 {
                 let report = sim.step(&hold_both(&sim));
                 assert!(report.failure().is_none());
-                assert!(!sim.success() && !sim.success_strict(), "{} seed {seed}", task.name());
+                assert!(
+                    !sim.success() && !sim.success_strict(),
+                    "{} seed {seed}",
+                    task.name()
+                );
             }
         }
     }
@@ -164,8 +202,13 @@ fn only_the_lid_and_the_item_attach_to_a_hand() {
         (TaskKind::HandOverItem, vec![]),
     ] {
         let sim = Sim::new(task).unwrap();
-        let names: Vec<&str> =
-            sim.scene.objects.iter().filter(|o| o.graspable).map(|o| o.name.as_str()).collect();
+        let names: Vec<&str> = sim
+            .scene
+            .objects
+            .iter()
+            .filter(|o| o.graspable)
+            .map(|o| o.name.as_str())
+            .collect();
         assert_eq!(names, graspable, "{}", task.name());
     }
 }
@@ -183,8 +226,10 @@ fn open_jar_check_needs_the_lid_off_and_the_jar_held() {
     let lid_up = object_position(&sim, "lid");
     // Lid back on the jar: not solved.
     let jar = sim.scene.object_by_name("jar").unwrap().body;
-    let seat_height = env_core::tasks::open_jar::LID_BOTTOM + env_core::tasks::open_jar::LID_HEIGHT / 2.0;
-    let seat = sim.scene.body_pose(jar) * nalgebra::Point3::new(0.0, 0.0, seat_height * jar_scale(&sim));
+    let seat_height =
+        env_core::tasks::open_jar::LID_BOTTOM + env_core::tasks::open_jar::LID_HEIGHT / 2.0;
+    let seat =
+        sim.scene.body_pose(jar) * nalgebra::Point3::new(0.0, 0.0, seat_height * jar_scale(&sim));
     let mut release = hold_both(&sim);
     release.arms[Side::Right.index()].gripper_open = true;
     sim.step(&release);
@@ -215,14 +260,24 @@ fn a_friction_grasp_lifts_the_jar_and_the_cube() {
     let mut sim = Sim::new(TaskKind::OpenJar).unwrap();
     sim.reset(1, Some(Side::Left)).unwrap();
     let stab = Side::Right;
-    run_expert_until(&mut sim, 6, |sim| sim.held_object(stab).as_deref() == Some("jar"));
+    run_expert_until(&mut sim, 6, |sim| {
+        sim.held_object(stab).as_deref() == Some("jar")
+    });
     let before = object_position(&sim, "jar");
     sim.step(&moved(&sim, stab, [0.0, 0.0, 0.05], 0.0));
     let after = object_position(&sim, "jar");
-    assert!(after[2] - before[2] > 0.045, "the jar rose {} m", after[2] - before[2]);
+    assert!(
+        after[2] - before[2] > 0.045,
+        "the jar rose {} m",
+        after[2] - before[2]
+    );
     assert_eq!(sim.held_object(stab).as_deref(), Some("jar"));
     assert!(sim.max_slip(stab) < 0.005, "slip {} m", sim.max_slip(stab));
-    assert!(sim.scene.payload(stab) > 0.2, "a carried jar counts: {} kg", sim.scene.payload(stab));
+    assert!(
+        sim.scene.payload(stab) > 0.2,
+        "a carried jar counts: {} kg",
+        sim.scene.payload(stab)
+    );
 
     // The hand-over cube, lifted 25 cm by the stabilizing hand's friction.
     let mut sim = Sim::new(TaskKind::HandOverItem).unwrap();
@@ -234,9 +289,16 @@ fn a_friction_grasp_lifts_the_jar_and_the_cube() {
         assert!(sim.step(&a).failure().is_none());
     }
     let up = object_position(&sim, "cube");
-    assert!(up[2] - start[2] > 0.24, "the cube rose {} m", up[2] - start[2]);
+    assert!(
+        up[2] - start[2] > 0.24,
+        "the cube rose {} m",
+        up[2] - start[2]
+    );
     assert_eq!(sim.held_object(stab).as_deref(), Some("cube"));
-    assert!(sim.scene.arm(stab).grasp.is_none(), "held by friction, not attached");
+    assert!(
+        sim.scene.arm(stab).grasp.is_none(),
+        "held by friction, not attached"
+    );
     assert!(sim.max_slip(stab) < 0.005, "slip {} m", sim.max_slip(stab));
 }
 
@@ -249,7 +311,11 @@ fn the_resting_hand_holds_the_cabinet_and_without_it_the_cabinet_slides() {
         assert!(run_expert(&mut sim));
         let after = object_position(&sim, "cabinet");
         let slid = ((after[0] - before[0]).powi(2) + (after[1] - before[1]).powi(2)).sqrt();
-        assert!(slid < 0.02, "{} acting: the held cabinet slid {slid:.3} m", acting.name());
+        assert!(
+            slid < 0.02,
+            "{} acting: the held cabinet slid {slid:.3} m",
+            acting.name()
+        );
         // Resting on the cabinet, the hand does not count its weight.
         assert_eq!(sim.scene.payload(acting.other()), 0.0);
 
@@ -257,7 +323,11 @@ fn the_resting_hand_holds_the_cabinet_and_without_it_the_cabinet_slides() {
         run_expert_without_stabilizing(&mut sim);
         let after = object_position(&sim, "cabinet");
         let slid = ((after[0] - before[0]).powi(2) + (after[1] - before[1]).powi(2)).sqrt();
-        assert!(slid > 0.05, "{} acting: the unheld cabinet slid only {slid:.3} m", acting.name());
+        assert!(
+            slid > 0.05,
+            "{} acting: the unheld cabinet slid only {slid:.3} m",
+            acting.name()
+        );
         assert!(!sim.success() && !sim.success_strict());
     }
 }
@@ -300,13 +370,24 @@ fn a_hooked_handle_pulls_its_drawer() {
     sim.reset(0, Some(Side::Left)).unwrap();
     let top = sim.scene.object_by_name("drawer_top").unwrap().body;
     let cabinet = sim.scene.object_by_name("cabinet").unwrap().body;
-    let out = |sim: &Sim| (sim.scene.body_pose(cabinet).inverse() * sim.scene.body_pose(top)).translation.x;
+    let out = |sim: &Sim| {
+        (sim.scene.body_pose(cabinet).inverse() * sim.scene.body_pose(top))
+            .translation
+            .x
+    };
     let closed = out(&sim);
     let stab = Side::Right;
     run_expert_until(&mut sim, 8, |sim| out(sim) - closed > 0.14);
     assert_eq!(sim.held_object(stab).as_deref(), Some("drawer_top"));
-    assert!(sim.scene.arm(stab).grasp.is_none(), "hooked by friction, not attached");
-    assert!(sim.max_slip(stab) < 0.01, "the handle slipped {} m", sim.max_slip(stab));
+    assert!(
+        sim.scene.arm(stab).grasp.is_none(),
+        "hooked by friction, not attached"
+    );
+    assert!(
+        sim.max_slip(stab) < 0.01,
+        "the handle slipped {} m",
+        sim.max_slip(stab)
+    );
 }
 
 #[test]
@@ -335,7 +416,10 @@ fn hand_over_check_needs_the_cube_in_the_box_and_the_strict_one_the_acting_hand_
             let high = object_position(&sim, "cube")[2] > 0.2;
             if held(stab) && !held(acting) && high {
                 stab_only_high = true;
-                assert!(!sim.success() && !sim.success_strict(), "still with the stabilizing hand");
+                assert!(
+                    !sim.success() && !sim.success_strict(),
+                    "still with the stabilizing hand"
+                );
             }
             if held(stab) && held(acting) {
                 both = true;
@@ -345,7 +429,10 @@ fn hand_over_check_needs_the_cube_in_the_box_and_the_strict_one_the_acting_hand_
                 break;
             }
         }
-        assert!(stab_only_high && both, "the expert passes through both states");
+        assert!(
+            stab_only_high && both,
+            "the expert passes through both states"
+        );
         assert!(sim.success() && sim.success_strict());
         // The cube put down elsewhere: not solved.
         let p = object_position(&sim, "cube");
@@ -362,7 +449,9 @@ fn hand_over_check_needs_the_cube_in_the_box_and_the_strict_one_the_acting_hand_
 fn without_the_thread_the_lid_lifts_straight_off_and_only_the_strict_check_wants_the_turn() {
     let mut sim = Sim::new(TaskKind::OpenJar).unwrap();
     sim.reset(1, Some(Side::Left)).unwrap();
-    run_expert_until(&mut sim, 8, |sim| sim.held_object(Side::Left).as_deref() == Some("lid"));
+    run_expert_until(&mut sim, 8, |sim| {
+        sim.held_object(Side::Left).as_deref() == Some("lid")
+    });
     sim.step(&moved(&sim, Side::Left, [0.0, 0.0, 0.1], 0.0));
     assert!(object_position(&sim, "lid")[2] - object_position(&sim, "jar")[2] > 0.15);
     assert!(sim.success(), "the reference's check: lid off, jar held");
@@ -376,7 +465,9 @@ fn the_unscrewing_counts_from_the_tightest_angle() {
     for (turns, unscrewed) in [(vec![60.0], false), (vec![-40.0, 100.0], true)] {
         let mut sim = Sim::new(TaskKind::OpenJar).unwrap();
         sim.reset(1, Some(Side::Left)).unwrap();
-        run_expert_until(&mut sim, 8, |sim| sim.held_object(Side::Left).as_deref() == Some("lid"));
+        run_expert_until(&mut sim, 8, |sim| {
+            sim.held_object(Side::Left).as_deref() == Some("lid")
+        });
         for deg in &turns {
             sim.step(&moved(&sim, Side::Left, [0.0; 3], f64::to_radians(*deg)));
         }
@@ -389,10 +480,15 @@ fn the_unscrewing_counts_from_the_tightest_angle() {
 #[test]
 fn with_the_thread_the_lid_comes_off_only_after_a_quarter_turn_checked_every_step() {
     let options = TaskOptions { jar_thread: true };
-    assert!(Sim::with_options(TaskKind::OpenDrawer, options).is_err(), "the option is open_jar's");
+    assert!(
+        Sim::with_options(TaskKind::OpenDrawer, options).is_err(),
+        "the option is open_jar's"
+    );
     let mut sim = Sim::with_options(TaskKind::OpenJar, options).unwrap();
     sim.reset(1, Some(Side::Left)).unwrap();
-    run_expert_until(&mut sim, 8, |sim| sim.held_object(Side::Left).as_deref() == Some("lid"));
+    run_expert_until(&mut sim, 8, |sim| {
+        sim.held_object(Side::Left).as_deref() == Some("lid")
+    });
     let grasp_z = sim.tcp_pose(Side::Left)[2];
     let lid_over_jar = |sim: &Sim| object_position(sim, "lid")[2] - object_position(sim, "jar")[2];
     let seated = lid_over_jar(&sim);
@@ -412,8 +508,17 @@ fn with_the_thread_the_lid_comes_off_only_after_a_quarter_turn_checked_every_ste
     assert!(!sim.success());
     // One keyframe that turns past 90 degrees and lifts: the thread lets go
     // during it, so the same keyframe takes the lid up.
-    sim.step(&moved(&sim, Side::Left, [0.0, 0.0, 0.1], 40f64.to_radians()));
-    assert!(lid_over_jar(&sim) - seated > 0.08, "rose {}", lid_over_jar(&sim) - seated);
+    sim.step(&moved(
+        &sim,
+        Side::Left,
+        [0.0, 0.0, 0.1],
+        40f64.to_radians(),
+    ));
+    assert!(
+        lid_over_jar(&sim) - seated > 0.08,
+        "rose {}",
+        lid_over_jar(&sim) - seated
+    );
     assert!(sim.success() && sim.success_strict());
 }
 
@@ -424,7 +529,11 @@ fn expert_episodes_are_deterministic() {
             let mut sim = Sim::new(task).unwrap();
             sim.reset(7, None).unwrap();
             run_expert_to_the_end(&mut sim);
-            (sim.state_vector(), sim.success(), Side::BOTH.map(|s| sim.max_slip(s)))
+            (
+                sim.state_vector(),
+                sim.success(),
+                Side::BOTH.map(|s| sim.max_slip(s)),
+            )
         };
         let (a, b) = (run(), run());
         assert!(a == b, "{}: states differ", task.name());

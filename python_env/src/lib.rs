@@ -21,7 +21,12 @@ use pyo3::types::PyDict;
 
 mod observation;
 
-create_exception!(_native, IKError, PyValueError, "Inverse kinematics found no joint configuration for the pose.");
+create_exception!(
+    _native,
+    IKError,
+    PyValueError,
+    "Inverse kinematics found no joint configuration for the pose."
+);
 
 fn to_py(err: SimError) -> PyErr {
     match err {
@@ -36,12 +41,17 @@ fn side(name: &str) -> PyResult<Side> {
 }
 
 fn fixed<const N: usize>(a: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<[f64; N]> {
-    let s = a.as_slice().map_err(|_| PyValueError::new_err(format!("{what} must be a contiguous array")))?;
+    let s = a
+        .as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{what} must be a contiguous array")))?;
     let out: [f64; N] = s.try_into().map_err(|_| {
         PyValueError::new_err(format!("{what} must have shape ({N},), got ({},)", s.len()))
     })?;
     if let Some(i) = out.iter().position(|v| !v.is_finite()) {
-        return Err(PyValueError::new_err(format!("{what}[{i}] is {}: values must be finite", out[i])));
+        return Err(PyValueError::new_err(format!(
+            "{what}[{i}] is {}: values must be finite",
+            out[i]
+        )));
     }
     Ok(out)
 }
@@ -49,11 +59,17 @@ fn fixed<const N: usize>(a: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<
 /// Forward kinematics of the Panda TCP in the arm's base frame.
 /// Returns (position (3,), quaternion xyzw (4,)).
 #[pyfunction]
-fn fk<'py>(py: Python<'py>, q: PyReadonlyArray1<'py, f64>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+fn fk<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
     let q: [f64; ARM_DOF] = fixed(&q, "q")?;
     let kin = KIN.get_or_init(|| Kinematics::panda().expect("compiled-in URDF parses"));
     let p = env_core::convert::pose7(&kin.fk(&q));
-    Ok((PyArray1::from_slice(py, &p[..3]), PyArray1::from_slice(py, &p[3..])))
+    Ok((
+        PyArray1::from_slice(py, &p[..3]),
+        PyArray1::from_slice(py, &p[3..]),
+    ))
 }
 
 static KIN: std::sync::OnceLock<Kinematics> = std::sync::OnceLock::new();
@@ -82,12 +98,26 @@ fn ik<'py>(
     );
     let kin = KIN.get_or_init(|| Kinematics::panda().expect("compiled-in URDF parses"));
     let sol = py
-        .detach(|| kin.ik(&target, &s, &IkOptions { rng_seed: seed, ..IkOptions::default() }))
+        .detach(|| {
+            kin.ik(
+                &target,
+                &s,
+                &IkOptions {
+                    rng_seed: seed,
+                    ..IkOptions::default()
+                },
+            )
+        })
         .map_err(to_py)?;
     Ok(PyArray1::from_slice(py, &sol))
 }
 
-fn outcome_dict<'py>(py: Python<'py>, o: &MoveOutcome, pe: f64, re: f64) -> PyResult<Bound<'py, PyDict>> {
+fn outcome_dict<'py>(
+    py: Python<'py>,
+    o: &MoveOutcome,
+    pe: f64,
+    re: f64,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("outcome", o.name())?;
     d.set_item("detail", o.detail())?;
@@ -111,7 +141,9 @@ impl PySim {
     fn new(task: &str, jar_thread: bool) -> PyResult<Self> {
         let task = TaskKind::parse(task).map_err(to_py)?;
         let options = env_core::tasks::TaskOptions { jar_thread };
-        Ok(Self { inner: Sim::with_options(task, options).map_err(to_py)? })
+        Ok(Self {
+            inner: Sim::with_options(task, options).map_err(to_py)?,
+        })
     }
 
     /// Starts an episode; `acting_arm` None derives it from the seed.
@@ -123,15 +155,24 @@ impl PySim {
     }
 
     /// Executes one keyframe action (18 float64 values) and returns the report.
-    fn step<'py>(&mut self, py: Python<'py>, action: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyDict>> {
-        let values = action.as_slice().map_err(|_| PyValueError::new_err("action must be a contiguous array"))?;
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let values = action
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("action must be a contiguous array"))?;
         let action = KeyframeAction::from_slice(values).map_err(to_py)?;
         let inner = &mut self.inner;
         let report = py.detach(|| inner.step(&action));
         let d = PyDict::new(py);
         for s in Side::BOTH {
             let a = &report.arms[s.index()];
-            d.set_item(s.name(), outcome_dict(py, &a.outcome, a.position_error, a.rotation_error)?)?;
+            d.set_item(
+                s.name(),
+                outcome_dict(py, &a.outcome, a.position_error, a.rotation_error)?,
+            )?;
         }
         d.set_item("invalid_action", report.invalid_action.clone())?;
         d.set_item("failure", report.failure())?;
@@ -148,18 +189,32 @@ impl PySim {
     fn take_frames<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let frames = self.inner.take_frames();
         let t = frames.len();
-        let flat = |f: &dyn Fn(&env_core::scene::Frame) -> Vec<f64>| -> Vec<f64> { frames.iter().flat_map(f).collect() };
+        let flat = |f: &dyn Fn(&env_core::scene::Frame) -> Vec<f64>| -> Vec<f64> {
+            frames.iter().flat_map(f).collect()
+        };
         let d = PyDict::new(py);
         let arr = |v: Vec<f64>, shape: &[usize]| -> PyResult<Bound<'py, PyAny>> {
             Ok(PyArray1::from_vec(py, v).reshape(shape)?.into_any())
         };
         d.set_item("time", arr(flat(&|f| vec![f.time]), &[t])?)?;
-        d.set_item("joint_positions", arr(flat(&|f| f.joint_positions.concat()), &[t, 2, 7])?)?;
-        d.set_item("joint_velocities", arr(flat(&|f| f.joint_velocities.concat()), &[t, 2, 7])?)?;
-        d.set_item("finger_positions", arr(flat(&|f| f.finger_positions.concat()), &[t, 2, 2])?)?;
+        d.set_item(
+            "joint_positions",
+            arr(flat(&|f| f.joint_positions.concat()), &[t, 2, 7])?,
+        )?;
+        d.set_item(
+            "joint_velocities",
+            arr(flat(&|f| f.joint_velocities.concat()), &[t, 2, 7])?,
+        )?;
+        d.set_item(
+            "finger_positions",
+            arr(flat(&|f| f.finger_positions.concat()), &[t, 2, 2])?,
+        )?;
         d.set_item("tcp_pose", arr(flat(&|f| f.tcp_pose.concat()), &[t, 2, 7])?)?;
         let open: Vec<bool> = frames.iter().flat_map(|f| f.gripper_open).collect();
-        d.set_item("gripper_open", PyArray1::from_vec(py, open).reshape([t, 2])?)?;
+        d.set_item(
+            "gripper_open",
+            PyArray1::from_vec(py, open).reshape([t, 2])?,
+        )?;
         let held: Vec<i32> = frames.iter().flat_map(|f| f.held_object).collect();
         d.set_item("held_object", PyArray1::from_vec(py, held).reshape([t, 2])?)?;
         let kf: Vec<i32> = frames.iter().map(|f| f.keyframe_index).collect();
@@ -181,22 +236,47 @@ impl PySim {
     /// world-from-camera (OpenCV optical frame), names.
     fn render_cameras<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let inner = &mut self.inner;
-        py.detach(|| inner.observer.render(&inner.scene).map(|_| ())).map_err(to_py)?;
+        py.detach(|| inner.observer.render(&inner.scene).map(|_| ()))
+            .map_err(to_py)?;
         let images = self.inner.observer.images();
         let n = images.len();
-        let (w, h) = (self.inner.observer.cameras.width, self.inner.observer.cameras.height);
+        let (w, h) = (
+            self.inner.observer.cameras.width,
+            self.inner.observer.cameras.height,
+        );
         let d = PyDict::new(py);
         let rgb: Vec<u8> = images.iter().flat_map(|i| i.rgb.iter().copied()).collect();
         d.set_item("rgb", PyArray1::from_vec(py, rgb).reshape([n, h, w, 3])?)?;
-        let depth: Vec<f32> = images.iter().flat_map(|i| i.depth.iter().copied()).collect();
+        let depth: Vec<f32> = images
+            .iter()
+            .flat_map(|i| i.depth.iter().copied())
+            .collect();
         d.set_item("depth", PyArray1::from_vec(py, depth).reshape([n, h, w])?)?;
-        let seg: Vec<u16> = images.iter().flat_map(|i| i.segmentation.iter().copied()).collect();
-        d.set_item("segmentation", PyArray1::from_vec(py, seg).reshape([n, h, w])?)?;
-        let k: Vec<f64> = images.iter().flat_map(|i| i.camera.intrinsics.k().concat()).collect();
+        let seg: Vec<u16> = images
+            .iter()
+            .flat_map(|i| i.segmentation.iter().copied())
+            .collect();
+        d.set_item(
+            "segmentation",
+            PyArray1::from_vec(py, seg).reshape([n, h, w])?,
+        )?;
+        let k: Vec<f64> = images
+            .iter()
+            .flat_map(|i| i.camera.intrinsics.k().concat())
+            .collect();
         d.set_item("intrinsics", PyArray1::from_vec(py, k).reshape([n, 3, 3])?)?;
-        let e: Vec<f64> = images.iter().flat_map(|i| i.camera.world_from_camera_matrix().concat()).collect();
+        let e: Vec<f64> = images
+            .iter()
+            .flat_map(|i| i.camera.world_from_camera_matrix().concat())
+            .collect();
         d.set_item("extrinsics", PyArray1::from_vec(py, e).reshape([n, 4, 4])?)?;
-        d.set_item("names", images.iter().map(|i| i.camera.name.clone()).collect::<Vec<_>>())?;
+        d.set_item(
+            "names",
+            images
+                .iter()
+                .map(|i| i.camera.name.clone())
+                .collect::<Vec<_>>(),
+        )?;
         // Organised point clouds: the world point of every pixel (0 where nothing was hit).
         let mut points = vec![0.0f32; n * h * w * 3];
         for (c, cloud) in self.inner.observer.clouds().iter().enumerate() {
@@ -205,7 +285,10 @@ impl PySim {
                 points[at..at + 3].copy_from_slice(p);
             }
         }
-        d.set_item("points", PyArray1::from_vec(py, points).reshape([n, h, w, 3])?)?;
+        d.set_item(
+            "points",
+            PyArray1::from_vec(py, points).reshape([n, h, w, 3])?,
+        )?;
         Ok(d)
     }
 
@@ -220,8 +303,14 @@ impl PySim {
             .map(|c| {
                 let d = PyDict::new(py);
                 let n = c.points.len();
-                d.set_item("points", PyArray1::from_vec(py, c.points.concat()).reshape([n, 3])?)?;
-                d.set_item("rgb", PyArray1::from_vec(py, c.rgb.concat()).reshape([n, 3])?)?;
+                d.set_item(
+                    "points",
+                    PyArray1::from_vec(py, c.points.concat()).reshape([n, 3])?,
+                )?;
+                d.set_item(
+                    "rgb",
+                    PyArray1::from_vec(py, c.rgb.concat()).reshape([n, 3])?,
+                )?;
                 d.set_item("segment", PyArray1::from_slice(py, &c.segment))?;
                 d.set_item("pixel", PyArray1::from_slice(py, &c.pixel))?;
                 Ok(d)
@@ -240,12 +329,20 @@ impl PySim {
         size: usize,
         crop: bool,
         attention: Option<numpy::PyReadonlyArray4<'py, f32>>,
-    ) -> PyResult<(Bound<'py, numpy::PyArray4<f32>>, Bound<'py, numpy::PyArray2<f32>>)> {
+    ) -> PyResult<(
+        Bound<'py, numpy::PyArray4<f32>>,
+        Bound<'py, numpy::PyArray2<f32>>,
+    )> {
         let n = self.inner.observer.images().len();
         if n == 0 {
-            return Err(PyValueError::new_err("render_cameras() must be called before voxelize()"));
+            return Err(PyValueError::new_err(
+                "render_cameras() must be called before voxelize()",
+            ));
         }
-        let (w, h) = (self.inner.observer.cameras.width, self.inner.observer.cameras.height);
+        let (w, h) = (
+            self.inner.observer.cameras.width,
+            self.inner.observer.cameras.height,
+        );
         let (maps, k): (&[f32], usize) = match &attention {
             Some(a) => {
                 let shape = a.shape();
@@ -254,7 +351,11 @@ impl PySim {
                         "attention must have shape ({n}, k, {h}, {w}), got {shape:?}"
                     )));
                 }
-                (a.as_slice().map_err(|_| PyValueError::new_err("attention must be C-contiguous"))?, shape[1])
+                (
+                    a.as_slice()
+                        .map_err(|_| PyValueError::new_err("attention must be C-contiguous"))?,
+                    shape[1],
+                )
             }
             None => (&[], 0),
         };
@@ -266,9 +367,12 @@ impl PySim {
         let out = unsafe { numpy::PyArray4::<f32>::new(py, [channels, size, size, size], false) };
         {
             let mut view = out.readwrite();
-            let slice = view.as_slice_mut().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            let slice = view
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             let inner = &mut self.inner;
-            py.detach(|| inner.observer.voxelize_into(&spec, maps, k, slice)).map_err(to_py)?;
+            py.detach(|| inner.observer.voxelize_into(&spec, maps, k, slice))
+                .map_err(to_py)?;
         }
         let bounds = numpy::PyArray2::from_vec2(py, &[spec.min.to_vec(), spec.max.to_vec()])
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
@@ -287,23 +391,54 @@ impl PySim {
     fn take_captures<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let caps = self.inner.take_captures();
         let m = caps.len();
-        let (w, h) = (self.inner.observer.cameras.width, self.inner.observer.cameras.height);
+        let (w, h) = (
+            self.inner.observer.cameras.width,
+            self.inner.observer.cameras.height,
+        );
         let n = env_core::camera::CAMERA_NAMES.len();
         let d = PyDict::new(py);
         let frames: Vec<i64> = caps.iter().map(|(f, _)| *f as i64).collect();
         d.set_item("frame", PyArray1::from_vec(py, frames))?;
-        let rgb: Vec<u8> = caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.rgb.iter().copied())).collect();
+        let rgb: Vec<u8> = caps
+            .iter()
+            .flat_map(|(_, im)| im.iter().flat_map(|i| i.rgb.iter().copied()))
+            .collect();
         d.set_item("rgb", PyArray1::from_vec(py, rgb).reshape([m, n, h, w, 3])?)?;
-        let depth: Vec<f32> = caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.depth.iter().copied())).collect();
-        d.set_item("depth", PyArray1::from_vec(py, depth).reshape([m, n, h, w])?)?;
-        let seg: Vec<u16> =
-            caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.segmentation.iter().copied())).collect();
-        d.set_item("segmentation", PyArray1::from_vec(py, seg).reshape([m, n, h, w])?)?;
-        let k: Vec<f64> = caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.camera.intrinsics.k().concat())).collect();
-        d.set_item("intrinsics", PyArray1::from_vec(py, k).reshape([m, n, 3, 3])?)?;
-        let e: Vec<f64> =
-            caps.iter().flat_map(|(_, im)| im.iter().flat_map(|i| i.camera.world_from_camera_matrix().concat())).collect();
-        d.set_item("extrinsics", PyArray1::from_vec(py, e).reshape([m, n, 4, 4])?)?;
+        let depth: Vec<f32> = caps
+            .iter()
+            .flat_map(|(_, im)| im.iter().flat_map(|i| i.depth.iter().copied()))
+            .collect();
+        d.set_item(
+            "depth",
+            PyArray1::from_vec(py, depth).reshape([m, n, h, w])?,
+        )?;
+        let seg: Vec<u16> = caps
+            .iter()
+            .flat_map(|(_, im)| im.iter().flat_map(|i| i.segmentation.iter().copied()))
+            .collect();
+        d.set_item(
+            "segmentation",
+            PyArray1::from_vec(py, seg).reshape([m, n, h, w])?,
+        )?;
+        let k: Vec<f64> = caps
+            .iter()
+            .flat_map(|(_, im)| im.iter().flat_map(|i| i.camera.intrinsics.k().concat()))
+            .collect();
+        d.set_item(
+            "intrinsics",
+            PyArray1::from_vec(py, k).reshape([m, n, 3, 3])?,
+        )?;
+        let e: Vec<f64> = caps
+            .iter()
+            .flat_map(|(_, im)| {
+                im.iter()
+                    .flat_map(|i| i.camera.world_from_camera_matrix().concat())
+            })
+            .collect();
+        d.set_item(
+            "extrinsics",
+            PyArray1::from_vec(py, e).reshape([m, n, 4, 4])?,
+        )?;
         Ok(d)
     }
 
@@ -312,11 +447,21 @@ impl PySim {
     fn crop<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<f32>>, f64)> {
         if self.inner.observer.images().is_empty() {
             let inner = &mut self.inner;
-            py.detach(|| inner.observer.render(&inner.scene).map(|_| ())).map_err(to_py)?;
+            py.detach(|| inner.observer.render(&inner.scene).map(|_| ()))
+                .map_err(to_py)?;
         }
-        self.inner.voxel_spec(true, env_core::voxel::DEFAULT_GRID_SIZE).map_err(to_py)?;
-        let centre = self.inner.observer.crop_centre().expect("voxel_spec(crop = true) fixes the crop");
-        Ok((PyArray1::from_slice(py, &centre), self.inner.task.crop_half_width()))
+        self.inner
+            .voxel_spec(true, env_core::voxel::DEFAULT_GRID_SIZE)
+            .map_err(to_py)?;
+        let centre = self
+            .inner
+            .observer
+            .crop_centre()
+            .expect("voxel_spec(crop = true) fixes the crop");
+        Ok((
+            PyArray1::from_slice(py, &centre),
+            self.inner.task.crop_half_width(),
+        ))
     }
 
     /// Advances the physics `n` steps with the current motor targets.
@@ -325,16 +470,37 @@ impl PySim {
         py.detach(|| inner.step_physics(n));
     }
 
-    fn joint_positions<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(PyArray1::from_slice(py, &self.inner.joint_positions(side(arm)?)))
+    fn joint_positions<'py>(
+        &self,
+        py: Python<'py>,
+        arm: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(
+            py,
+            &self.inner.joint_positions(side(arm)?),
+        ))
     }
 
-    fn joint_velocities<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(PyArray1::from_slice(py, &self.inner.joint_velocities(side(arm)?)))
+    fn joint_velocities<'py>(
+        &self,
+        py: Python<'py>,
+        arm: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(
+            py,
+            &self.inner.joint_velocities(side(arm)?),
+        ))
     }
 
-    fn finger_positions<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(PyArray1::from_slice(py, &self.inner.finger_positions(side(arm)?)))
+    fn finger_positions<'py>(
+        &self,
+        py: Python<'py>,
+        arm: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(
+            py,
+            &self.inner.finger_positions(side(arm)?),
+        ))
     }
 
     fn gripper_open(&self, arm: &str) -> PyResult<bool> {
@@ -350,7 +516,11 @@ impl PySim {
     }
 
     /// World positions of the arm's link frames, (11, 3): link0..link7, hand, fingers.
-    fn link_positions<'py>(&self, py: Python<'py>, arm: &str) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    fn link_positions<'py>(
+        &self,
+        py: Python<'py>,
+        arm: &str,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         let s = side(arm)?;
         let a = self.inner.scene.arm(s);
         let q = a.q(&self.inner.scene.world);
@@ -368,7 +538,9 @@ impl PySim {
         let d = PyDict::new(py);
         let scene = &self.inner.scene;
         for o in &scene.objects {
-            let p = env_core::convert::pose7(&env_core::convert::from_pose(scene.world.bodies[o.body].position()));
+            let p = env_core::convert::pose7(&env_core::convert::from_pose(
+                scene.world.bodies[o.body].position(),
+            ));
             d.set_item(&o.name, PyArray1::from_slice(py, &p))?;
         }
         Ok(d)
@@ -384,7 +556,9 @@ impl PySim {
 
     /// The scripted expert's next keyframe action (18,), or None when its plan is done.
     fn expert_action<'py>(&mut self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.inner.expert_action().map(|a| PyArray1::from_vec(py, a.to_vec()))
+        self.inner
+            .expert_action()
+            .map(|a| PyArray1::from_vec(py, a.to_vec()))
     }
 
     /// Names of the segmentation ids, indexed by id (0 = background).
@@ -461,7 +635,12 @@ impl PySim {
     }
 
     fn __repr__(&self) -> String {
-        format!("Sim(task='{}', seed={}, acting_arm='{}')", self.inner.task.name(), self.inner.seed(), self.inner.acting_arm().name())
+        format!(
+            "Sim(task='{}', seed={}, acting_arm='{}')",
+            self.inner.task.name(),
+            self.inner.seed(),
+            self.inner.acting_arm().name()
+        )
     }
 }
 
@@ -486,7 +665,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("JOINT_LOWER", arm.lower().to_vec())?;
     m.add("JOINT_UPPER", arm.upper().to_vec())?;
     m.add("FINGER_MAX", arm.gripper.upper)?;
-    let tasks: Vec<(&str, &str)> = TaskKind::ALL.iter().map(|t| (t.name(), t.env_id())).collect();
+    let tasks: Vec<(&str, &str)> = TaskKind::ALL
+        .iter()
+        .map(|t| (t.name(), t.env_id()))
+        .collect();
     m.add("TASKS", tasks)?;
     m.add("ARMS", vec!["left", "right"])?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -68,9 +68,16 @@ pub fn sample_position(
     margin: f64,
     accept: impl Fn(f64, f64) -> bool,
 ) -> Result<[f64; 2]> {
-    let (b_near, b_far) = (base_pose(near).translation.vector, base_pose(near.other()).translation.vector);
+    let (b_near, b_far) = (
+        base_pose(near).translation.vector,
+        base_pose(near.other()).translation.vector,
+    );
     for _ in 0..PLACEMENT_ATTEMPTS {
-        let p = Vector3::new(rng.random_range(x[0]..x[1]), rng.random_range(y[0]..y[1]), 0.0);
+        let p = Vector3::new(
+            rng.random_range(x[0]..x[1]),
+            rng.random_range(y[0]..y[1]),
+            0.0,
+        );
         if (p - b_near).norm() + margin < (p - b_far).norm() && accept(p.x, p.y) {
             return Ok([p.x, p.y]);
         }
@@ -86,8 +93,16 @@ pub fn sample_position(
 /// height offset from U(z[0], z[1]); the arm's first keyframe moves its TCP
 /// from the home pose by (n, n, dz).
 pub fn sample_noise(rng: &mut ChaCha8Rng, xy: f64, z: [f64; 2]) -> Vector3<f64> {
-    let n = if xy > 0.0 { rng.random_range(-xy..xy) } else { 0.0 };
-    let dz = if z[1] > z[0] { rng.random_range(z[0]..z[1]) } else { z[0] };
+    let n = if xy > 0.0 {
+        rng.random_range(-xy..xy)
+    } else {
+        0.0
+    };
+    let dz = if z[1] > z[0] {
+        rng.random_range(z[0]..z[1])
+    } else {
+        z[0]
+    };
     Vector3::new(n, n, dz)
 }
 
@@ -159,7 +174,11 @@ pub struct Part {
 
 impl Part {
     pub fn cuboid(centre: [f64; 3], half: [f64; 3]) -> Self {
-        Self { shape: Shape::Cuboid { half }, centre, yaw: 0.0 }
+        Self {
+            shape: Shape::Cuboid { half },
+            centre,
+            yaw: 0.0,
+        }
     }
 
     /// A box given by its min and max corners (body frame), the natural way
@@ -172,17 +191,33 @@ impl Part {
     }
 
     pub fn cylinder(centre: [f64; 3], radius: f64, half_height: f64) -> Self {
-        Self { shape: Shape::Cylinder { radius, half_height }, centre, yaw: 0.0 }
+        Self {
+            shape: Shape::Cylinder {
+                radius,
+                half_height,
+            },
+            centre,
+            yaw: 0.0,
+        }
     }
 
     /// Volume (m^3), to give a body a chosen mass.
     pub fn volume(&self) -> f64 {
         match self.shape {
             Shape::Cuboid { half } => 8.0 * half[0] * half[1] * half[2],
-            Shape::Cylinder { radius, half_height } | Shape::CylinderY { radius, half_height } => {
-                std::f64::consts::PI * radius * radius * 2.0 * half_height
+            Shape::Cylinder {
+                radius,
+                half_height,
             }
-            Shape::Prism { apothem, half_height, sides } => {
+            | Shape::CylinderY {
+                radius,
+                half_height,
+            } => std::f64::consts::PI * radius * radius * 2.0 * half_height,
+            Shape::Prism {
+                apothem,
+                half_height,
+                sides,
+            } => {
                 let n = sides as f64;
                 n * apothem * apothem * (std::f64::consts::PI / n).tan() * 2.0 * half_height
             }
@@ -191,7 +226,15 @@ impl Part {
 
     /// A regular prism about the body's z axis (see `Shape::Prism`).
     pub fn prism(centre: [f64; 3], apothem: f64, half_height: f64, sides: usize) -> Self {
-        Self { shape: Shape::Prism { apothem, half_height, sides }, centre, yaw: 0.0 }
+        Self {
+            shape: Shape::Prism {
+                apothem,
+                half_height,
+                sides,
+            },
+            centre,
+            yaw: 0.0,
+        }
     }
 
     /// The same part turned by `yaw` about the body's z axis (its centre stays).
@@ -201,7 +244,14 @@ impl Part {
 
     /// A bar along the body frame's y axis.
     pub fn bar_y(centre: [f64; 3], radius: f64, half_length: f64) -> Self {
-        Self { shape: Shape::CylinderY { radius, half_height: half_length }, centre, yaw: 0.0 }
+        Self {
+            shape: Shape::CylinderY {
+                radius,
+                half_height: half_length,
+            },
+            centre,
+            yaw: 0.0,
+        }
     }
 }
 
@@ -216,13 +266,19 @@ pub struct Material {
 /// A prism's collider: the convex hull of its corners. A hull cannot fail
 /// for a prism of positive size and at least three sides; should it, the
 /// circumscribed cylinder stands in.
-fn prism_collider(apothem: f64, half_height: f64, sides: usize) -> (ColliderBuilder, UnitQuaternion<f64>) {
+fn prism_collider(
+    apothem: f64,
+    half_height: f64,
+    sides: usize,
+) -> (ColliderBuilder, UnitQuaternion<f64>) {
     let n = sides.max(3);
     let r = apothem / (std::f64::consts::PI / n as f64).cos();
     let corners: Vec<rapier3d::math::Vector> = (0..n)
         .flat_map(|k| {
             let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-            [-half_height, half_height].map(|z| rapier3d::math::Vector::new((r * a.cos()) as f32, (r * a.sin()) as f32, z as f32))
+            [-half_height, half_height].map(|z| {
+                rapier3d::math::Vector::new((r * a.cos()) as f32, (r * a.sin()) as f32, z as f32)
+            })
         })
         .collect();
     match ColliderBuilder::convex_hull(&corners) {
@@ -246,24 +302,42 @@ impl Scene {
         color: [f32; 3],
         graspable: bool,
     ) -> RigidBodyHandle {
-        let body = RigidBodyBuilder::dynamic().pose(to_pose(pose)).can_sleep(false).build();
+        let body = RigidBodyBuilder::dynamic()
+            .pose(to_pose(pose))
+            .can_sleep(false)
+            .build();
         let body = self.world.bodies.insert(body);
         let colliders = parts
             .iter()
             .map(|part| {
                 let [x, y, z] = part.centre;
                 let (builder, rotation) = match part.shape {
-                    Shape::Cuboid { half: [hx, hy, hz] } => {
-                        (ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32), UnitQuaternion::identity())
-                    }
-                    Shape::Cylinder { radius, half_height } => (
-                        ColliderBuilder::cylinder(half_height as f32, radius as f32),
-                        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+                    Shape::Cuboid { half: [hx, hy, hz] } => (
+                        ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32),
+                        UnitQuaternion::identity(),
                     ),
-                    Shape::CylinderY { radius, half_height } => {
-                        (ColliderBuilder::cylinder(half_height as f32, radius as f32), UnitQuaternion::identity())
-                    }
-                    Shape::Prism { apothem, half_height, sides } => prism_collider(apothem, half_height, sides),
+                    Shape::Cylinder {
+                        radius,
+                        half_height,
+                    } => (
+                        ColliderBuilder::cylinder(half_height as f32, radius as f32),
+                        UnitQuaternion::from_axis_angle(
+                            &Vector3::x_axis(),
+                            std::f64::consts::FRAC_PI_2,
+                        ),
+                    ),
+                    Shape::CylinderY {
+                        radius,
+                        half_height,
+                    } => (
+                        ColliderBuilder::cylinder(half_height as f32, radius as f32),
+                        UnitQuaternion::identity(),
+                    ),
+                    Shape::Prism {
+                        apothem,
+                        half_height,
+                        sides,
+                    } => prism_collider(apothem, half_height, sides),
                 };
                 let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), part.yaw);
                 let local = Isometry3::from_parts(Translation3::new(x, y, z), yaw * rotation);
@@ -272,7 +346,9 @@ impl Scene {
                     .density(material.density as f32)
                     .friction(material.friction as f32)
                     .build();
-                self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies)
+                self.world
+                    .colliders
+                    .insert_with_parent(collider, body, &mut self.world.bodies)
             })
             .collect();
         self.register_object(name, body, colliders, color, graspable);
@@ -292,7 +368,9 @@ pub fn horizontal_pinch(approach_yaw: f64, knuckle_up: bool) -> UnitQuaternion<f
     let z = Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0);
     let x = Vector3::new(0.0, 0.0, if knuckle_up { 1.0 } else { -1.0 });
     let y = z.cross(&x);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(
+        &[x, y, z],
+    )))
 }
 
 /// A hand orientation pointing horizontally along `approach_yaw`, fingers
@@ -302,7 +380,9 @@ pub fn vertical_pinch(approach_yaw: f64, y_up: bool) -> UnitQuaternion<f64> {
     let z = Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0);
     let y = Vector3::new(0.0, 0.0, if y_up { 1.0 } else { -1.0 });
     let x = y.cross(&z);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(
+        &[x, y, z],
+    )))
 }
 
 /// A hand pointing down but tilted by `pitch` (rad) about its finger axis,
@@ -312,10 +392,16 @@ pub fn vertical_pinch(approach_yaw: f64, y_up: bool) -> UnitQuaternion<f64> {
 pub fn pitched_down(yaw: f64, pitch: f64, lean: Vector3<f64>) -> UnitQuaternion<f64> {
     let y = Vector3::new(yaw.sin(), -yaw.cos(), 0.0);
     let across = Vector3::new(-yaw.cos(), -yaw.sin(), 0.0);
-    let u = if across.dot(&lean) >= 0.0 { across } else { -across };
+    let u = if across.dot(&lean) >= 0.0 {
+        across
+    } else {
+        -across
+    };
     let z = -Vector3::z() * pitch.cos() + u * pitch.sin();
     let x = y.cross(&z);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(
+        &[x, y, z],
+    )))
 }
 
 pub fn at(p: Vector3<f64>, rotation: UnitQuaternion<f64>) -> Isometry3<f64> {
@@ -339,20 +425,34 @@ pub fn top_down_at(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
 /// one arm's phase). A plan that passes reaches every waypoint on the branch
 /// predicted here.
 pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
-    let Some(side) = plan.first().map(|w| w.side) else { return Some(0.0) };
+    let Some(side) = plan.first().map(|w| w.side) else {
+        return Some(0.0);
+    };
     let arm = scene.arm(side);
-    let plan: Vec<Waypoint> = plan.iter().map(|w| Waypoint { pose: canonical(&w.pose), ..w.clone() }).collect();
+    let plan: Vec<Waypoint> = plan
+        .iter()
+        .map(|w| Waypoint {
+            pose: canonical(&w.pose),
+            ..w.clone()
+        })
+        .collect();
     let motion = MotionConfig::default();
     let checker = CollisionChecker::new(scene, side, &motion);
     let resolution = motion.check_resolution;
-    let seeded_only = IkOptions { restarts: 0, ..IkOptions::default() };
+    let seeded_only = IkOptions {
+        restarts: 0,
+        ..IkOptions::default()
+    };
     let with_restarts = IkOptions::default();
     let mut q = arm.q(&scene.world);
     let mut cost = 0.0;
     for wp in &plan {
         let current = arm.base * arm.kin.fk(&q);
         let free = |line: &Vec<JointVector>| {
-            wp.ignore_collisions || line.windows(2).all(|w| checker.segment_free(&w[0], &w[1], resolution))
+            wp.ignore_collisions
+                || line
+                    .windows(2)
+                    .all(|w| checker.segment_free(&w[0], &w[1], resolution))
         };
         let cartesian = motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose);
         let path = match cartesian.as_ref().filter(|line| free(line)) {
@@ -369,8 +469,10 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
                     None => {
                         let local = arm.base.inverse() * wp.pose;
                         // The seeded attempt first (cheap), then move_to's own restarts.
-                        let solved =
-                            arm.kin.ik(&local, &q, &seeded_only).or_else(|_| arm.kin.ik(&local, &q, &with_restarts));
+                        let solved = arm
+                            .kin
+                            .ik(&local, &q, &seeded_only)
+                            .or_else(|_| arm.kin.ik(&local, &q, &with_restarts));
                         solved.ok()?
                     }
                 };
@@ -383,12 +485,22 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
         if wp.ignore_collisions {
             // Such a move may touch what it grasps (and what it holds), nothing else.
             let contact = CollisionChecker::allowing(scene, side, wp.touches);
-            if path.windows(2).any(|w| !contact.segment_free(&w[0], &w[1], resolution)) {
+            if path
+                .windows(2)
+                .any(|w| !contact.segment_free(&w[0], &w[1], resolution))
+            {
                 return None;
             }
         }
-        let next = *path.last().expect("paths start at the current configuration");
-        cost += next.iter().zip(&q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+        let next = *path
+            .last()
+            .expect("paths start at the current configuration");
+        cost += next
+            .iter()
+            .zip(&q)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
         q = next;
     }
     Some(cost)
@@ -401,8 +513,14 @@ pub const LEAD_IN_RAISE: f64 = 0.15;
 /// Candidate plans for a grasp approach: the pre-grasp `pre` then `rest`; or
 /// the same after a lead-in `LEAD_IN_RAISE` above `pre`.
 pub fn approaches(side: Side, pre: &Isometry3<f64>, rest: Vec<Waypoint>) -> Vec<Vec<Waypoint>> {
-    let direct: Vec<Waypoint> = std::iter::once(Waypoint::free(side, *pre, true)).chain(rest.iter().cloned()).collect();
-    let mut raised = vec![Waypoint::free(side, shifted(pre, Vector3::z() * LEAD_IN_RAISE), true)];
+    let direct: Vec<Waypoint> = std::iter::once(Waypoint::free(side, *pre, true))
+        .chain(rest.iter().cloned())
+        .collect();
+    let mut raised = vec![Waypoint::free(
+        side,
+        shifted(pre, Vector3::z() * LEAD_IN_RAISE),
+        true,
+    )];
     raised.extend(direct.iter().cloned());
     vec![direct, raised]
 }
@@ -471,7 +589,14 @@ pub struct Waypoint {
 impl Waypoint {
     /// A collision-checked move.
     pub fn free(side: Side, pose: Isometry3<f64>, gripper_open: bool) -> Self {
-        Self { side, pose, gripper_open, ignore_collisions: false, touches: &[], line_only: false }
+        Self {
+            side,
+            pose,
+            gripper_open,
+            ignore_collisions: false,
+            touches: &[],
+            line_only: false,
+        }
     }
 
     /// A move that ignores collisions, touching only the objects named in
@@ -483,12 +608,22 @@ impl Waypoint {
         gripper_open: bool,
         touches: &'static [&'static str],
     ) -> Self {
-        Self { side, pose, gripper_open, ignore_collisions: true, touches, line_only: false }
+        Self {
+            side,
+            pose,
+            gripper_open,
+            ignore_collisions: true,
+            touches,
+            line_only: false,
+        }
     }
 
     /// This move, required to follow the straight TCP line.
     pub fn straight(self) -> Self {
-        Self { line_only: true, ..self }
+        Self {
+            line_only: true,
+            ..self
+        }
     }
 
     /// The bimanual action: this waypoint for its arm, the other arm's last
@@ -500,9 +635,16 @@ impl Waypoint {
     /// collision-checked plan would refuse that goal).
     pub fn action(&self, scene: &Scene) -> KeyframeAction {
         let other = self.side.other();
-        let held_at = scene.arm(other).commanded_tcp.unwrap_or_else(|| tcp(scene, other));
+        let held_at = scene
+            .arm(other)
+            .commanded_tcp
+            .unwrap_or_else(|| tcp(scene, other));
         let hold = ArmAction::from_pose(&held_at, scene.arm(other).gripper_open, true);
-        let this = ArmAction::from_pose(&canonical(&self.pose), self.gripper_open, self.ignore_collisions);
+        let this = ArmAction::from_pose(
+            &canonical(&self.pose),
+            self.gripper_open,
+            self.ignore_collisions,
+        );
         let arms = match self.side {
             Side::Left => [this, hold],
             Side::Right => [hold, this],
@@ -528,7 +670,12 @@ pub fn canonical(pose: &Isometry3<f64>) -> Isometry3<f64> {
         }
         q = next;
     }
-    let a = ArmAction { position: [p[0], p[1], p[2]], quaternion: q, gripper_open: false, ignore_collisions: false };
+    let a = ArmAction {
+        position: [p[0], p[1], p[2]],
+        quaternion: q,
+        gripper_open: false,
+        ignore_collisions: false,
+    };
     a.pose()
 }
 
@@ -539,7 +686,10 @@ pub fn tcp(scene: &Scene, side: Side) -> Isometry3<f64> {
 
 /// The same pose moved by `d` (world frame).
 pub fn shifted(pose: &Isometry3<f64>, d: Vector3<f64>) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::from(pose.translation.vector + d), pose.rotation)
+    Isometry3::from_parts(
+        Translation3::from(pose.translation.vector + d),
+        pose.rotation,
+    )
 }
 
 /// Signed rotation angle of `rel` about the z axis, in [-pi, pi); exact when
@@ -561,12 +711,20 @@ mod tests {
         for side in Side::BOTH {
             for _ in 0..50 {
                 let [_, y] =
-                    sample_position(&mut rng, side, [0.3, 0.5], [-0.3, 0.3], 0.02, |_, _| true).unwrap();
+                    sample_position(&mut rng, side, [0.3, 0.5], [-0.3, 0.3], 0.02, |_, _| true)
+                        .unwrap();
                 assert_eq!(y > 0.0, side == Side::Left, "y = {y}");
             }
         }
-        let e =
-            sample_position(&mut rng, Side::Left, [0.3, 0.5], [-0.3, -0.1], 0.0, |_, _| true).unwrap_err();
+        let e = sample_position(
+            &mut rng,
+            Side::Left,
+            [0.3, 0.5],
+            [-0.3, -0.1],
+            0.0,
+            |_, _| true,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("nearer the left arm"), "{e}");
     }
 

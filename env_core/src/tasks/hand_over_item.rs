@@ -12,7 +12,9 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::RigidBodyHandle;
 
-use super::common::{at, sample_color, sample_position, shifted, vertical_pinch, Material, Part, Script, Waypoint};
+use super::common::{
+    at, sample_color, sample_position, shifted, vertical_pinch, Material, Part, Script, Waypoint,
+};
 use super::{Task, TaskKind};
 use crate::arm::Side;
 use crate::error::Result;
@@ -60,7 +62,9 @@ fn towards(acting: Side, y: f64) -> f64 {
 /// A hand pointing along `z` with its fingers closing along `y`.
 fn hand(y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
     let x = y.cross(&z);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(
+        &[x, y, z],
+    )))
 }
 
 impl HandOverItem {
@@ -115,7 +119,12 @@ impl HandOverItem {
             k if k == 2 + STABILIZING_HAND_OPENS as usize => {
                 let here = scene.arm(acting).tcp_world(&scene.world);
                 let retract = shifted(&here, Vector3::y() * d * RETRACT);
-                Some(vec![vec![Waypoint::contact(acting, retract, false, &["cube"])]])
+                Some(vec![vec![Waypoint::contact(
+                    acting,
+                    retract,
+                    false,
+                    &["cube"],
+                )]])
             }
             _ => None,
         }
@@ -129,10 +138,20 @@ impl Task for HandOverItem {
 
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()> {
         let color = sample_color(rng);
-        let [x, y] = sample_position(rng, acting.other(), CUBE_X, CUBE_Y, NEARER_MARGIN, |_, _| true)?;
+        let [x, y] = sample_position(
+            rng,
+            acting.other(),
+            CUBE_X,
+            CUBE_Y,
+            NEARER_MARGIN,
+            |_, _| true,
+        )?;
         let pose = Isometry3::translation(x, y, CUBE_HALF);
         let cube = [Part::cuboid([0.0; 3], [CUBE_HALF; 3])];
-        let material = Material { density: CUBE_MASS / cube[0].volume(), friction: CUBE_FRICTION };
+        let material = Material {
+            density: CUBE_MASS / cube[0].volume(),
+            friction: CUBE_FRICTION,
+        };
         self.cube = Some(scene.add_compound("cube", &pose, &cube, material, color, false));
         self.goal = Vector3::new(x, y + towards(acting, y) * RETRACT, CUBE_HALF + LIFT);
         Ok(())
@@ -162,11 +181,15 @@ impl Task for HandOverItem {
         "cube"
     }
 
-    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction> {
+    fn expert_action(
+        &mut self,
+        scene: &Scene,
+        acting: Side,
+        step: usize,
+    ) -> Option<KeyframeAction> {
         let mut script = std::mem::take(&mut self.script);
         let action = script.action(scene, step, |k, scene| self.phase(k, scene, acting));
         self.script = script;
         action
     }
 }
-

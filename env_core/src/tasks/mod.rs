@@ -38,7 +38,8 @@ pub trait Task: Send + Sync {
     fn task_object(&self) -> &str;
 
     /// The scripted expert's next keyframe, `None` once its plan is done.
-    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction>;
+    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize)
+        -> Option<KeyframeAction>;
 }
 
 /// Options of a task's scene that are not part of the reference benchmark.
@@ -83,8 +84,12 @@ pub enum TaskKind {
 }
 
 impl TaskKind {
-    pub const ALL: [TaskKind; 4] =
-        [TaskKind::OpenJar, TaskKind::OpenDrawer, TaskKind::PutItemInDrawer, TaskKind::HandOverItem];
+    pub const ALL: [TaskKind; 4] = [
+        TaskKind::OpenJar,
+        TaskKind::OpenDrawer,
+        TaskKind::PutItemInDrawer,
+        TaskKind::HandOverItem,
+    ];
 
     /// Snake-case name used on the command line and in datasets.
     pub fn name(self) -> &'static str {
@@ -152,14 +157,23 @@ mod tests {
             assert_eq!(TaskKind::parse(t.env_id()).unwrap(), t);
         }
         let e = TaskKind::parse("open_door").unwrap_err().to_string();
-        assert!(e.contains("open_door") && e.contains("hand_over_item"), "{e}");
+        assert!(
+            e.contains("open_door") && e.contains("hand_over_item"),
+            "{e}"
+        );
     }
 
     #[test]
     fn instructions_swap_hands() {
         let l = TaskKind::OpenDrawer.instruction(Side::Right);
-        assert_eq!(l, "hold the drawer with left hand and open the bottom drawer with right hand");
+        assert_eq!(
+            l,
+            "hold the drawer with left hand and open the bottom drawer with right hand"
+        );
         let r = TaskKind::OpenDrawer.instruction(Side::Left);
-        assert_eq!(r, "hold the drawer with right hand and open the bottom drawer with left hand");
+        assert_eq!(
+            r,
+            "hold the drawer with right hand and open the bottom drawer with left hand"
+        );
     }
 }

@@ -17,8 +17,8 @@ use rapier3d::math::Vector;
 use rapier3d::prelude::{PrismaticJointBuilder, RigidBodyHandle};
 
 use super::common::{
-    approaches, at, noise_phase, sample_noise, sample_scale, shifted, top_down_at, vertical_pinch, Material,
-    Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
+    approaches, at, noise_phase, sample_noise, sample_scale, shifted, top_down_at, vertical_pinch,
+    Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
 };
 use super::{Task, TaskKind};
 use crate::arm::Side;
@@ -153,7 +153,12 @@ impl Cabinet {
     /// Samples a placement: the footprint centre uniform in `x` x `y`, the front turned by up to pi/8 towards `towards` (yaw in
     /// [0, pi/8] for the right arm, [-pi/8, 0] for the left). Returns (x, y, yaw);
     /// yaw 0 faces the robots.
-    pub fn sample_placement(rng: &mut ChaCha8Rng, x: [f64; 2], y: [f64; 2], towards: Side) -> (f64, f64, f64) {
+    pub fn sample_placement(
+        rng: &mut ChaCha8Rng,
+        x: [f64; 2],
+        y: [f64; 2],
+        towards: Side,
+    ) -> (f64, f64, f64) {
         let cx = rng.random_range(x[0]..x[1]);
         let cy = rng.random_range(y[0]..y[1]);
         let yaw = rng.random_range(0.0..MAX_YAW) * if towards == Side::Right { 1.0 } else { -1.0 };
@@ -162,21 +167,43 @@ impl Cabinet {
 
     /// Adds the carcass and its three drawers; `drawer_friction` (N) resists
     /// each drawer's motion.
-    pub fn build(scene: &mut Scene, x: f64, y: f64, yaw: f64, scale: f64, drawer_friction: f64) -> Self {
+    pub fn build(
+        scene: &mut Scene,
+        x: f64,
+        y: f64,
+        yaw: f64,
+        scale: f64,
+        drawer_friction: f64,
+    ) -> Self {
         let parts = carcass_parts(scale);
         let volume: f64 = parts.iter().map(Part::volume).sum();
-        let wood = Material { density: CARCASS_MASS / volume, friction: WOOD_FRICTION };
+        let wood = Material {
+            density: CARCASS_MASS / volume,
+            friction: WOOD_FRICTION,
+        };
         let pose = Isometry3::new(Vector3::new(x, y, 0.0), Vector3::z() * (PI + yaw));
         let body = scene.add_compound("cabinet", &pose, &parts, wood, CABINET_COLOR, false);
         let drawer_parts = drawer_parts(scale);
         let handle_parts = drawer_parts.len() - 3;
-        let drawer_wood = Material { density: DRAWER_DENSITY, friction: WOOD_FRICTION };
+        let drawer_wood = Material {
+            density: DRAWER_DENSITY,
+            friction: WOOD_FRICTION,
+        };
         let drawers = Drawer::ALL.map(|drawer| {
             let front = Vector3::new(CABINET_DEPTH * scale / 2.0, 0.0, bay_centre(drawer, scale));
             let drawer_pose = pose * Isometry3::translation(front.x, front.y, front.z);
-            let part =
-                scene.add_compound(drawer.name(), &drawer_pose, &drawer_parts, drawer_wood, DRAWER_COLOR, false);
-            let colliders = scene.object_of_body(part).map(|o| o.colliders.clone()).unwrap_or_default();
+            let part = scene.add_compound(
+                drawer.name(),
+                &drawer_pose,
+                &drawer_parts,
+                drawer_wood,
+                DRAWER_COLOR,
+                false,
+            );
+            let colliders = scene
+                .object_of_body(part)
+                .map(|o| o.colliders.clone())
+                .unwrap_or_default();
             for c in colliders.iter().skip(handle_parts) {
                 scene.set_color(*c, HANDLE_COLOR);
             }
@@ -190,7 +217,12 @@ impl Cabinet {
             scene.world.impulse_joints.insert(body, part, joint, true);
             part
         });
-        Self { body, drawers, scale, start: pose }
+        Self {
+            body,
+            drawers,
+            scale,
+            start: pose,
+        }
     }
 
     pub fn pose(&self, scene: &Scene) -> Isometry3<f64> {
@@ -199,7 +231,9 @@ impl Cabinet {
 
     /// How far the carcass has moved on the table since it was built (m).
     pub fn displacement(&self, scene: &Scene) -> f64 {
-        (self.pose(scene).translation.vector - self.start.translation.vector).xy().norm()
+        (self.pose(scene).translation.vector - self.start.translation.vector)
+            .xy()
+            .norm()
     }
 
     /// How far `drawer` is pulled out of its bay (m).
@@ -211,7 +245,8 @@ impl Cabinet {
     /// World pose of `drawer`'s handle bar centre, oriented as the drawer.
     pub fn handle(&self, scene: &Scene, drawer: Drawer) -> Isometry3<f64> {
         let s = self.scale;
-        scene.body_pose(self.drawers[drawer.bay()]) * Isometry3::translation(HANDLE_PROUD * s, 0.0, HANDLE_RAISE * s)
+        scene.body_pose(self.drawers[drawer.bay()])
+            * Isometry3::translation(HANDLE_PROUD * s, 0.0, HANDLE_RAISE * s)
     }
 
     /// Height of the top panel's upper face in the cabinet frame (m).
@@ -223,7 +258,9 @@ impl Cabinet {
     /// below their top edge.
     pub fn in_drawer(&self, scene: &Scene, drawer: Drawer, p: &Point3<f64>) -> bool {
         let s = self.scale;
-        let local = scene.body_pose(self.drawers[drawer.bay()]).inverse_transform_point(p);
+        let local = scene
+            .body_pose(self.drawers[drawer.bay()])
+            .inverse_transform_point(p);
         let (x0, x1) = (-drawer_depth(s) + DRAWER_WALL * s, -DRAWER_FRONT * s);
         let half_width = drawer_width(s) / 2.0 - DRAWER_WALL * s;
         let floor = drawer_floor(s);
@@ -269,7 +306,13 @@ impl Cabinet {
     /// `MAX_APPROACH_TURN` towards the arm's base (a hand pointing straight
     /// away from the robots near the table puts the wrist on top of the
     /// base), either way up.
-    pub fn handle_plans(&self, scene: &Scene, side: Side, drawer: Drawer, pull: f64) -> Vec<Vec<Waypoint>> {
+    pub fn handle_plans(
+        &self,
+        scene: &Scene,
+        side: Side,
+        drawer: Drawer,
+        pull: f64,
+    ) -> Vec<Vec<Waypoint>> {
         let handle = self.handle(scene, drawer);
         let out = handle.rotation * Vector3::x();
         let from_base = handle.translation.vector - base_pose(side).translation.vector;
@@ -343,23 +386,37 @@ fn drawer_floor(s: f64) -> f64 {
 /// The carcass: top, bottom, two shelves, two sides, back and four legs, in
 /// the cabinet frame.
 fn carcass_parts(s: f64) -> Vec<Part> {
-    let (w, d, t, l) = (CABINET_WIDTH * s, CABINET_DEPTH * s, PANEL * s, LEG_HEIGHT * s);
+    let (w, d, t, l) = (
+        CABINET_WIDTH * s,
+        CABINET_DEPTH * s,
+        PANEL * s,
+        LEG_HEIGHT * s,
+    );
     let top = CABINET_HEIGHT * s;
     let mut parts = vec![
         Part::slab([-d / 2.0, -w / 2.0, top - t], [d / 2.0, w / 2.0, top]),
         Part::slab([-d / 2.0, -w / 2.0, l], [-d / 2.0 + t, w / 2.0, top - t]),
-        Part::slab([-d / 2.0 + t, -w / 2.0, l], [d / 2.0, -w / 2.0 + t, top - t]),
+        Part::slab(
+            [-d / 2.0 + t, -w / 2.0, l],
+            [d / 2.0, -w / 2.0 + t, top - t],
+        ),
         Part::slab([-d / 2.0 + t, w / 2.0 - t, l], [d / 2.0, w / 2.0, top - t]),
     ];
     for k in 0..3 {
         // Bottom panel and the two shelves below the upper bays.
         let z = l + k as f64 * (BAY + PANEL) * s;
-        parts.push(Part::slab([-d / 2.0 + t, -w / 2.0 + t, z], [d / 2.0, w / 2.0 - t, z + t]));
+        parts.push(Part::slab(
+            [-d / 2.0 + t, -w / 2.0 + t, z],
+            [d / 2.0, w / 2.0 - t, z + t],
+        ));
     }
     let leg = LEG_SIDE * s;
     for (sx, sy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
         let c = [sx * (d - leg) / 2.0, sy * (w - leg) / 2.0];
-        parts.push(Part::slab([c[0] - leg / 2.0, c[1] - leg / 2.0, 0.0], [c[0] + leg / 2.0, c[1] + leg / 2.0, l]));
+        parts.push(Part::slab(
+            [c[0] - leg / 2.0, c[1] - leg / 2.0, 0.0],
+            [c[0] + leg / 2.0, c[1] + leg / 2.0, l],
+        ));
     }
     parts
 }
@@ -372,17 +429,34 @@ fn drawer_parts(s: f64) -> Vec<Part> {
     let bottom = -fh / 2.0;
     let back = -dd;
     let top = fh / 2.0;
-    let (r, hl, proud, raise, stub) =
-        (HANDLE_RADIUS * s, HANDLE_HALF_LENGTH * s, HANDLE_PROUD * s, HANDLE_RAISE * s, STUB * s);
+    let (r, hl, proud, raise, stub) = (
+        HANDLE_RADIUS * s,
+        HANDLE_HALF_LENGTH * s,
+        HANDLE_PROUD * s,
+        HANDLE_RAISE * s,
+        STUB * s,
+    );
     vec![
         Part::slab([-tf, -fw / 2.0, bottom], [0.0, fw / 2.0, top]),
         Part::slab([back, -fw / 2.0, bottom], [-tf, fw / 2.0, drawer_floor(s)]),
-        Part::slab([back, -fw / 2.0, drawer_floor(s)], [-tf, -fw / 2.0 + tw, top]),
+        Part::slab(
+            [back, -fw / 2.0, drawer_floor(s)],
+            [-tf, -fw / 2.0 + tw, top],
+        ),
         Part::slab([back, fw / 2.0 - tw, drawer_floor(s)], [-tf, fw / 2.0, top]),
-        Part::slab([back, -fw / 2.0 + tw, drawer_floor(s)], [back + tw, fw / 2.0 - tw, top]),
+        Part::slab(
+            [back, -fw / 2.0 + tw, drawer_floor(s)],
+            [back + tw, fw / 2.0 - tw, top],
+        ),
         Part::bar_y([proud, 0.0, raise], r, hl),
-        Part::slab([0.0, hl - stub, raise - stub / 2.0], [proud, hl, raise + stub / 2.0]),
-        Part::slab([0.0, -hl, raise - stub / 2.0], [proud, -hl + stub, raise + stub / 2.0]),
+        Part::slab(
+            [0.0, hl - stub, raise - stub / 2.0],
+            [proud, hl, raise + stub / 2.0],
+        ),
+        Part::slab(
+            [0.0, -hl, raise - stub / 2.0],
+            [proud, -hl + stub, raise + stub / 2.0],
+        ),
     ]
 }
 
@@ -422,7 +496,14 @@ impl Task for OpenDrawer {
         let scale = sample_scale(rng);
         let (x, y, yaw) = Cabinet::sample_placement(rng, CABINET_X, CABINET_Y, acting);
         self.noise = Side::BOTH.map(|_| sample_noise(rng, DRAWER_NOISE_XY, DRAWER_NOISE_Z));
-        self.cabinet = Some(Cabinet::build(scene, x, y, yaw, scale, STIFF_DRAWER_FRICTION));
+        self.cabinet = Some(Cabinet::build(
+            scene,
+            x,
+            y,
+            yaw,
+            scale,
+            STIFF_DRAWER_FRICTION,
+        ));
         Ok(())
     }
 
@@ -447,7 +528,12 @@ impl Task for OpenDrawer {
         "cabinet"
     }
 
-    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction> {
+    fn expert_action(
+        &mut self,
+        scene: &Scene,
+        acting: Side,
+        step: usize,
+    ) -> Option<KeyframeAction> {
         let mut script = std::mem::take(&mut self.script);
         let action = script.action(scene, step, |k, scene| self.phase(k, scene, acting));
         self.script = script;
@@ -471,9 +557,18 @@ mod tests {
         assert!((carcass - CARCASS_MASS).abs() < 1e-3, "{carcass} kg");
         assert!((CABINET_HEIGHT - 0.466).abs() < 1e-9);
         let handle = cabinet.handle(&scene, Drawer::Bottom).translation.z;
-        assert!((handle - 0.163).abs() < 0.002, "bottom handle at {handle} m");
-        assert!((drawer_width(1.0) - 0.356).abs() < 1e-3 && (drawer_depth(1.0) - 0.367).abs() < 1e-3);
-        assert!((front_height(1.0) - 0.118).abs() < 0.003, "{}", front_height(1.0));
+        assert!(
+            (handle - 0.163).abs() < 0.002,
+            "bottom handle at {handle} m"
+        );
+        assert!(
+            (drawer_width(1.0) - 0.356).abs() < 1e-3 && (drawer_depth(1.0) - 0.367).abs() < 1e-3
+        );
+        assert!(
+            (front_height(1.0) - 0.118).abs() < 0.003,
+            "{}",
+            front_height(1.0)
+        );
     }
 
     #[test]
@@ -487,7 +582,10 @@ mod tests {
         let sliding = (WOOD_FRICTION + TABLE_FRICTION) / 2.0 * mass * 9.81;
         println!("cabinet {mass:.2} kg, sliding friction {sliding:.1} N");
         assert!(sliding < 0.9 * STIFF_DRAWER_FRICTION, "{sliding} N");
-        assert!(sliding > 3.0 * crate::tasks::put_item_in_drawer::SMOOTH_DRAWER_FRICTION, "{sliding} N");
+        assert!(
+            sliding > 3.0 * crate::tasks::put_item_in_drawer::SMOOTH_DRAWER_FRICTION,
+            "{sliding} N"
+        );
     }
 
     #[test]
@@ -498,7 +596,10 @@ mod tests {
             scene.step();
         }
         for d in Drawer::ALL {
-            assert!(cabinet.opening(&scene, d).abs() < 1e-3, "{d:?} starts closed");
+            assert!(
+                cabinet.opening(&scene, d).abs() < 1e-3,
+                "{d:?} starts closed"
+            );
         }
         // Pulled outwards with 10 N (user forces persist: reset each step), a
         // frictionless drawer stops at its travel.
@@ -511,7 +612,10 @@ mod tests {
             scene.step();
         }
         let opening = cabinet.opening(&scene, Drawer::Top);
-        assert!((opening - DRAWER_TRAVEL * 0.95).abs() < 0.005, "opening {opening}");
+        assert!(
+            (opening - DRAWER_TRAVEL * 0.95).abs() < 0.005,
+            "opening {opening}"
+        );
         let inside = cabinet.exposed_floor_point(&scene, Drawer::Top, 0.02);
         assert!(cabinet.in_drawer(&scene, Drawer::Top, &inside));
         let above = inside + Vector3::z() * 0.15;

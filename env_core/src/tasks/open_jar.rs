@@ -23,7 +23,8 @@ use rapier3d::prelude::{RevoluteJointBuilder, RigidBodyHandle};
 
 use super::common::{
     approaches, at, horizontal_pinch, noise_phase, sample_color, sample_noise, sample_position,
-    sample_scale, shifted, top_down_at, Material, Part, Script, Waypoint, JAR_NOISE_XY, JAR_NOISE_Z,
+    sample_scale, shifted, top_down_at, Material, Part, Script, Waypoint, JAR_NOISE_XY,
+    JAR_NOISE_Z,
 };
 use super::{Task, TaskKind, TaskOptions};
 use crate::arm::Side;
@@ -65,8 +66,14 @@ pub const BODY_SIDES: usize = 16;
 const FOOT: f64 = 0.002;
 const FOOT_HALF: f64 = 0.024;
 /// Glass jar and plastic lid (kg/m^3): about 0.24 kg and 0.04 kg at scale 1.
-const JAR_MATERIAL: Material = Material { density: 700.0, friction: 0.8 };
-const LID_MATERIAL: Material = Material { density: 900.0, friction: 0.8 };
+const JAR_MATERIAL: Material = Material {
+    density: 700.0,
+    friction: 0.8,
+};
+const LID_MATERIAL: Material = Material {
+    density: 900.0,
+    friction: 0.8,
+};
 /// The lid keeps its own colour; only the jar takes the variation colour.
 pub const LID_COLOR: [f32; 3] = [0.72, 0.72, 0.75];
 /// Anti-clockwise turn after which the lid is unscrewed (deg).
@@ -135,15 +142,32 @@ pub struct OpenJar {
 
 impl OpenJar {
     pub fn new(options: TaskOptions) -> Self {
-        Self { options, ..Self::default() }
+        Self {
+            options,
+            ..Self::default()
+        }
     }
 
-    fn add_jar(scene: &mut Scene, pose: Isometry3<f64>, scale: f64, color: [f32; 3], threaded: bool) -> Jar {
+    fn add_jar(
+        scene: &mut Scene,
+        pose: Isometry3<f64>,
+        scale: f64,
+        color: [f32; 3],
+        threaded: bool,
+    ) -> Jar {
         let s = scale;
         let foot = FOOT * s;
         let body = [
-            Part::prism([0.0, 0.0, (BODY_HEIGHT * s + foot) / 2.0], BODY_RADIUS * s, (BODY_HEIGHT * s - foot) / 2.0, BODY_SIDES),
-            Part::cuboid([0.0, 0.0, foot / 2.0], [FOOT_HALF * s, FOOT_HALF * s, foot / 2.0]),
+            Part::prism(
+                [0.0, 0.0, (BODY_HEIGHT * s + foot) / 2.0],
+                BODY_RADIUS * s,
+                (BODY_HEIGHT * s - foot) / 2.0,
+                BODY_SIDES,
+            ),
+            Part::cuboid(
+                [0.0, 0.0, foot / 2.0],
+                [FOOT_HALF * s, FOOT_HALF * s, foot / 2.0],
+            ),
             Part::cylinder(
                 [0.0, 0.0, (BODY_HEIGHT + NECK_TOP) * s / 2.0],
                 NECK_RADIUS * s,
@@ -153,7 +177,14 @@ impl OpenJar {
         let jar = scene.add_compound("jar", &pose, &body, JAR_MATERIAL, color, false);
         let seat = (LID_BOTTOM + LID_HEIGHT / 2.0) * s;
         let lid_pose = pose * Isometry3::translation(0.0, 0.0, seat);
-        let lid = scene.add_compound("lid", &lid_pose, &lid_parts(s), LID_MATERIAL, LID_COLOR, true);
+        let lid = scene.add_compound(
+            "lid",
+            &lid_pose,
+            &lid_parts(s),
+            LID_MATERIAL,
+            LID_COLOR,
+            true,
+        );
         let joint = threaded.then(|| {
             let thread = RevoluteJointBuilder::new(Vector::Z)
                 .local_anchor1(Vector::new(0.0, 0.0, seat as f32))
@@ -171,7 +202,12 @@ impl OpenJar {
             joint,
             THREAD_RELEASE_DEG.to_radians(),
         ));
-        Jar { jar, lid, thread, scale }
+        Jar {
+            jar,
+            lid,
+            thread,
+            scale,
+        }
     }
 
     /// The expert: both noise moves; then the stabilizing arm grasps the jar
@@ -268,7 +304,11 @@ impl OpenJar {
 fn lid_parts(s: f64) -> Vec<Part> {
     let half = LID_HEIGHT * s / 2.0;
     let disc = LID_DISC * s;
-    let mut parts = vec![Part::cylinder([0.0, 0.0, half - disc / 2.0], LID_RADIUS * s, disc / 2.0)];
+    let mut parts = vec![Part::cylinder(
+        [0.0, 0.0, half - disc / 2.0],
+        LID_RADIUS * s,
+        disc / 2.0,
+    )];
     let (inner, outer) = ((NECK_RADIUS + SKIRT_CLEARANCE) * s, LID_RADIUS * s);
     let skirt = (NECK_TOP - LID_BOTTOM) * s;
     let width = 2.0 * outer * (PI / SKIRT_SEGMENTS as f64).tan();
@@ -276,7 +316,8 @@ fn lid_parts(s: f64) -> Vec<Part> {
         let a = 2.0 * PI * k as f64 / SKIRT_SEGMENTS as f64;
         let r = (inner + outer) / 2.0;
         let centre = [r * a.cos(), r * a.sin(), -half + skirt / 2.0];
-        parts.push(Part::cuboid(centre, [(outer - inner) / 2.0, width / 2.0, skirt / 2.0]).yawed(a));
+        parts
+            .push(Part::cuboid(centre, [(outer - inner) / 2.0, width / 2.0, skirt / 2.0]).yawed(a));
     }
     parts
 }
@@ -299,7 +340,13 @@ impl Task for OpenJar {
         let yaw = rng.random_range(-PI..PI);
         self.noise = Side::BOTH.map(|_| sample_noise(rng, JAR_NOISE_XY, JAR_NOISE_Z));
         let pose = Isometry3::new(Vector3::new(x, y, 0.0), Vector3::z() * yaw);
-        self.jar = Some(Self::add_jar(scene, pose, scale, color, self.options.jar_thread));
+        self.jar = Some(Self::add_jar(
+            scene,
+            pose,
+            scale,
+            color,
+            self.options.jar_thread,
+        ));
         Ok(())
     }
 
@@ -321,7 +368,12 @@ impl Task for OpenJar {
         "jar"
     }
 
-    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction> {
+    fn expert_action(
+        &mut self,
+        scene: &Scene,
+        acting: Side,
+        step: usize,
+    ) -> Option<KeyframeAction> {
         let mut script = std::mem::take(&mut self.script);
         let action = script.action(scene, step, |k, scene| self.phase(k, scene, acting));
         self.script = script;

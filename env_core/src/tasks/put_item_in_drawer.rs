@@ -16,9 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::RigidBodyHandle;
 
 use super::common::{
-    approaches, at, noise_phase, pitched_down, sample_noise, sample_scale, shifted, top_down_at, Material, Part,
-    Script, Waypoint,
-    DRAWER_NOISE_XY, DRAWER_NOISE_Z,
+    approaches, at, noise_phase, pitched_down, sample_noise, sample_scale, shifted, top_down_at,
+    Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
 };
 use super::open_drawer::{Cabinet, Drawer};
 use super::{Task, TaskKind};
@@ -88,16 +87,21 @@ impl PutItemInDrawer {
                 let along = frame.rotation * Vector3::x();
                 let cabinet_yaw = along.y.atan2(along.x);
                 let above_walls = cabinet.wall_height() + ITEM_HALF + RELEASE;
-                let drop = cabinet.exposed_floor_point(scene, Drawer::Top, above_walls).coords;
+                let drop = cabinet
+                    .exposed_floor_point(scene, Drawer::Top, above_walls)
+                    .coords;
                 let carry_z = frame.translation.z + cabinet.top() + ITEM_HALF + CARRY;
                 let away = frame.rotation * -Vector3::x();
-                let choices = [0.0, PI].into_iter().flat_map(|turn| GRASP_PITCHES.map(move |p| (turn, p)));
+                let choices = [0.0, PI]
+                    .into_iter()
+                    .flat_map(|turn| GRASP_PITCHES.map(move |p| (turn, p)));
                 let plans = choices.flat_map(|(turn, pitch)| {
                     let yaw = cabinet_yaw + turn;
                     let grasp = at(item.translation.vector, pitched_down(yaw, pitch, away));
                     let pre = shifted(&grasp, Vector3::z() * APPROACH);
                     let release = top_down_at(drop, yaw);
-                    let raised = |p: &Isometry3<f64>| shifted(p, Vector3::z() * (carry_z - p.translation.z));
+                    let raised =
+                        |p: &Isometry3<f64>| shifted(p, Vector3::z() * (carry_z - p.translation.z));
                     let rest = vec![
                         Waypoint::contact(acting, grasp, false, &["item"]),
                         Waypoint::contact(acting, raised(&grasp), false, &["item", "cabinet"]),
@@ -133,7 +137,10 @@ impl Task for PutItemInDrawer {
         let [ix, iy] = ITEM_ON_TOP.map(|v| v * scale);
         let pose = frame * Isometry3::translation(ix, iy, cabinet.top() + ITEM_HALF);
         let cube = [Part::cuboid([0.0; 3], [ITEM_HALF; 3])];
-        let material = Material { density: ITEM_MASS / cube[0].volume(), friction: ITEM_FRICTION };
+        let material = Material {
+            density: ITEM_MASS / cube[0].volume(),
+            friction: ITEM_FRICTION,
+        };
         self.item = Some(scene.add_compound("item", &pose, &cube, material, ITEM_COLOR, true));
         let mut noise = [Vector3::zeros(); 2];
         noise[acting.other().index()] = sample_noise(rng, DRAWER_NOISE_XY, DRAWER_NOISE_Z);
@@ -145,21 +152,31 @@ impl Task for PutItemInDrawer {
 
     /// The reference's check: the item's centre inside the top drawer's box.
     fn success(&self, scene: &Scene, _acting: Side) -> bool {
-        let (Some(cabinet), Some(item)) = (&self.cabinet, self.item) else { return false };
+        let (Some(cabinet), Some(item)) = (&self.cabinet, self.item) else {
+            return false;
+        };
         let centre = Point3::from(scene.body_pose(item).translation.vector);
         cabinet.in_drawer(scene, Drawer::Top, &centre)
     }
 
     /// The reference's check, and the item lies there by itself: no hand holds it.
     fn success_strict(&self, scene: &Scene, acting: Side) -> bool {
-        self.success(scene, acting) && Side::BOTH.iter().all(|&s| scene.held_object(s) != Some("item"))
+        self.success(scene, acting)
+            && Side::BOTH
+                .iter()
+                .all(|&s| scene.held_object(s) != Some("item"))
     }
 
     fn task_object(&self) -> &str {
         "cabinet"
     }
 
-    fn expert_action(&mut self, scene: &Scene, acting: Side, step: usize) -> Option<KeyframeAction> {
+    fn expert_action(
+        &mut self,
+        scene: &Scene,
+        acting: Side,
+        step: usize,
+    ) -> Option<KeyframeAction> {
         let mut script = std::mem::take(&mut self.script);
         let action = script.action(scene, step, |k, scene| self.phase(k, scene, acting));
         self.script = script;
