@@ -9,9 +9,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use env_core::voxel::{
-    voxelize, VoxelGridSpec, Voxelizer, DEFAULT_GRID_SIZE, VOXACTB_HALF_WIDTH_DEFAULT,
-};
+use env_core::voxel::{voxelize, VoxelGridSpec, Voxelizer, DEFAULT_GRID_SIZE};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -41,7 +39,7 @@ fn cloud(centre: [f32; 3], half_width: f32, k: usize) -> Cloud {
 
 fn bench_voxel(c: &mut Criterion) {
     let centre = [0.3, 0.0, 1.0];
-    let hw = VOXACTB_HALF_WIDTH_DEFAULT;
+    let hw = 0.4; // VoxAct-B's crop half-width for the drawer tasks
     let spec = VoxelGridSpec::cube(centre, hw, DEFAULT_GRID_SIZE).unwrap();
     let mut group = c.benchmark_group("voxelize_49152pts_50cubed");
     for k in [1usize, 0] {

@@ -20,6 +20,19 @@ use crate::error::{Result, SimError};
 use crate::scene::Scene;
 use crate::voxel::{VoxelGridSpec, VoxelStats, Voxelizer};
 
+/// The proprioceptive vector `low_dim` of the observation, entry by entry: per arm (left
+/// first) the gripper's open state (0 / 1) and both finger positions (metres, 0 closed),
+/// then PerAct's time feature `(1 - step / (MAX_EPISODE_STEPS - 1)) * 2 - 1`.
+pub const LOW_DIM_FIELDS: [&str; 7] = [
+    "left_gripper_open",
+    "left_finger_0",
+    "left_finger_1",
+    "right_gripper_open",
+    "right_finger_0",
+    "right_finger_1",
+    "time",
+];
+
 /// The fixed voxel bounds without cropping: a 1 m cube over the table and
 /// both arms' shared workspace.
 pub const WORKSPACE_CENTRE: [f32; 3] = [0.4, 0.0, 0.4];

@@ -60,6 +60,19 @@ pub struct SceneObject {
     pub color: [f32; 3],
 }
 
+/// The fields of a [`Frame`] as `(name, NumPy dtype, shape)`, in this order: what
+/// `Sim.take_frames()` returns (each with a leading time axis) and a dataset stores.
+pub const FRAME_FIELDS: [(&str, &str, &[usize]); 8] = [
+    ("time", "float64", &[]),
+    ("joint_positions", "float64", &[2, 7]),
+    ("joint_velocities", "float64", &[2, 7]),
+    ("finger_positions", "float64", &[2, 2]),
+    ("gripper_open", "bool", &[2]),
+    ("tcp_pose", "float64", &[2, 7]),
+    ("held_object", "int32", &[2]),
+    ("keyframe_index", "int32", &[]),
+];
+
 /// The state of both arms at one control frame (left arm first).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {

@@ -69,12 +69,6 @@ pub const DEFAULT_GRID_SIZE: usize = 50;
 /// RGB (3) + mean xyz (3) + grid position (3) + occupancy (1).
 pub const BASE_CHANNELS: usize = 10;
 
-/// VoxAct-B crop half-width for the `open_jar` task (metres).
-pub const VOXACTB_HALF_WIDTH_OPEN_JAR: f32 = 0.3;
-
-/// VoxAct-B crop half-width for every other task (metres).
-pub const VOXACTB_HALF_WIDTH_DEFAULT: f32 = 0.4;
-
 /// Everything that can go wrong; each variant carries the offending numbers so the
 /// message is actionable from Python.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -141,8 +135,7 @@ impl VoxelGridSpec {
     }
 
     /// Cube of side `2 * half_width` centred on `centre`: VoxAct-B's crop around the
-    /// task-relevant object (it uses [`VOXACTB_HALF_WIDTH_OPEN_JAR`] for `open_jar`,
-    /// [`VOXACTB_HALF_WIDTH_DEFAULT`] otherwise; the caller picks).
+    /// task-relevant object (the half-width is the task's, `TaskKind::crop_half_width`).
     pub fn cube(centre: [f32; 3], half_width: f32, size: usize) -> Result<Self, VoxelError> {
         if !(half_width.is_finite() && half_width > 0.0) || centre.iter().any(|c| !c.is_finite()) {
             return Err(VoxelError::BadCube { centre, half_width });
@@ -1218,7 +1211,7 @@ mod tests {
     #[test]
     fn voxel_reuse_matches_fresh() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let spec = VoxelGridSpec::cube([0.1, -0.2, 0.9], VOXACTB_HALF_WIDTH_DEFAULT, 20).unwrap();
+        let spec = VoxelGridSpec::cube([0.1, -0.2, 0.9], 0.4, 20).unwrap();
         let k = 2;
         let mut vx = Voxelizer::new(spec, k).unwrap();
         assert!(vx.grid().data.iter().all(|&x| x == 0.0));
@@ -1283,12 +1276,7 @@ mod tests {
 
     #[test]
     fn voxel_spec_helpers() {
-        let spec = VoxelGridSpec::cube(
-            [0.5, 0.0, 1.0],
-            VOXACTB_HALF_WIDTH_OPEN_JAR,
-            DEFAULT_GRID_SIZE,
-        )
-        .unwrap();
+        let spec = VoxelGridSpec::cube([0.5, 0.0, 1.0], 0.3, DEFAULT_GRID_SIZE).unwrap();
         assert_eq!(spec.min, [0.5f32 - 0.3, 0.0 - 0.3, 1.0 - 0.3]);
         assert_eq!(spec.max, [0.5f32 + 0.3, 0.0 + 0.3, 1.0 + 0.3]);
         assert_eq!(spec.size, 50);

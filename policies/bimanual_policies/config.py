@@ -124,7 +124,7 @@ class TrainConfig:
 
     @property
     def saliency_channels(self) -> int:
-        """Channels between RGB and xyz in the voxel grid (k of the env's 10 + k)."""
+        """Channels between RGB and xyz in the voxel grid (k of the env's ``_native.voxel_channels(k)``)."""
         if self.saliency == "dinov2":
             return len(self.attention_heads)
         return 1 if self.saliency == "oracle" else 0

@@ -59,13 +59,14 @@ def time_feature(i: int) -> float:
 
 
 def low_dim_at(gripper_open: np.ndarray, fingers: np.ndarray, i: int) -> np.ndarray:
-    """The env's ``low_dim`` layout: per arm (left first) gripper open + two fingers, then time."""
-    out = []
-    for a in range(len(ARMS)):
-        out.append(float(gripper_open[a]))
-        out.extend(float(v) for v in fingers[a])
-    out.append(time_feature(i))
-    return np.clip(np.asarray(out, np.float32), -1.0, 1.0)
+    """The env's ``low_dim`` (``_native.LOW_DIM_FIELDS``) from a frame's gripper states and
+    finger positions, with the time entry of the role's i-th keyframe call."""
+    values = {"time": time_feature(i)}
+    for a, arm in enumerate(ARMS):
+        values[f"{arm}_gripper_open"] = float(gripper_open[a])
+        for j, q in enumerate(fingers[a]):
+            values[f"{arm}_finger_{j}"] = float(q)
+    return np.clip(np.asarray([values[f] for f in _native.LOW_DIM_FIELDS], np.float32), -1.0, 1.0)
 
 
 @dataclass(frozen=True)

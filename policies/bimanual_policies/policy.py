@@ -29,6 +29,7 @@ from bimanual_policies.train import build_models
 
 ARMS: tuple[str, ...] = tuple(_native.ARMS)
 _ARM_ACTION = int(_native.ARM_ACTION_DIM)
+_LOW_DIM: tuple[str, ...] = tuple(_native.LOW_DIM_FIELDS)
 
 
 @dataclass
@@ -60,7 +61,7 @@ class BimanualPolicy:
         self.device = torch.device(device)
         for m in models.values():
             m.to(self.device).eval()
-        self.channels = 10 + cfg.saliency_channels
+        self.channels = int(_native.voxel_channels(cfg.saliency_channels)["total"])
 
     @classmethod
     def load(
@@ -126,7 +127,7 @@ class BimanualPolicy:
                 f"attention_heads={tuple(self.cfg.attention_heads)} and voxel_size={s}"
             )
         low = np.asarray(obs["low_dim"], dtype=np.float32).copy()
-        low[-1] = time_feature(keyframe_number)
+        low[_LOW_DIM.index("time")] = time_feature(keyframe_number)
         lang, mask = self.language.encode(info["instruction"])
         t = lambda a: torch.from_numpy(np.ascontiguousarray(a))[None].to(self.device)  # noqa: E731
         out = self.models[role](t(vox), t(low), t(lang), t(mask))
@@ -149,7 +150,7 @@ class BimanualPolicy:
         )
 
     def act(self, obs: dict[str, np.ndarray], info: dict[str, Any], role: str | None = None) -> np.ndarray:
-        """The env action (18,) float32: the role's arm to the predicted keyframe, the other arm
+        """The env action (``ACTION_DIM``,) float32: the role's arm to the predicted keyframe, the other arm
         held at its current pose and gripper state."""
         step = int(info.get("episode_step", 0))
         if role is None:
@@ -164,6 +165,6 @@ class BimanualPolicy:
                 part[7], part[8] = float(p.gripper_open), float(p.ignore_collisions)
             else:
                 part[:7] = np.asarray(info["ee_pose"][arm], dtype=np.float32)
-                part[7] = low[3 * a]  # its gripper stays as it is
+                part[7] = low[_LOW_DIM.index(f"{arm}_gripper_open")]  # its gripper stays as it is
                 part[8] = 0.0
         return action

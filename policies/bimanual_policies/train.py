@@ -24,6 +24,7 @@ import torch
 import torch.distributed as dist
 from torch.nn.parallel import DistributedDataParallel
 
+from bimanual import _native
 from bimanual_policies import checkpoint as ckpt
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES, KeyframeDataset, batch_keys, collate, sample_seed
@@ -37,7 +38,7 @@ _BATCH_KEYS = ("voxels", "low_dim", "lang", "lang_mask")
 
 
 def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, BimanualPerceiver]:
-    in_ch = 10 + cfg.saliency_channels
+    in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
     return {role: BimanualPerceiver(cfg.model, in_ch, lang_dim) for role in ROLES}
 
 

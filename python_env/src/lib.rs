@@ -188,38 +188,13 @@ impl PySim {
     /// The control frames recorded since the last call, as arrays (T, ...).
     fn take_frames<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let frames = self.inner.take_frames();
-        let t = frames.len();
-        let flat = |f: &dyn Fn(&env_core::scene::Frame) -> Vec<f64>| -> Vec<f64> {
-            frames.iter().flat_map(f).collect()
-        };
-        let d = PyDict::new(py);
-        let arr = |v: Vec<f64>, shape: &[usize]| -> PyResult<Bound<'py, PyAny>> {
-            Ok(PyArray1::from_vec(py, v).reshape(shape)?.into_any())
-        };
-        d.set_item("time", arr(flat(&|f| vec![f.time]), &[t])?)?;
-        d.set_item(
-            "joint_positions",
-            arr(flat(&|f| f.joint_positions.concat()), &[t, 2, 7])?,
-        )?;
-        d.set_item(
-            "joint_velocities",
-            arr(flat(&|f| f.joint_velocities.concat()), &[t, 2, 7])?,
-        )?;
-        d.set_item(
-            "finger_positions",
-            arr(flat(&|f| f.finger_positions.concat()), &[t, 2, 2])?,
-        )?;
-        d.set_item("tcp_pose", arr(flat(&|f| f.tcp_pose.concat()), &[t, 2, 7])?)?;
-        let open: Vec<bool> = frames.iter().flat_map(|f| f.gripper_open).collect();
-        d.set_item(
-            "gripper_open",
-            PyArray1::from_vec(py, open).reshape([t, 2])?,
-        )?;
-        let held: Vec<i32> = frames.iter().flat_map(|f| f.held_object).collect();
-        d.set_item("held_object", PyArray1::from_vec(py, held).reshape([t, 2])?)?;
-        let kf: Vec<i32> = frames.iter().map(|f| f.keyframe_index).collect();
-        d.set_item("keyframe_index", PyArray1::from_vec(py, kf))?;
-        Ok(d)
+        frames_dict(py, &frames)
+    }
+
+    /// The current state as one frame, in `take_frames`' layout (leading axis 1): the frame a
+    /// recording starts with, right after the reset.
+    fn current_frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        frames_dict(py, &[self.inner.scene.frame()])
     }
 
     /// Sets the cameras' image size (pixels); takes effect at the next render.
@@ -644,6 +619,61 @@ impl PySim {
     }
 }
 
+/// Frames as NumPy arrays with a leading time axis, field by field as
+/// `env_core::scene::FRAME_FIELDS` lists them.
+fn frames_dict<'py>(
+    py: Python<'py>,
+    frames: &[env_core::scene::Frame],
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = frames.len();
+    let flat = |f: &dyn Fn(&env_core::scene::Frame) -> Vec<f64>| -> Vec<f64> {
+        frames.iter().flat_map(f).collect()
+    };
+    let d = PyDict::new(py);
+    let arr = |v: Vec<f64>, shape: &[usize]| -> PyResult<Bound<'py, PyAny>> {
+        Ok(PyArray1::from_vec(py, v).reshape(shape)?.into_any())
+    };
+    d.set_item("time", arr(flat(&|f| vec![f.time]), &[t])?)?;
+    d.set_item(
+        "joint_positions",
+        arr(flat(&|f| f.joint_positions.concat()), &[t, 2, 7])?,
+    )?;
+    d.set_item(
+        "joint_velocities",
+        arr(flat(&|f| f.joint_velocities.concat()), &[t, 2, 7])?,
+    )?;
+    d.set_item(
+        "finger_positions",
+        arr(flat(&|f| f.finger_positions.concat()), &[t, 2, 2])?,
+    )?;
+    d.set_item("tcp_pose", arr(flat(&|f| f.tcp_pose.concat()), &[t, 2, 7])?)?;
+    let open: Vec<bool> = frames.iter().flat_map(|f| f.gripper_open).collect();
+    d.set_item(
+        "gripper_open",
+        PyArray1::from_vec(py, open).reshape([t, 2])?,
+    )?;
+    let held: Vec<i32> = frames.iter().flat_map(|f| f.held_object).collect();
+    d.set_item("held_object", PyArray1::from_vec(py, held).reshape([t, 2])?)?;
+    let kf: Vec<i32> = frames.iter().map(|f| f.keyframe_index).collect();
+    d.set_item("keyframe_index", PyArray1::from_vec(py, kf))?;
+    Ok(d)
+}
+
+/// Channel offsets of the voxel grid with `k` attention heads: `rgb` (3), `attention` (k),
+/// `xyz` (3), `grid_position` (3), `occupancy` (1), and the `total`, `10 + k`.
+#[pyfunction]
+fn voxel_channels(py: Python<'_>, k: usize) -> PyResult<Bound<'_, PyDict>> {
+    let c = env_core::voxel::Channels::for_k(k);
+    let d = PyDict::new(py);
+    d.set_item("rgb", c.rgb)?;
+    d.set_item("attention", c.attention)?;
+    d.set_item("xyz", c.xyz)?;
+    d.set_item("grid_position", c.grid_pos)?;
+    d.set_item("occupancy", c.occupancy)?;
+    d.set_item("total", c.total)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -670,7 +700,26 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .map(|t| (t.name(), t.env_id()))
         .collect();
     m.add("TASKS", tasks)?;
-    m.add("ARMS", vec!["left", "right"])?;
+    m.add("ARMS", Side::BOTH.map(|s| s.name()).to_vec())?;
+    m.add("CAMERAS", env_core::camera::CAMERA_NAMES.to_vec())?;
+    m.add("MAX_IMAGE_SIDE", env_core::camera::MAX_IMAGE_SIDE)?;
+    m.add("MAX_VOXEL_SIZE", env_core::voxel::MAX_GRID_SIZE)?;
+    m.add("DEFAULT_VOXEL_SIZE", env_core::voxel::DEFAULT_GRID_SIZE)?;
+    m.add(
+        "LOW_DIM_FIELDS",
+        env_core::observation::LOW_DIM_FIELDS.to_vec(),
+    )?;
+    let frame_fields: Vec<(&str, &str, Vec<usize>)> = env_core::scene::FRAME_FIELDS
+        .iter()
+        .map(|(n, d, shape)| (*n, *d, shape.to_vec()))
+        .collect();
+    m.add("FRAME_FIELDS", frame_fields)?;
+    let crop = PyDict::new(py);
+    for t in TaskKind::ALL {
+        crop.set_item(t.name(), t.crop_half_width())?;
+    }
+    m.add("CROP_HALF_WIDTH", crop)?;
+    m.add_function(wrap_pyfunction!(voxel_channels, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,37 +1,23 @@
 """Tests of recording scripted episodes and replaying them bit-identically
 (bimanual.demos.record / bimanual.demos.replay).
 
-Two recorders: the native frame recorder (``Sim.set_record_every`` / ``take_frames``; the
-tests that need it are skipped while this build lacks it) and, so that the record/replay
-loop is exercised in any case, a stand-in defined here that records one frame at the end
-of every env step through the same interface.
+The frames come from Rust's recorder (``Sim.set_record_every`` / ``take_frames``, and
+``Sim.current_frame`` for the state right after the reset).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
 import h5py
 import numpy as np
-import pytest
 
 from bimanual import _native
 from bimanual.cli import main as cli_main
 from bimanual.demos import replay as replay_mod
 from bimanual.demos.dataset import FRAME_FIELDS, DatasetWriter, DemoDataset
 from bimanual.demos.keyframes import bimanual_keyframes
-from bimanual.demos.record import (
-    RecorderUnavailableError,
-    action_sequence_policy,
-    concat_frames,
-    has_frame_recorder,
-    make_env,
-    record_episode,
-    run_episode,
-    snapshot_frame,
-)
+from bimanual.demos.record import action_sequence_policy, canonical_frames, make_env, record_episode
 from bimanual.demos.replay import first_frame_divergence, first_report_divergence, replay_demo
 
 TOP_DOWN = (1.0, 0.0, 0.0, 0.0)  # xyzw: the hand pointing straight down
@@ -41,53 +27,12 @@ PLAN = [
     ((0.45, 0.20, 0.15), False, (0.45, -0.20, 0.15), False),
     ((0.50, 0.15, 0.35), True, (0.50, -0.15, 0.35), True),
 ]
-needs_native_recorder = pytest.mark.skipif(
-    not has_frame_recorder(),
-    reason="bimanual._native has no frame recorder yet (Sim.set_record_every / take_frames); "
-    "rebuild once the Rust side lands it",
-)
 
 
 def scripted_actions() -> np.ndarray:
     """The keyframe actions of a small scripted "expert": both hands down, close, up, open."""
     rows = [np.r_[lp, TOP_DOWN, float(lo), 0.0, rp, TOP_DOWN, float(ro), 0.0] for lp, lo, rp, ro in PLAN]
     return np.asarray(rows, dtype=np.float32)
-
-
-class StepEndRecorderSim:
-    """Wraps the native Sim and adds the frame-recorder interface, recording one frame
-    (the state after the step) per env step."""
-
-    def __init__(self, sim: Any):
-        self._sim = sim
-        self._every = 0
-        self._frames: list[dict[str, np.ndarray]] = []
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._sim, name)
-
-    def set_record_every(self, n: int) -> None:
-        self._every = int(n)
-
-    def take_frames(self) -> dict[str, np.ndarray]:
-        out, self._frames = concat_frames(self._frames), []
-        return out
-
-    def reset(self, seed: int, acting_arm: str | None = None) -> None:
-        self._frames = []
-        self._sim.reset(seed, acting_arm)
-
-    def step(self, action: np.ndarray) -> dict[str, Any]:
-        report = self._sim.step(action)
-        if self._every:
-            self._frames.append(snapshot_frame(self._sim, self._sim.episode_step - 1))
-        return report
-
-
-def stand_in_env(task: str = "open_jar", env_kwargs: dict | None = None) -> gym.Env:
-    env = make_env(task, env_kwargs)
-    env.unwrapped.sim = StepEndRecorderSim(env.unwrapped.sim)
-    return env
 
 
 # -- divergence search on synthetic frames ----------------------------------------------------
@@ -135,78 +80,28 @@ def test_first_report_divergence() -> None:
     assert (d.kind, d.index, d.field, d.arm) == ("step", 1, "reports/left/outcome", "left")
 
 
-# -- record + replay with the stand-in recorder ----------------------------------------------
+# -- the native frame recorder ----------------------------------------------------------------
 
 
-def test_recorder_missing_is_a_clear_error() -> None:
+def test_native_recorder_frames(tmp_path: Path, monkeypatch, capsys) -> None:
     env = make_env("open_jar")
-    try:
-        if has_frame_recorder(env.unwrapped.sim):
-            pytest.skip("this build has the frame recorder")
-        with pytest.raises(RecorderUnavailableError, match="set_record_every"):
-            run_episode(env, 0, action_sequence_policy(scripted_actions()))
-    finally:
-        env.close()
-
-
-def test_record_and_replay_identical_stand_in(tmp_path: Path, monkeypatch, capsys) -> None:
-    env = stand_in_env()
-    record_episode(env, 1, policy=action_sequence_policy(scripted_actions()))  # the env is reused
-    demo = record_episode(env, 0, policy=action_sequence_policy(scripted_actions()))
+    every = 12
+    record_episode(env, 1, policy=action_sequence_policy(scripted_actions()), record_every=every)
+    demo = record_episode(env, 0, policy=action_sequence_policy(scripted_actions()), record_every=every)
+    # Frame 0 is Rust's own frame of the state right after the reset.
+    env.reset(seed=0)
+    start = canonical_frames(env.unwrapped.sim.current_frame())
+    for key in FRAME_FIELDS:
+        assert np.array_equal(start[key][0], demo.frames[key][0]), key
     env.close()
     k = len(PLAN)
-    assert demo.num_steps == k and demo.num_frames == k + 1
     assert demo.acting_arm == "left"  # even seed: the env's default
-    assert demo.frames["keyframe_index"].tolist() == [-1, 0, 1, 2]
-    assert demo.frames["gripper_open"].tolist() == [[True, True], [True, True], [False, False], [True, True]]
     assert demo.reports["left/outcome"].tolist() == ["reached"] * k
     assert np.array_equal(demo.actions, scripted_actions())
     expected_kf = bimanual_keyframes(demo.frames["joint_velocities"], demo.frames["gripper_open"], "left")
     for arm in ("left", "right"):
         assert np.array_equal(demo.keyframes[arm], expected_kf[arm])
     assert not demo.success and "stopped after 3 steps" in demo.extra_attrs["failure_reason"]
-
-    path = tmp_path / "demos.h5"
-    with DatasetWriter(path) as w:
-        w.append(demo)
-    with DemoDataset(path) as ds:
-        stored = ds[0]
-    result = replay_demo(stored, env=stand_in_env())
-    assert result.identical, result.summary()
-    assert "identical" in result.summary()
-
-    # Another action diverges (from the step it is used on).
-    changed = stored
-    changed.actions = changed.actions.copy()
-    changed.actions[1, 2] += 0.02
-    result = replay_demo(changed, env=stand_in_env())
-    assert not result.identical
-    assert result.divergence.index >= 2  # frames 0 and 1 come before that step
-
-    # The CLI on a tampered file names the first divergent frame and field.
-    with h5py.File(path, "r+") as f:
-        jp = f["data/demo_0/frames/joint_positions"]
-        row = jp[2]
-        row[1, 4] += 1e-9
-        jp[2] = row
-    monkeypatch.setattr(replay_mod, "make_env", stand_in_env)
-    assert cli_main(["replay", str(path), "--demo", "0"]) == 1
-    out = capsys.readouterr().out
-    assert "diverged; first divergence at frame 2, field joint_positions (right arm)" in out
-    assert cli_main(["replay", str(path), "--demo", "5"]) == 2
-    assert "out of range" in capsys.readouterr().out
-
-
-# -- the native frame recorder ----------------------------------------------------------------
-
-
-@needs_native_recorder
-def test_native_recorder_frames(tmp_path: Path, capsys) -> None:
-    env = make_env("open_jar")
-    every = 12
-    record_episode(env, 1, policy=action_sequence_policy(scripted_actions()), record_every=every)
-    demo = record_episode(env, 0, policy=action_sequence_policy(scripted_actions()), record_every=every)
-    env.close()
     f = demo.frames
     t, k = demo.num_frames, demo.num_steps
     assert k == len(PLAN) and t > 10 * k
@@ -228,3 +123,21 @@ def test_native_recorder_frames(tmp_path: Path, capsys) -> None:
         w.append(demo)
     assert cli_main(["replay", str(path), "--demo", "0"]) == 0
     assert "identical" in capsys.readouterr().out
+    with DemoDataset(path) as ds:
+        stored = ds[0]
+    # Another action diverges (from the step it is used on).
+    stored.actions = stored.actions.copy()
+    stored.actions[1, 2] += 0.02
+    result = replay_demo(stored)
+    assert not result.identical and result.divergence.index >= 2
+    # The CLI on a tampered file names the first divergent frame and field.
+    with h5py.File(path, "r+") as f:
+        jp = f["data/demo_0/frames/joint_positions"]
+        row = jp[2]
+        row[1, 4] += 1e-9
+        jp[2] = row
+    assert cli_main(["replay", str(path), "--demo", "0"]) == 1
+    out = capsys.readouterr().out
+    assert "diverged; first divergence at frame 2, field joint_positions (right arm)" in out
+    assert cli_main(["replay", str(path), "--demo", "5"]) == 2
+    assert "out of range" in capsys.readouterr().out

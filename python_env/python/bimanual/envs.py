@@ -14,12 +14,15 @@ from gymnasium import spaces
 
 from bimanual import _native
 
-ARMS: tuple[str, str] = ("left", "right")
+ARMS: tuple[str, ...] = tuple(_native.ARMS)
 #: task name -> gymnasium id, from the Rust core (the single source of truth).
 TASKS: dict[str, str] = dict(_native.TASKS)
 ENV_IDS: dict[str, str] = {env_id: task for task, env_id in TASKS.items()}
 OBS_MODES: tuple[str, ...] = ("voxels", "voxels+rgbd", "state")
-CAMERAS: tuple[str, str, str] = ("front", "wrist_left", "wrist_right")
+CAMERAS: tuple[str, ...] = tuple(_native.CAMERAS)
+#: ``obs["low_dim"]`` entry by entry (Rust's ``env_core::observation::LOW_DIM_FIELDS``).
+LOW_DIM_FIELDS: tuple[str, ...] = tuple(_native.LOW_DIM_FIELDS)
+ACTION_DIM: int = int(_native.ACTION_DIM)
 #: Keyword arguments ``gymnasium.make`` accepts for these envs.
 VALID_KWARGS: tuple[str, ...] = (
     "task",
@@ -176,9 +179,9 @@ class BimanualEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (18,):
+        if a.shape != (ACTION_DIM,):
             raise ValueError(
-                f"action must have shape (18,) (per arm: x, y, z, qx, qy, qz, qw, "
+                f"action must have shape ({ACTION_DIM},) (per arm: x, y, z, qx, qy, qz, qw, "
                 f"gripper_open, ignore_collisions; left arm first), got {a.shape}"
             )
         report = self.sim.step(np.ascontiguousarray(a))
@@ -229,7 +232,7 @@ class BimanualEnv(gym.Env):
         return voxels
 
     def _observation_space(self) -> spaces.Dict:
-        low_dim = spaces.Box(-1.0, 1.0, shape=(7,), dtype=np.float32)
+        low_dim = spaces.Box(-1.0, 1.0, shape=(len(LOW_DIM_FIELDS),), dtype=np.float32)
         if self.obs_mode == "state":
             q_lo = np.tile(np.asarray(_native.JOINT_LOWER, dtype=np.float32), 2)
             q_hi = np.tile(np.asarray(_native.JOINT_UPPER, dtype=np.float32), 2)
@@ -244,7 +247,8 @@ class BimanualEnv(gym.Env):
                     "tcp_poses": spaces.Box(-2.0, 2.0, shape=(14,), dtype=np.float32),
                 }
             )
-        s, c, n = self.voxel_size, 10 + len(self.attention_heads), self.image_size
+        s, n = self.voxel_size, self.image_size
+        c = _native.voxel_channels(len(self.attention_heads))["total"]
         # Mean xyz can be anywhere in the grid's bounds; RGB, attention, positions in [0, 1].
         out = {
             "voxels": spaces.Box(-2.0, 2.0, shape=(c, s, s, s), dtype=np.float32),
@@ -267,13 +271,14 @@ class BimanualEnv(gym.Env):
         sim = self.sim
         self._images = None
         self._attention = None
-        low = []
+        values: dict[str, float] = {}
         for arm in ARMS:
-            low.append(1.0 if sim.gripper_open(arm) else 0.0)
-            low.extend(sim.finger_positions(arm))
+            values[f"{arm}_gripper_open"] = 1.0 if sim.gripper_open(arm) else 0.0
+            for i, q in enumerate(sim.finger_positions(arm)):
+                values[f"{arm}_finger_{i}"] = float(q)
         # PerAct's time feature: 1 at the first keyframe, -1 at the last.
-        low.append((1.0 - sim.episode_step / (MAX_EPISODE_STEPS - 1)) * 2.0 - 1.0)
-        low_dim = np.clip(np.asarray(low, dtype=np.float32), -1.0, 1.0)
+        values["time"] = (1.0 - sim.episode_step / (MAX_EPISODE_STEPS - 1)) * 2.0 - 1.0
+        low_dim = np.clip(np.asarray([values[f] for f in LOW_DIM_FIELDS], dtype=np.float32), -1.0, 1.0)
 
         def both(f):
             return np.concatenate([f(arm) for arm in ARMS]).astype(np.float32)

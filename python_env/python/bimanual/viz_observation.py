@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bimanual import _native
+
 
 @dataclass
 class VizConfig:
@@ -23,8 +25,13 @@ class VizConfig:
     voxel_size: int = 50
 
 
+def _channels(voxels: np.ndarray) -> dict[str, int]:
+    """The grid's channel offsets (Rust's layout) from its channel count."""
+    return _native.voxel_channels(voxels.shape[0] - _native.VOXEL_BASE_CHANNELS)
+
+
 def _voxel_scatter(ax, voxels: np.ndarray, colors: np.ndarray, title: str, max_points: int = 6000) -> None:
-    occ = voxels[-1] > 0
+    occ = voxels[_channels(voxels)["occupancy"]] > 0
     idx = np.argwhere(occ)
     if len(idx) > max_points:  # keep the plot light: a deterministic subsample
         idx = idx[np.linspace(0, len(idx) - 1, max_points).astype(int)]
@@ -73,16 +80,18 @@ def observation_figure(env, title: str | None = None):
             ax.set_title(f"{name} (no attention heads)", fontsize=8)
         ax.axis("off")
     k = len(env.attention_heads)
+    ch = _channels(voxels)
+    rgb = voxels[ch["rgb"] : ch["rgb"] + 3]
     ax = fig.add_subplot(grid[3, 0:2], projection="3d")
-    _voxel_scatter(ax, voxels, voxels[0:3], f"voxels by RGB ({int(voxels[-1].sum())} occupied)")
+    _voxel_scatter(ax, voxels, rgb, f"voxels by RGB ({int(voxels[ch['occupancy']].sum())} occupied)")
     ax = fig.add_subplot(grid[3, 2:4], projection="3d")
     if k:
-        att = voxels[3]
+        att = voxels[ch["attention"]]
         _voxel_scatter(
             ax, voxels, colormaps["jet"](att)[..., :3].transpose(3, 0, 1, 2), "voxels by attention"
         )
     else:
-        _voxel_scatter(ax, voxels, voxels[0:3] * 0 + 0.5, "voxels (no attention)")
+        _voxel_scatter(ax, voxels, rgb * 0 + 0.5, "voxels (no attention)")
     lo, hi = bounds
     fig.suptitle(
         (title or f"{env.task}: {env.sim.instruction}")

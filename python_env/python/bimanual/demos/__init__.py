@@ -32,8 +32,6 @@ _LAZY: dict[str, str] = {
     "Demo": "bimanual.demos.dataset",
     "DemoDataset": "bimanual.demos.dataset",
     "DemoRecordingError": "bimanual.demos.record",
-    "RecorderUnavailableError": "bimanual.demos.record",
-    "has_frame_recorder": "bimanual.demos.record",
     "record_dataset": "bimanual.demos.record",
     "record_episode": "bimanual.demos.record",
     "replay_demo": "bimanual.demos.replay",

@@ -39,6 +39,8 @@ from typing import Any
 import h5py
 import numpy as np
 
+from bimanual import _native
+
 FORMAT_NAME: str = "bimanual-demos"
 #: Version of the layout described here; the reader accepts exactly this version.
 FORMAT_VERSION: int = 2
@@ -48,24 +50,18 @@ REGENERATE_HINT: str = (
     "centre that training needs; regenerate the file with this version: "
     "bimanual demos --task TASK --episodes N --seed S --out NEW.h5"
 )
-ARMS: tuple[str, str] = ("left", "right")
-ACTION_DIM: int = 18
+ARMS: tuple[str, ...] = tuple(_native.ARMS)
+ACTION_DIM: int = int(_native.ACTION_DIM)
 #: Known camera names (``obs/<camera>``); others are accepted but not expected.
-CAMERAS: tuple[str, ...] = ("front", "wrist_left", "wrist_right")
+CAMERAS: tuple[str, ...] = tuple(_native.CAMERAS)
 
 _STR = "str"  # marker: variable-length UTF-8 string dataset
 _INT = "int"  # marker: any integer dtype
 
 #: Per-frame fields: name -> (dtype, shape after the leading T).
+#: Rust's recorder owns the schema (``env_core::scene::FRAME_FIELDS``).
 FRAME_FIELDS: dict[str, tuple[np.dtype, tuple[int, ...]]] = {
-    "time": (np.dtype(np.float64), ()),
-    "joint_positions": (np.dtype(np.float64), (2, 7)),
-    "joint_velocities": (np.dtype(np.float64), (2, 7)),
-    "finger_positions": (np.dtype(np.float64), (2, 2)),
-    "gripper_open": (np.dtype(bool), (2,)),
-    "tcp_pose": (np.dtype(np.float64), (2, 7)),
-    "held_object": (np.dtype(np.int32), (2,)),
-    "keyframe_index": (np.dtype(np.int32), ()),
+    name: (np.dtype(dtype), tuple(int(n) for n in shape)) for name, dtype, shape in _native.FRAME_FIELDS
 }
 
 #: Per-step report fields (each of shape (K,)): name -> dtype (or the string marker).

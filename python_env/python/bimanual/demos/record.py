@@ -48,28 +48,8 @@ DEFAULT_COMMIT_EVERY: int = 10
 Policy = Callable[[gym.Env], "np.ndarray | None"]
 
 
-class RecorderUnavailableError(RuntimeError):
-    """The native simulator lacks the frame recorder (or the expert) this needs."""
-
-
 class DemoRecordingError(RuntimeError):
     """Recording a dataset failed (the expert failed too often, or there is no expert)."""
-
-
-def has_frame_recorder(sim: Any = None) -> bool:
-    """Whether ``sim`` (default: this build's ``bimanual._native.Sim``) has the frame
-    recorder, ``set_record_every`` and ``take_frames``."""
-    target = _native.Sim if sim is None else sim
-    return hasattr(target, "set_record_every") and hasattr(target, "take_frames")
-
-
-def _require_recorder(sim: Any = None) -> None:
-    if not has_frame_recorder(sim):
-        raise RecorderUnavailableError(
-            "this build of bimanual._native has no frame recorder "
-            "(Sim.set_record_every / Sim.take_frames); rebuild the package "
-            "(pip install -e .) once the Rust side provides it"
-        )
 
 
 def task_name(task: str) -> str:
@@ -93,13 +73,8 @@ def make_env(task: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.Env:
 
 
 def expert_policy(env: gym.Env) -> np.ndarray | None:
-    """The task's scripted expert (``Sim.expert_action()``)."""
-    sim = env.unwrapped.sim
-    if not hasattr(sim, "expert_action"):
-        raise RecorderUnavailableError(
-            "this build of bimanual._native has no Sim.expert_action(); rebuild the package"
-        )
-    return sim.expert_action()
+    """The task's scripted expert (``env.unwrapped.expert_action()``)."""
+    return env.unwrapped.expert_action()
 
 
 def action_sequence_policy(actions: Sequence[np.ndarray] | np.ndarray) -> Policy:
@@ -119,7 +94,7 @@ def canonical_frames(raw: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """The recorder's frames in the stored dtypes/shapes (lossless casts only)."""
     missing = [k for k in FRAME_FIELDS if k not in raw]
     if missing:
-        raise RecorderUnavailableError(f"Sim.take_frames() lacks the field(s) {missing}")
+        raise ValueError(f"Sim.take_frames() lacks the field(s) {missing}")
     t = int(np.shape(raw["time"])[0])
     out: dict[str, np.ndarray] = {}
     for key, (dtype, tail) in FRAME_FIELDS.items():
@@ -137,28 +112,6 @@ def canonical_frames(raw: Mapping[str, Any]) -> dict[str, np.ndarray]:
             arr = cast
         out[key] = np.ascontiguousarray(arr)
     return out
-
-
-def snapshot_frame(sim: Any, keyframe_index: int = -1) -> dict[str, np.ndarray]:
-    """The simulator's current state as one frame (leading dimension 1)."""
-    names = list(sim.segment_names()) if hasattr(sim, "segment_names") else []
-
-    def held_id(arm: str) -> int:
-        name = sim.held_object(arm)
-        return names.index(name) if name is not None and name in names else -1
-
-    return canonical_frames(
-        {
-            "time": [sim.time],
-            "joint_positions": [[sim.joint_positions(a) for a in ARMS]],
-            "joint_velocities": [[sim.joint_velocities(a) for a in ARMS]],
-            "finger_positions": [[sim.finger_positions(a) for a in ARMS]],
-            "gripper_open": [[bool(sim.gripper_open(a)) for a in ARMS]],
-            "tcp_pose": [[sim.tcp_pose(a) for a in ARMS]],
-            "held_object": np.asarray([[held_id(a) for a in ARMS]], dtype=np.int32),
-            "keyframe_index": np.asarray([keyframe_index], dtype=np.int32),
-        }
-    )
 
 
 def concat_frames(chunks: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
@@ -231,7 +184,6 @@ def run_episode(
     in ``EpisodeRun.obs`` in the dataset's ``obs/<camera>`` layout.
     """
     sim = env.unwrapped.sim
-    _require_recorder(sim)
     if record_every <= 0:
         raise ValueError(f"record_every must be > 0, got {record_every}")
     options = {"acting_arm": acting_arm} if acting_arm else None
@@ -241,7 +193,7 @@ def run_episode(
     sim.set_record_every(int(record_every))
     try:
         sim.take_frames()  # whatever the recorder held before this episode
-        start = snapshot_frame(sim)
+        start = canonical_frames(sim.current_frame())
         first_images = None
         if capture is not None:
             wanted = sorted({int(f) for f in capture})
@@ -464,7 +416,6 @@ def record_dataset(
     accept = accept or (lambda d: d.success)
     env: gym.Env | None = None
     if episode_fn is None:
-        _require_recorder()
         env = make_env(name, kwargs)
 
         def episode_fn(s: int) -> Demo:
@@ -582,7 +533,7 @@ def demos_command(args: Any) -> int:
             progress=not args.no_progress,
             images=not getattr(args, "no_images", False),
         )
-    except (DemoRecordingError, RecorderUnavailableError, DatasetError) as e:
+    except (DemoRecordingError, DatasetError) as e:
         print(f"error: {e}")
         return 1
     print(summary.line())

@@ -17,7 +17,6 @@ import numpy as np
 
 from bimanual.demos.dataset import ARMS, FRAME_FIELDS, REPORT_FIELDS, DatasetError, Demo, DemoDataset
 from bimanual.demos.record import (
-    RecorderUnavailableError,
     action_sequence_policy,
     make_env,
     run_episode,
@@ -147,11 +146,7 @@ def first_report_divergence(
 
 
 def replay_demo(demo: Demo, env: gym.Env | None = None) -> ReplayResult:
-    """Replays ``demo`` (in ``env``, or a fresh env with the demo's env kwargs).
-
-    Raises :class:`~bimanual.demos.record.RecorderUnavailableError` when the native
-    build has no frame recorder.
-    """
+    """Replays ``demo`` (in ``env``, or a fresh env with the demo's env kwargs)."""
     own_env = env is None
     if env is None:
         env = make_env(demo.task, demo.env_kwargs)
@@ -196,7 +191,7 @@ def replay_command(args: Any) -> int:
     """``bimanual replay``: exit status 0 when identical, 1 when diverged, 2 on errors."""
     try:
         result = replay_file(args.path, args.demo)
-    except (DatasetError, RecorderUnavailableError, FileNotFoundError, IndexError) as e:
+    except (DatasetError, FileNotFoundError, IndexError) as e:
         print(f"error: {e}")
         return 2
     print(result.summary())
