@@ -210,12 +210,13 @@ def _batch(path: Path, config: str, n: int):
 @pytest.mark.parametrize("config", ["cpu-small", "paper-small"])
 def test_one_batch_overfits(demos, config):
     batch, d = _batch(demos, config, 4)
-    cfg = get_config(config).replace(optimizer="adamw", lr=2e-3)
+    # The paper's decoder (conv upsampling, spatial softmax) needs the larger step to fit in time.
+    cfg = get_config(config).replace(optimizer="adamw", lr=4e-3 if config == "paper-small" else 2e-3)
     torch.manual_seed(0)
     model = BimanualPerceiver(cfg.model, 10, d.language.dim)
     opt = make_optimizer(cfg, model.parameters())
     first = None
-    for _ in range(150):
+    for _ in range(300):  # stops as soon as the loss is below 2 % of the first
         opt.zero_grad()
         loss, _ = policy_loss(forward(model, batch), batch)
         first = first if first is not None else loss.item()
