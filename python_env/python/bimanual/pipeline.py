@@ -39,10 +39,10 @@ class MainJobConfig:
 
 
 def main_job(cfg: MainJobConfig) -> Path:
-    from bimanual.cli import ScriptedMotionConfig, scripted_motion
     from bimanual.demos.record import DemoRecordingError, record_dataset
     from bimanual.demos.replay import replay_file
     from bimanual.envs import TASKS
+    from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
     from bimanual.viz_observation import VizConfig, viz_command
 
     out = Path(cfg.out)
