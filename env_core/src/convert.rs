@@ -34,3 +34,11 @@ pub fn pose7(iso: &Isometry3<f64>) -> [f64; 7] {
     let q = iso.rotation.quaternion();
     [t.x, t.y, t.z, q.i, q.j, q.k, q.w]
 }
+
+/// Signed rotation angle of `rel` about the z axis, in [-pi, pi); exact when
+/// `rel` is a rotation about z.
+pub fn yaw_of(rel: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    let q = rel.quaternion();
+    let a = 2.0 * q.k.atan2(q.w);
+    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
+}

@@ -5,6 +5,7 @@
 //! perception geometry (voxel grids). The Python front (`python_env`) is a thin
 //! PyO3 layer over the plain data types exposed here.
 
+pub mod action;
 pub mod arm;
 pub mod camera;
 pub mod convert;

@@ -17,7 +17,7 @@ use nalgebra::{Isometry3, Point3};
 
 use crate::camera::{self, CameraConfig, CameraImage, PointCloud};
 use crate::error::{Result, SimError};
-use crate::scene::Scene;
+use crate::scene::{FrameObserver, Scene};
 use crate::voxel::{VoxelGridSpec, VoxelStats, Voxelizer};
 
 /// The proprioceptive vector `low_dim` of the observation, entry by entry: per arm (left
@@ -37,6 +37,54 @@ pub const LOW_DIM_FIELDS: [&str; 7] = [
 /// both arms' shared workspace.
 pub const WORKSPACE_CENTRE: [f32; 3] = [0.4, 0.0, 0.4];
 pub const WORKSPACE_HALF_WIDTH: f32 = 0.5;
+
+/// The cameras at chosen recorded frames (by ordinal), for demonstrations: the images of the
+/// frames a policy will learn from. A render error is kept and returned by [`take`](Self::take),
+/// never dropped.
+pub struct FrameCapture {
+    ordinals: Vec<usize>,
+    cameras: CameraConfig,
+    captures: Vec<(usize, Vec<CameraImage>)>,
+    error: Option<SimError>,
+}
+
+impl FrameCapture {
+    pub fn new(mut ordinals: Vec<usize>, cameras: CameraConfig) -> Self {
+        ordinals.sort_unstable();
+        ordinals.dedup();
+        Self {
+            ordinals,
+            cameras,
+            captures: Vec::new(),
+            error: None,
+        }
+    }
+
+    /// The images captured since the last call, or the first render error.
+    pub fn take(&mut self) -> Result<Vec<(usize, Vec<CameraImage>)>> {
+        if let Some(e) = self.error.take() {
+            self.captures.clear();
+            return Err(e);
+        }
+        Ok(std::mem::take(&mut self.captures))
+    }
+}
+
+impl FrameObserver for FrameCapture {
+    fn on_frame(&mut self, scene: &Scene, ordinal: usize) {
+        if self.error.is_some() || self.ordinals.binary_search(&ordinal).is_err() {
+            return;
+        }
+        match camera::scene_cameras(scene, &self.cameras).and_then(|c| camera::render(scene, &c)) {
+            Ok(images) => self.captures.push((ordinal, images)),
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
+    }
+}
 
 /// Renders and voxelises; keeps the last render and the episode's crop.
 pub struct Observer {
@@ -62,6 +110,13 @@ impl Observer {
             crop_centre: None,
             voxelizer: CloudVoxelizer::default(),
         }
+    }
+
+    /// Forgets the last render (call whenever the scene moves): a stale image can never
+    /// reach the voxeliser. The episode's crop stays.
+    pub fn invalidate(&mut self) {
+        self.images.clear();
+        self.clouds.clear();
     }
 
     /// Forgets the episode's crop (call at reset).

@@ -104,6 +104,17 @@ pub const SEGMENT_RIGHT_ARM: u16 = 3;
 pub const SEGMENT_FIRST_OBJECT: u16 = 4;
 pub const TABLE_COLOR: [f32; 3] = [0.62, 0.48, 0.36];
 
+/// Watches the recorded control frames, in the style of Rapier's `EventHandler`: the scene
+/// calls it at every recorded frame, so what looks at an episode (the cameras of a
+/// demonstration, `observation::FrameCapture`) runs there while the physics depends on
+/// nothing of it.
+pub trait FrameObserver: Send + Sync + std::any::Any {
+    /// Frame `ordinal` (counted from 0 since the reset) has just been recorded.
+    fn on_frame(&mut self, scene: &Scene, ordinal: usize);
+    /// For the owner to get its observer back (`downcast_mut`).
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any;
+}
+
 /// The simulated scene.
 pub struct Scene {
     pub world: PhysicsWorld,
@@ -121,11 +132,9 @@ pub struct Scene {
     pub keyframe_index: i32,
     /// Frames recorded since reset (the ordinal of the next recorded frame).
     pub frames_recorded: usize,
-    /// Camera capture at chosen recorded frames (by ordinal, sorted), for
-    /// demonstrations: the images of frames a policy will learn from.
-    pub capture_frames: Vec<usize>,
-    pub capture_cameras: crate::camera::CameraConfig,
-    pub captures: Vec<(usize, Vec<crate::camera::CameraImage>)>,
+    /// Called at every recorded frame (the camera capture of demonstrations); the
+    /// physics does not know what it does.
+    pub frame_observer: Option<Box<dyn FrameObserver>>,
     /// What each hand held after the last step (attached or by friction).
     held: [Option<RigidBodyHandle>; 2],
     holds: [Option<Hold>; 2],
@@ -204,9 +213,7 @@ impl Scene {
             frames: Vec::new(),
             keyframe_index: -1,
             frames_recorded: 0,
-            capture_frames: Vec::new(),
-            capture_cameras: crate::camera::CameraConfig::default(),
-            captures: Vec::new(),
+            frame_observer: None,
             held: [None; 2],
             holds: [None, None],
             max_slip: [0.0; 2],
@@ -509,13 +516,9 @@ impl Scene {
             self.frames.push(frame);
             let ordinal = self.frames_recorded;
             self.frames_recorded += 1;
-            if self.capture_frames.binary_search(&ordinal).is_ok() {
-                // Cameras were validated when the capture was set: rendering cannot fail here.
-                if let Ok(images) = crate::camera::scene_cameras(self, &self.capture_cameras)
-                    .and_then(|c| crate::camera::render(self, &c))
-                {
-                    self.captures.push((ordinal, images));
-                }
+            if let Some(mut observer) = self.frame_observer.take() {
+                observer.on_frame(self, ordinal);
+                self.frame_observer = Some(observer);
             }
         }
     }
@@ -616,7 +619,7 @@ impl Scene {
             let rel = parent.inverse() * child;
             // The relative yaw, unwrapped step by step (it changes by far less
             // than half a turn per step).
-            let yaw = crate::tasks::common::yaw_of(&rel.rotation);
+            let yaw = crate::convert::yaw_of(&rel.rotation);
             let delta = (yaw - t.last_yaw + std::f64::consts::PI)
                 .rem_euclid(2.0 * std::f64::consts::PI)
                 - std::f64::consts::PI;

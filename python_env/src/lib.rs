@@ -364,7 +364,7 @@ impl PySim {
     /// (M, 3, H, W, 3) uint8, depth (M, 3, H, W) float32, segmentation (M, 3, H, W) uint16,
     /// intrinsics (M, 3, 3, 3) and extrinsics (M, 3, 4, 4) world-from-camera, as `render_cameras`.
     fn take_captures<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let caps = self.inner.take_captures();
+        let caps = self.inner.take_captures().map_err(to_py)?;
         let m = caps.len();
         let (w, h) = (
             self.inner.observer.cameras.width,

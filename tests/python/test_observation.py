@@ -117,3 +117,18 @@ def test_auto_precision_follows_the_cpu(monkeypatch):
     assert attention.resolve_precision("float32") == "float32"
     with pytest.raises(ValueError, match="precision"):
         attention.resolve_precision("fp8")
+
+
+def test_a_step_invalidates_the_render():
+    """A stale image can never reach the voxeliser: after a step, voxelize needs a new render."""
+    from bimanual import _native
+
+    sim = _native.Sim("open_drawer")
+    sim.reset(3, None)
+    sim.render_cameras()
+    sim.voxelize(16, True)
+    sim.step_physics(1)
+    with pytest.raises(ValueError, match="render_cameras"):
+        sim.voxelize(16, True)
+    sim.render_cameras()
+    sim.voxelize(16, True)

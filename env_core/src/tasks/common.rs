@@ -7,13 +7,13 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::{ColliderBuilder, RigidBodyBuilder, RigidBodyHandle};
 
+use crate::action::{ArmAction, KeyframeAction};
 use crate::arm::{top_down, Side};
 use crate::convert::to_pose;
 use crate::error::{Result, SimError};
 use crate::kinematics::{IkOptions, JointVector};
 use crate::motion::{self, CollisionChecker, MotionConfig};
 use crate::scene::{base_pose, Scene};
-use crate::sim::{ArmAction, KeyframeAction};
 
 /// RLBench's 20 variation colours (`rlbench/const.py`), name and RGB.
 pub const COLORS: [(&str, [f32; 3]); 20] = [
@@ -692,13 +692,7 @@ pub fn shifted(pose: &Isometry3<f64>, d: Vector3<f64>) -> Isometry3<f64> {
     )
 }
 
-/// Signed rotation angle of `rel` about the z axis, in [-pi, pi); exact when
-/// `rel` is a rotation about z.
-pub fn yaw_of(rel: &UnitQuaternion<f64>) -> f64 {
-    let q = rel.quaternion();
-    let a = 2.0 * q.k.atan2(q.w);
-    (a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI
-}
+pub use crate::convert::yaw_of;
 
 #[cfg(test)]
 mod tests {

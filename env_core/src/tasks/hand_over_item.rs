@@ -16,10 +16,10 @@ use super::common::{
     at, sample_color, sample_position, shifted, vertical_pinch, Material, Part, Script, Waypoint,
 };
 use super::{Task, TaskKind};
+use crate::action::KeyframeAction;
 use crate::arm::Side;
 use crate::error::Result;
 use crate::scene::{base_pose, Scene};
-use crate::sim::KeyframeAction;
 
 /// Half edge of the cube (m) and its mass (kg): the reference's 6 cm, 2.2 g.
 pub const CUBE_HALF: f64 = 0.03;

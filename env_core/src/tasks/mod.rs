@@ -11,10 +11,10 @@ pub mod open_drawer;
 pub mod open_jar;
 pub mod put_item_in_drawer;
 
+use crate::action::KeyframeAction;
 use crate::arm::Side;
 use crate::error::{Result, SimError};
 use crate::scene::Scene;
-use crate::sim::KeyframeAction;
 
 /// The behaviour of one task: what it puts in the scene, when it is solved,
 /// and how its scripted expert acts. One implementation per task module.

@@ -21,10 +21,10 @@ use super::common::{
     Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
 };
 use super::{Task, TaskKind};
+use crate::action::KeyframeAction;
 use crate::arm::Side;
 use crate::error::Result;
 use crate::scene::{base_pose, Scene};
-use crate::sim::KeyframeAction;
 
 /// Carcass outer size at scale 1 (m): width (cabinet y), depth (cabinet x),
 /// height (without the legs). The reference: 0.375 x 0.375 x 0.377 on 9.3 cm

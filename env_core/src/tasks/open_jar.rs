@@ -27,10 +27,10 @@ use super::common::{
     JAR_NOISE_Z,
 };
 use super::{Task, TaskKind, TaskOptions};
+use crate::action::KeyframeAction;
 use crate::arm::Side;
 use crate::error::Result;
 use crate::scene::{base_pose, Scene, Thread};
-use crate::sim::KeyframeAction;
 
 /// Jar at scale 1 (m), the reference's sizes (RLBench's jar x 0.81): 8.5 cm
 /// of jar below the lid, 10.2 cm with the lid. The body is 7.2 cm across its

@@ -21,10 +21,10 @@ use super::common::{
 };
 use super::open_drawer::{Cabinet, Drawer};
 use super::{Task, TaskKind};
+use crate::action::KeyframeAction;
 use crate::arm::Side;
 use crate::error::Result;
 use crate::scene::Scene;
-use crate::sim::KeyframeAction;
 
 /// Half edge of the item, a 4 cm cube (m), and its mass (kg): the reference's.
 pub const ITEM_HALF: f64 = 0.02;
