@@ -7,6 +7,8 @@
 #
 #   bash scripts/results.sh            # all four tasks, then the open_jar head ablation
 #   TASKS="open_drawer" bash scripts/results.sh
+#   CONTROL_TASKS="open_drawer" bash scripts/results.sh   # the random-init control on these tasks only
+#   ABLATION=0 bash scripts/results.sh                    # without the open_jar head ablation
 #
 # Budget on a 2-core machine: ~10 min of training per setting (800 steps, both roles) and ~1.5 min
 # of evaluation; the whole script ~2.5 h. Everything is resumable: a finished setting is reused.
@@ -21,8 +23,10 @@ mkdir -p data
 for t in $TASKS; do
   [ -f "data/${t}_10.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes 10 --seed 11 --out "data/${t}_10.h5" --no-progress
   [ -f "data/${t}_val5.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes 5 --seed 43000 --out "data/${t}_val5.h5" --no-progress
+  heads=(0)
+  case " ${CONTROL_TASKS:-$TASKS} " in *" $t "*) heads=(0 1) ;; esac  # with the random-init control
   "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_10.h5" --val-data "data/${t}_val5.h5" \
-    --heads 0 1 --dinov2 random-init --saliency oracle "${COMMON[@]}"
+    --heads "${heads[@]}" --dinov2 random-init --saliency oracle "${COMMON[@]}"
 done
 if [ "${ABLATION:-1}" = 1 ]; then
   t=open_jar

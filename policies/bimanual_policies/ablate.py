@@ -247,6 +247,24 @@ def export_run(run: Path, out: Path) -> Path:
     return out
 
 
+def _finished(
+    run: Path, exported: Path, task: str, cfg: TrainConfig, val_episodes: int, test_episodes: int
+) -> dict[str, Any] | None:
+    """The test summary of a setting already selected, exported and tested with these
+    settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else None."""
+    sel_path, summ_path = run / "selection.json", exported / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
+    if not (sel_path.is_file() and summ_path.is_file() and _same_config(exported, cfg)):
+        return None
+    sel, summ = json.loads(sel_path.read_text()), json.loads(summ_path.read_text())
+    same = (
+        sel["validation"] == {"seed": VAL_SEED, "episodes": val_episodes, "task": task}
+        and summ.get("checkpoints") == sel["chosen"]
+        and summ.get("episodes") == test_episodes
+        and summ.get("steps") == cfg.steps
+    )
+    return summ if same else None
+
+
 def run_setting(
     task: str,
     setting: Setting,
@@ -267,6 +285,10 @@ def run_setting(
     cfg = setting.config(base)
     run = work / task / setting.name
     train_setting(cfg, data, val_data, run, workers=1, progress=progress)
+    done = _finished(run, out / task / setting.name, task, cfg, val_episodes, test_episodes)
+    if done is not None:
+        logger.info("%s: selected and tested before, not repeated", run)
+        return done
     select_checkpoints(run, task, episodes=val_episodes, workers=workers, progress=progress)
     exported = export_run(run, out / task / setting.name)
     summ = evaluate(
