@@ -260,3 +260,15 @@ def test_spec_declares_the_episode_length_and_the_env_exposes_the_expert():
         steps += 1
     assert info["success"] and terminated and steps <= 25
     env.close()
+
+
+def test_attention_device_is_chosen_and_checked():
+    import torch
+
+    env = bimanual.BimanualEnv(
+        attention_heads=(0,), dinov2="random-init", attention_device="cpu", voxel_size=8
+    )
+    assert env.featuriser.device == torch.device("cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="no CUDA device"):
+            bimanual.BimanualEnv(attention_heads=(0,), dinov2="random-init", attention_device="cuda")

@@ -35,6 +35,7 @@ VALID_KWARGS: tuple[str, ...] = (
     "crop",
     "attention_input_size",
     "attention_precision",
+    "attention_device",
     "jar_thread",
 )
 #: DINOv2 ViT-S/14 has six heads in its last block.
@@ -83,7 +84,8 @@ class BimanualEnv(gym.Env):
     default ``facebook/dinov2-small``, a local directory or official ``.pth`` checkpoint, or
     the explicit ``"random-init"``), ``attention_input_size`` (224; the paper's 1036 is ~20x
     slower on a CPU), ``attention_precision`` (``"auto"``: bfloat16 on CPUs with native
-    bfloat16, else float32; or ``"float32"`` / ``"bfloat16"``), ``image_size`` (128),
+    bfloat16, else float32; or ``"float32"`` / ``"bfloat16"``), ``attention_device`` (``"cpu"``,
+    or ``"cuda"`` where PyTorch sees a GPU), ``image_size`` (128),
     ``voxel_size`` (50), ``crop`` (True).
 
     Scene kwarg: ``jar_thread`` (default False; open_jar only, ``ValueError`` for the other
@@ -110,6 +112,7 @@ class BimanualEnv(gym.Env):
         crop: bool = True,
         attention_input_size: int = 224,
         attention_precision: str = "auto",
+        attention_device: str = "cpu",
         jar_thread: bool = False,
         **kwargs: Any,
     ):
@@ -132,10 +135,11 @@ class BimanualEnv(gym.Env):
         heads = tuple(int(h) for h in attention_heads)
         if len(set(heads)) != len(heads) or any(not 0 <= h < NUM_HEADS for h in heads):
             raise ValueError(f"attention_heads must be distinct ints in 0..{NUM_HEADS - 1}, got {heads}")
-        if not isinstance(image_size, int) or not 8 <= image_size <= 1024:
-            raise ValueError(f"image_size must be an int in [8, 1024], got {image_size!r}")
-        if not isinstance(voxel_size, int) or not 1 <= voxel_size <= 256:
-            raise ValueError(f"voxel_size must be an int in [1, 256], got {voxel_size!r}")
+        max_image, max_voxel = int(_native.MAX_IMAGE_SIDE), int(_native.MAX_VOXEL_SIZE)
+        if not isinstance(image_size, int) or not 8 <= image_size <= max_image:
+            raise ValueError(f"image_size must be an int in [8, {max_image}], got {image_size!r}")
+        if not isinstance(voxel_size, int) or not 1 <= voxel_size <= max_voxel:
+            raise ValueError(f"voxel_size must be an int in [1, {max_voxel}], got {voxel_size!r}")
         self.task = task
         self.obs_mode = obs_mode
         self.render_mode = render_mode
@@ -151,7 +155,9 @@ class BimanualEnv(gym.Env):
         if heads and obs_mode != "state":
             from bimanual.perception.attention import shared_featuriser
 
-            self.featuriser = shared_featuriser(dinov2, heads, attention_input_size, attention_precision)
+            self.featuriser = shared_featuriser(
+                dinov2, heads, attention_input_size, attention_precision, device=attention_device
+            )
         self._images: dict[str, np.ndarray] | None = None
         self._attention: np.ndarray | None = None
         self._bounds: np.ndarray | None = None

@@ -899,17 +899,21 @@ _SHARED: dict[tuple[str, tuple[int, ...], int, str], DinoAttention] = {}
 
 
 def shared_featuriser(
-    source: str, heads: Sequence[int], input_size: int = 224, precision: str = "auto"
+    source: str, heads: Sequence[int], input_size: int = 224, precision: str = "auto", device: str = "cpu"
 ) -> DinoAttention:
-    """A process-wide featuriser per (source, heads, input size, precision): several envs
+    """A process-wide featuriser per (source, heads, input size, precision, device): several envs
     share one model instead of loading the weights again. Random weights are announced
     (WARNING) every time they are handed out, cached or not. ``precision="auto"`` picks
     bfloat16 where the CPU has it natively (about 2.7x faster than float32 on AMX machines,
     maps within ~1e-3 of float32), float32 elsewhere."""
-    key = (str(source), tuple(int(h) for h in heads), int(input_size), resolve_precision(precision))
+    dev = torch.device(device)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"attention_device={device!r}, but PyTorch sees no CUDA device here; use 'cpu'")
+    key = (str(source), tuple(int(h) for h in heads), int(input_size), resolve_precision(precision), str(dev))
     if key not in _SHARED:
         _SHARED[key] = DinoAttention(
-            AttentionConfig(source=key[0], heads=key[1], input_size=key[2], precision=key[3])  # type: ignore[arg-type]
+            AttentionConfig(source=key[0], heads=key[1], input_size=key[2], precision=key[3]),  # type: ignore[arg-type]
+            device=dev,
         )
     elif key[0] == RANDOM_INIT:
         logger.warning(
