@@ -466,8 +466,47 @@ def results_table(out: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+_FAILURES = (
+    ("goal collides", "goal configuration collides"),
+    ("IK failed", "inverse kinematics failed"),
+    ("outside workspace", "outside the workspace"),
+    ("no path", "planning_failed"),
+    ("not reached", "not_reached"),
+    ("25 steps used", "not solved within"),
+)
+
+
+def failure_category(reason: str) -> str:
+    for name, needle in _FAILURES:
+        if needle in reason:
+            return name
+    return reason.split(":")[0] if reason else "success"
+
+
+def failure_table(out: Path) -> str:
+    """How the test episodes ended, per task and setting: counts per category and the median
+    number of env steps taken (from each export's ``episodes.jsonl``)."""
+    from collections import Counter
+
+    out = Path(out)
+    lines = ["| task | setting | median steps | how the 25 test episodes ended |", "|---|---|---|---|"]
+    for task in ("open_jar", "open_drawer", "put_item_in_drawer", "hand_over_item"):
+        for name in _COLUMNS:
+            f = out / task / name / f"eval_{task}_seed{TEST_SEED}" / "episodes.jsonl"
+            if not f.is_file():
+                continue
+            rows = [json.loads(line) for line in f.open()]
+            counts = Counter(
+                "success" if r["success"] else failure_category(r["failure_reason"]) for r in rows
+            )
+            steps = sorted(r["steps"] for r in rows)
+            ended = ", ".join(f"{k} {v}" for k, v in counts.most_common())
+            lines.append(f"| {task} | {name} | {steps[len(steps) // 2]} | {ended} |")
+    return "\n".join(lines) + "\n"
+
+
 if __name__ == "__main__":
     target = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
-    text = results_table(target)
+    text = results_table(target) + "\n" + failure_table(target)
     (target / "table.md").write_text(text)
     print(text)

@@ -136,6 +136,11 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     rows = ablate.results_table(tmp_path / "results").splitlines()
     assert len(rows) == 3 and rows[2].startswith(f"| {TASK} | ") and "not run" in rows[2]  # no random-init
     assert rows[2].count("/2 (") == 2 and rows[2].endswith("| 73.6 % | 81.6 % |")
+    ended = ablate.failure_table(tmp_path / "results").splitlines()
+    assert len(ended) == 4 and ended[2].startswith(f"| {TASK} | none | ")
+    assert ablate.failure_category("right arm planning_failed: the goal configuration collides with x") == (
+        "goal collides"
+    )
     # A second call reuses the complete runs (no retraining) and a changed config is refused.
     before = (tmp_path / "runs/ablate" / TASK / "none" / "log.csv").read_text()
     assert main(argv) == 0
