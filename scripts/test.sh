@@ -5,8 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install.sh
 source scripts/env.sh
-echo "== cargo fmt --check"
+echo "== cargo fmt --check, cargo clippy -D warnings"
 cargo fmt --all -- --check
+cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo test (env_core)"
 # The release profile, as the extension that install.sh just built: the dependencies compile once.
 cargo test --release -p env_core

@@ -350,8 +350,8 @@ impl Arm {
             .multibody_joints
             .get_multibody_mut(self.multibody)
             .expect("arm multibody exists");
-        for i in 0..ARM_DOF {
-            let target = self.q_target[i] + tau[i] / robot::KP[i];
+        for (i, t) in tau.iter().enumerate().take(ARM_DOF) {
+            let target = self.q_target[i] + t / robot::KP[i];
             let link = mb.link_mut(self.joint_links[i]).expect("arm link");
             link.joint.data.set_motor(
                 JointAxis::AngX,

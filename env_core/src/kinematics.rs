@@ -125,7 +125,7 @@ impl Kinematics {
         let mut coms: Vec<(f64, Vector3<f64>)> = (0..ARM_DOF)
             .map(|i| {
                 let m = self.model.masses[i];
-                (m.mass, frames.links[i] * nalgebra::Point3::from(m.com)).into()
+                (m.mass, frames.links[i] * nalgebra::Point3::from(m.com))
             })
             .map(|(m, p): (f64, nalgebra::Point3<f64>)| (m, p.coords))
             .collect();

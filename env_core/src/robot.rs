@@ -18,7 +18,9 @@ pub const ARM_DOF: usize = 7;
 /// Tool centre point offset along the hand's z axis (Franka's default, m).
 pub const TCP_OFFSET: f64 = 0.1034;
 
-/// MuJoCo Menagerie's home pose: elbow bent, hand pointing down.
+/// MuJoCo Menagerie's home pose: elbow bent, hand pointing down. Menagerie's own literals
+/// (1.5708, 0.7853), not pi/2 and pi/4: the scenes and stored demos start from exactly these.
+#[allow(clippy::approx_constant)]
 pub const HOME_Q: [f64; ARM_DOF] = [0.0, 0.0, 0.0, -1.5708, 0.0, 1.5708, -0.7853];
 
 /// Position gains (Nm/rad) of the joint motors, as MuJoCo Menagerie's Panda.

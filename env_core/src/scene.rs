@@ -511,7 +511,7 @@ impl Scene {
         self.steps += 1;
         self.update_threads();
         self.update_grasps();
-        if self.record_every > 0 && self.steps % self.record_every as u64 == 0 {
+        if self.record_every > 0 && self.steps.is_multiple_of(self.record_every as u64) {
             let frame = self.frame();
             self.frames.push(frame);
             let ordinal = self.frames_recorded;

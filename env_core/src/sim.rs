@@ -104,7 +104,7 @@ impl Sim {
     /// The acting arm an episode gets when none is requested: even seeds
     /// left, odd seeds right, so that a run of seeds alternates.
     pub fn default_acting_arm(seed: u64) -> Side {
-        if seed % 2 == 0 {
+        if seed.is_multiple_of(2) {
             Side::Left
         } else {
             Side::Right

@@ -91,8 +91,8 @@ fn moved(sim: &Sim, side: Side, d: [f64; 3], yaw: f64) -> KeyframeAction {
         * UnitQuaternion::from_quaternion(Quaternion::new(p[6], p[3], p[4], p[5]));
     let mut action = hold_both(sim);
     let a = &mut action.arms[side.index()];
-    for i in 0..3 {
-        a.position[i] += d[i];
+    for (x, dx) in a.position.iter_mut().zip(d) {
+        *x += dx;
     }
     a.quaternion = [q.i, q.j, q.k, q.w];
     action

@@ -19,6 +19,14 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// (position (3,), quaternion xyzw (4,)) as NumPy arrays.
+type PoseArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+/// (voxels (C, S, S, S), bounds (2, 3)) as NumPy arrays.
+type VoxelsAndBounds<'py> = (
+    Bound<'py, numpy::PyArray4<f32>>,
+    Bound<'py, numpy::PyArray2<f32>>,
+);
+
 mod observation;
 
 create_exception!(
@@ -59,10 +67,7 @@ fn fixed<const N: usize>(a: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<
 /// Forward kinematics of the Panda TCP in the arm's base frame.
 /// Returns (position (3,), quaternion xyzw (4,)).
 #[pyfunction]
-fn fk<'py>(
-    py: Python<'py>,
-    q: PyReadonlyArray1<'py, f64>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+fn fk<'py>(py: Python<'py>, q: PyReadonlyArray1<'py, f64>) -> PyResult<PoseArrays<'py>> {
     let q: [f64; ARM_DOF] = fixed(&q, "q")?;
     let kin = KIN.get_or_init(|| Kinematics::panda().expect("compiled-in URDF parses"));
     let p = env_core::convert::pose7(&kin.fk(&q));
@@ -304,10 +309,7 @@ impl PySim {
         size: usize,
         crop: bool,
         attention: Option<numpy::PyReadonlyArray4<'py, f32>>,
-    ) -> PyResult<(
-        Bound<'py, numpy::PyArray4<f32>>,
-        Bound<'py, numpy::PyArray2<f32>>,
-    )> {
+    ) -> PyResult<VoxelsAndBounds<'py>> {
         let n = self.inner.observer.images().len();
         if n == 0 {
             return Err(PyValueError::new_err(

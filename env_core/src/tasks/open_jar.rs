@@ -293,8 +293,7 @@ impl OpenJar {
         let arm = scene.arm(side);
         let open = arm.open_fraction(&scene.world);
         !arm.gripper_open
-            && open >= HELD_OPEN_FRACTION[0]
-            && open <= HELD_OPEN_FRACTION[1]
+            && (HELD_OPEN_FRACTION[0]..=HELD_OPEN_FRACTION[1]).contains(&open)
             && scene.objects_between_fingers(side).contains(&jar.jar)
     }
 }
