@@ -14,5 +14,7 @@ cargo test --release -p env_core
 echo "== ruff (lint and format)"
 "$PY" -m ruff check python_env/python policies tests benchmarks
 "$PY" -m ruff format --check python_env/python policies tests benchmarks
+echo "== stubtest: _native.pyi against the built extension"
+"$PY" -m mypy.stubtest bimanual._native
 echo "== pytest"
 "$PY" -m pytest -q tests/python

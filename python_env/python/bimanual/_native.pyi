@@ -1,10 +1,40 @@
 """Type stubs of the Rust extension ``bimanual._native`` (python_env/src/lib.rs)."""
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = [
+    "Sim",
+    "ObservationBuilder",
+    "voxelize",
+    "VOXEL_BASE_CHANNELS",
+    "fk",
+    "ik",
+    "IKError",
+    "ACTION_DIM",
+    "ARM_ACTION_DIM",
+    "MAX_EPISODE_STEPS",
+    "WORKSPACE_MIN",
+    "WORKSPACE_MAX",
+    "PHYSICS_DT",
+    "HOME_Q",
+    "JOINT_LOWER",
+    "JOINT_UPPER",
+    "FINGER_MAX",
+    "TASKS",
+    "ARMS",
+    "CAMERAS",
+    "MAX_IMAGE_SIDE",
+    "MAX_VOXEL_SIZE",
+    "DEFAULT_VOXEL_SIZE",
+    "LOW_DIM_FIELDS",
+    "FRAME_FIELDS",
+    "CROP_HALF_WIDTH",
+    "voxel_channels",
+    "__version__",
+]
 __version__: str
 ACTION_DIM: int
 ARM_ACTION_DIM: int
@@ -40,6 +70,7 @@ def voxelize(
     attention: NDArray[np.float32] | None = None,
 ) -> NDArray[np.float32]: ...
 
+@final
 class ObservationBuilder:
     """Stored camera images -> the env's voxel grid (same back-projection, attention lookup
     and voxeliser as ``Sim.voxelize``); ``transform`` (4, 4) moves the points first."""
@@ -66,8 +97,9 @@ def ik(
     seed: int = 0,
 ) -> NDArray[np.float64]: ...
 
+@final
 class Sim:
-    def __init__(self, task: str, *, jar_thread: bool = False) -> None: ...
+    def __new__(cls, task: str, *, jar_thread: bool = False) -> Sim: ...
     def reset(self, seed: int, acting_arm: str | None = None) -> None: ...
     def step(self, action: NDArray[np.float64]) -> dict[str, Any]: ...
     def step_physics(self, n: int) -> None: ...
