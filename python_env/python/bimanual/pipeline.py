@@ -33,7 +33,7 @@ class MainJobConfig:
     dinov2: str = "random-init"
     train_task: str = "open_drawer"
     train_demos: int = 10
-    train_steps: int = 1500
+    train_steps: int = 1000
     eval_episodes: int = 25
     eval_workers: int = 2
 
