@@ -523,3 +523,43 @@ def test_tampered_file_rejected(good_file: Path, case: str) -> None:
         DemoDataset(good_file)
     assert str(good_file) in str(e.value)
     assert isinstance(e.value, ValueError)
+
+
+def test_shards_split_the_seeds_and_merge_checks_they_agree(tmp_path, capsys):
+    from bimanual.demos.merge import merge_shards
+    from bimanual.demos.record import record_dataset
+
+    paths = [tmp_path / f"shard{i}.h5" for i in range(2)]
+    for i, p in enumerate(paths):
+        s = record_dataset(p, "hand_over_item", 5, seed=40, shard=(i, 2), progress=False, images=False)
+        assert s.total == (3 if i == 0 else 2)
+    with DemoDataset(paths[0]) as a, DemoDataset(paths[1]) as b:
+        seeds = sorted([d.seed for d in a] + [d.seed for d in b])
+        assert all(d.seed % 2 == 0 for d in a) and all(d.seed % 2 == 1 for d in b)
+        first_of_b = b[0]
+    assert seeds == sorted(set(seeds)) and len(seeds) == 5
+    # A resumed shard keeps its stride.
+    s = record_dataset(paths[1], "hand_over_item", 6, seed=40, shard=(1, 2), progress=False, images=False)
+    assert s.recorded == 1
+    merged = tmp_path / "merged.h5"
+    assert cli_main(["merge", str(merged), str(paths[0]), str(paths[1])]) == 0
+    with DemoDataset(merged) as m:
+        got = [d.seed for d in m]
+        assert got == sorted(got) and len(got) == 6
+        same = next(d for d in m if d.seed == first_of_b.seed)
+        for key in first_of_b.frames:
+            assert np.array_equal(same.frames[key], first_of_b.frames[key]), key
+    # They must belong together.
+    with pytest.raises(DatasetError, match="given twice"):
+        merge_shards(tmp_path / "twice.h5", [paths[0], paths[0]])
+    other = tmp_path / "other.h5"
+    record_dataset(other, "open_drawer", 1, seed=40, shard=(1, 2), progress=False, images=False)
+    with pytest.raises(DatasetError, match="disagree on task"):
+        merge_shards(tmp_path / "mixed.h5", [paths[0], other])
+    with pytest.raises(DatasetError, match="exists"):
+        merge_shards(merged, paths)
+    assert (
+        cli_main(["demos", "--task", "hand_over_item", "--out", str(tmp_path / "x.h5"), "--shard", "2/2"])
+        == 1
+    )
+    assert "0 <= I < N" in capsys.readouterr().out

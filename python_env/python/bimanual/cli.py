@@ -6,6 +6,7 @@ the learning package's commands), none of which imports this one.
                               happened, writes pictures and a JSON report.
 ``bimanual demos``            record expert demos into an HDF5 dataset (resumable).
 ``bimanual replay``           replay a stored demo; "identical" or the first divergence.
+``bimanual merge``            join the shards of a dataset recorded with ``demos --shard I/N``.
 ``bimanual train``            train the acting/stabilizing policy (needs the learning package,
                               ``pip install -e policies``: ``bimanual_policies``).
 ``bimanual eval``             evaluate a trained run (reference protocol, Wilson interval).
@@ -44,6 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--commit-every", type=int, default=10, help="demos per atomic commit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-images", action="store_true", help="store no camera images")
+    p.add_argument(
+        "--shard", default=None, help="I/N: record shard I of N of the dataset (seeds seed+I, seed+I+N, ...)"
+    )
+    p = sub.add_parser("merge", help="join the shards of a dataset recorded with --shard I/N")
+    p.add_argument("out", help="the merged dataset (a new file)")
+    p.add_argument("shards", nargs="+", help="the shard files")
     p = sub.add_parser("replay", help="replay a stored demo and check it is bit-identical")
     p.add_argument("path", help="dataset file")
     p.add_argument("--demo", type=int, default=0, help="demo index")
@@ -91,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
         from bimanual.demos.record import demos_command
 
         return demos_command(args)
+    if args.command == "merge":
+        from bimanual.demos.merge import merge_command
+
+        return merge_command(args)
     if args.command == "replay":
         from bimanual.demos.replay import replay_command
 

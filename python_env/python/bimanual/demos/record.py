@@ -390,8 +390,15 @@ def record_dataset(
     progress: bool = True,
     episode_fn: EpisodeFn | None = None,
     images: bool = True,
+    shard: tuple[int, int] | None = None,
 ) -> RecordSummary:
     """Records ``episodes`` successful demos of ``task`` into ``out`` (HDF5).
+
+    ``shard=(i, n)`` records shard ``i`` of ``n`` of that dataset, so that ``n`` machines
+    split the work: its seeds are ``seed + i``, ``seed + i + n``, ... (a failed seed is
+    retried with the shard's next one) and it holds its share of the ``episodes``
+    (``episodes // n``, one more for the first ``episodes % n`` shards); ``bimanual merge``
+    joins the shards.
 
     Seeds run from ``seed`` upwards; a failed episode (``accept`` false, by default
     "not successful") is counted and retried with the next seed, and after
@@ -412,6 +419,11 @@ def record_dataset(
         raise ValueError("max_consecutive_failures must be >= 1")
     if commit_every < 1:
         raise ValueError("commit_every must be >= 1")
+    index, count = shard if shard is not None else (0, 1)
+    if not (isinstance(index, int) and isinstance(count, int) and count >= 1 and 0 <= index < count):
+        raise ValueError(f"shard must be (i, n) with 0 <= i < n, got {shard!r}")
+    episodes = episodes // count + (1 if index < episodes % count else 0)
+    stride = count
     kwargs = {**DEFAULT_ENV_KWARGS, **dict(env_kwargs or {})}
     accept = accept or (lambda d: d.success)
     env: gym.Env | None = None
@@ -430,20 +442,24 @@ def record_dataset(
         "env_kwargs": kwargs,
         "start_seed": int(seed),
         "record_every": int(record_every),
-        "next_seed": int(seed),
+        **({"shard": f"{index}/{count}"} if shard is not None else {}),
+        "next_seed": int(seed) + index,
         "failed_attempts": 0,
         "failed_seeds": [],
     }
     t0 = time.perf_counter()
     writer = DatasetWriter(
-        out, attrs=attrs, match=("task", "env_id", "env_kwargs", "start_seed", "record_every")
+        out,
+        attrs=attrs,
+        match=("task", "env_id", "env_kwargs", "start_seed", "record_every")
+        + (("shard",) if shard is not None else ()),
     )
     failed_seeds: list[int] = []
     try:
         with writer:
             existing = writer.num_demos
             prev = writer.existing_attrs
-            next_seed = int(prev.get("next_seed", seed)) if prev else int(seed)
+            next_seed = int(prev.get("next_seed", seed + index)) if prev else int(seed) + index
             prior_failed = int(prev.get("failed_attempts", 0)) if prev else 0
             prior_seeds = json.loads(prev.get("failed_seeds", "[]")) if prev else []
             consecutive = 0
@@ -460,7 +476,7 @@ def record_dataset(
                     bar.write(f"{out} already holds {existing} demos (>= {episodes}); nothing to do")
                 while writer.num_demos < episodes:
                     s = next_seed
-                    next_seed += 1
+                    next_seed += stride
                     demo = episode_fn(s)
                     if accept(demo):
                         consecutive = 0
@@ -519,6 +535,17 @@ def record_dataset(
     )
 
 
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"I/N"`` -> (I, N), checked."""
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise ValueError(f"--shard takes I/N (e.g. 0/4), got {text!r}") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise ValueError(f"--shard I/N needs 0 <= I < N, got {text!r}")
+    return i, n
+
+
 def demos_command(args: Any) -> int:
     """``bimanual demos``: the CLI entry (argparse namespace in, exit status out)."""
     try:
@@ -532,8 +559,9 @@ def demos_command(args: Any) -> int:
             commit_every=args.commit_every,
             progress=not args.no_progress,
             images=not getattr(args, "no_images", False),
+            shard=parse_shard(args.shard) if getattr(args, "shard", None) else None,
         )
-    except (DemoRecordingError, DatasetError) as e:
+    except (DemoRecordingError, DatasetError, ValueError) as e:
         print(f"error: {e}")
         return 1
     print(summary.line())
