@@ -135,6 +135,9 @@ pub struct Scene {
     /// Called at every recorded frame (the camera capture of demonstrations); the
     /// physics does not know what it does.
     pub frame_observer: Option<Box<dyn FrameObserver>>,
+    /// The episode's variation as the task drew it (colour, scale, placement), for people
+    /// and datasets (`variation` attribute); set by the task's `build`.
+    pub variation: String,
     /// What each hand held after the last step (attached or by friction).
     held: [Option<RigidBodyHandle>; 2],
     holds: [Option<Hold>; 2],
@@ -214,6 +217,7 @@ impl Scene {
             keyframe_index: -1,
             frames_recorded: 0,
             frame_observer: None,
+            variation: String::new(),
             held: [None; 2],
             holds: [None, None],
             max_slip: [0.0; 2],

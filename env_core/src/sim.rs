@@ -157,6 +157,11 @@ impl Sim {
         self.task_impl.task_object()
     }
 
+    /// This episode's variation as the task drew it (colour, scale, placement).
+    pub fn variation(&self) -> &str {
+        &self.scene.variation
+    }
+
     /// Executes one keyframe action: each arm in turn (left, then right)
     /// moves to its target and then opens or closes its gripper.
     pub fn step(&mut self, action: &KeyframeAction) -> StepReport {

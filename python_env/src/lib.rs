@@ -548,6 +548,12 @@ impl PySim {
         self.inner.task_object().to_string()
     }
 
+    /// This episode's variation as the task drew it (colour, scale, placement).
+    #[getter]
+    fn variation(&self) -> String {
+        self.inner.variation().to_string()
+    }
+
     #[getter]
     fn task(&self) -> &'static str {
         self.inner.task.name()

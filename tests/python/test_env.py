@@ -272,3 +272,22 @@ def test_attention_device_is_chosen_and_checked():
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="no CUDA device"):
             bimanual.BimanualEnv(attention_heads=(0,), dinov2="random-init", attention_device="cuda")
+
+
+def test_variation_is_reported_and_stored():
+    from bimanual.demos.record import make_env, record_episode
+
+    for env_id in ENV_IDS:
+        env = gym.make(env_id, obs_mode="state")
+        env.reset(seed=5)
+        a = env.unwrapped.variation
+        env.reset(seed=6)
+        b = env.unwrapped.variation
+        env.reset(seed=5)
+        assert a and a == env.unwrapped.variation and a != b, (env_id, a, b)
+        env.close()
+    env = make_env("hand_over_item")
+    demo = record_episode(env, 7, images=False)
+    env.reset(seed=7)
+    assert demo.variation == env.unwrapped.variation and demo.variation.startswith("cube ")
+    env.close()

@@ -42,9 +42,9 @@ pub const COLORS: [(&str, [f32; 3]); 20] = [
 /// The reference's object scale variation: uniform(0.9, 1.01).
 pub const SCALE_RANGE: [f64; 2] = [0.9, 1.01];
 
-/// Draws one of the 20 colours.
-pub fn sample_color(rng: &mut ChaCha8Rng) -> [f32; 3] {
-    COLORS[rng.random_range(0..COLORS.len())].1
+/// Draws one of the 20 colours: (name, RGB).
+pub fn sample_color(rng: &mut ChaCha8Rng) -> (&'static str, [f32; 3]) {
+    COLORS[rng.random_range(0..COLORS.len())]
 }
 
 pub fn sample_scale(rng: &mut ChaCha8Rng) -> f64 {

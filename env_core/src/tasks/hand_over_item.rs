@@ -137,7 +137,7 @@ impl Task for HandOverItem {
     }
 
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()> {
-        let color = sample_color(rng);
+        let (color_name, color) = sample_color(rng);
         let [x, y] = sample_position(
             rng,
             acting.other(),
@@ -146,6 +146,7 @@ impl Task for HandOverItem {
             NEARER_MARGIN,
             |_, _| true,
         )?;
+        scene.variation = format!("cube {color_name}, at ({x:.3}, {y:.3})");
         let pose = Isometry3::translation(x, y, CUBE_HALF);
         let cube = [Part::cuboid([0.0; 3], [CUBE_HALF; 3])];
         let material = Material {

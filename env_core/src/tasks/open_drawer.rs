@@ -495,6 +495,10 @@ impl Task for OpenDrawer {
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()> {
         let scale = sample_scale(rng);
         let (x, y, yaw) = Cabinet::sample_placement(rng, CABINET_X, CABINET_Y, acting);
+        scene.variation = format!(
+            "cabinet scale {scale:.3}, at ({x:.3}, {y:.3}), yaw {:.1} deg",
+            yaw.to_degrees()
+        );
         self.noise = Side::BOTH.map(|_| sample_noise(rng, DRAWER_NOISE_XY, DRAWER_NOISE_Z));
         self.cabinet = Some(Cabinet::build(
             scene,

@@ -333,10 +333,14 @@ impl Task for OpenJar {
     }
 
     fn build(&mut self, scene: &mut Scene, acting: Side, rng: &mut ChaCha8Rng) -> Result<()> {
-        let color = sample_color(rng);
+        let (color_name, color) = sample_color(rng);
         let scale = sample_scale(rng);
         let [x, y] = sample_position(rng, acting, JAR_X, JAR_Y, NEARER_MARGIN, |_, _| true)?;
         let yaw = rng.random_range(-PI..PI);
+        scene.variation = format!(
+            "jar {color_name}, scale {scale:.3}, at ({x:.3}, {y:.3}), yaw {:.1} deg",
+            yaw.to_degrees()
+        );
         self.noise = Side::BOTH.map(|_| sample_noise(rng, JAR_NOISE_XY, JAR_NOISE_Z));
         let pose = Isometry3::new(Vector3::new(x, y, 0.0), Vector3::z() * yaw);
         self.jar = Some(Self::add_jar(

@@ -132,6 +132,10 @@ impl Task for PutItemInDrawer {
         let scale = sample_scale(rng);
         // The front turns towards the stabilizing arm, which opens the drawer.
         let (x, y, yaw) = Cabinet::sample_placement(rng, CABINET_X, CABINET_Y, acting.other());
+        scene.variation = format!(
+            "cabinet scale {scale:.3}, at ({x:.3}, {y:.3}), yaw {:.1} deg",
+            yaw.to_degrees()
+        );
         let cabinet = Cabinet::build(scene, x, y, yaw, scale, SMOOTH_DRAWER_FRICTION);
         let frame = cabinet.pose(scene);
         let [ix, iy] = ITEM_ON_TOP.map(|v| v * scale);

@@ -269,6 +269,11 @@ class BimanualEnv(gym.Env):
 
     # -- helpers ---------------------------------------------------------------------
 
+    @property
+    def variation(self) -> str:
+        """This episode's variation as the task drew it (colour, scale, placement)."""
+        return self.sim.variation
+
     def base_pose(self, arm: str) -> np.ndarray:
         """World pose of the arm's base: (x, y, z, qx, qy, qz, qw)."""
         return self.sim.base_pose(arm)

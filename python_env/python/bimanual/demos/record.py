@@ -321,7 +321,7 @@ def record_episode(
         actions=run.actions,
         reports=run.reports,
         keyframes=kf,
-        variation=str(getattr(sim, "variation", "") or ""),
+        variation=str(sim.variation),
         env_kwargs=dict(env_kwargs or {}),
         record_every=int(record_every),
         segment_names=list(sim.segment_names()) if hasattr(sim, "segment_names") else [],
