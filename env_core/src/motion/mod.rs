@@ -145,6 +145,50 @@ pub(crate) fn dist(a: &JointVector, b: &JointVector) -> f64 {
         .sqrt()
 }
 
+/// How a move from `q0` to `target` goes, as [`move_to`] decides it: IK of the target first
+/// (seeded by `q0`; its restarts draw from a fixed seed, so the same goal for the same start
+/// whoever asks), then the straight TCP line when IK follows it and, for a collision-checked
+/// move, it is free (what pulling a drawer or turning a lid needs); else a joint-space plan, to
+/// the line's end when that is free (the branch the arm is on), else to the IK goal. The one
+/// decision path: the experts' cost estimates (`tasks::common::plan_cost`) call it too.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Route {
+    /// The joint path of the straight TCP line (start first).
+    Line(Vec<JointVector>),
+    /// A joint-space plan must reach this configuration.
+    PlanTo(JointVector),
+}
+
+/// See [`Route`]; `Err` when IK finds no configuration for the target.
+pub fn route(
+    kin: &crate::kinematics::Kinematics,
+    base: &Isometry3<f64>,
+    checker: &CollisionChecker<'_>,
+    q0: &JointVector,
+    target: &Isometry3<f64>,
+    ignore_collisions: bool,
+    cfg: &MotionConfig,
+) -> Result<Route, String> {
+    let goal = kin
+        .ik(&(base.inverse() * target), q0, &IkOptions::default())
+        .map_err(|e| e.to_string())?;
+    let current = base * kin.fk(q0);
+    let cartesian = cartesian_path(kin, base, q0, &current, target);
+    let line_free = |p: &Vec<JointVector>| {
+        ignore_collisions
+            || p.windows(2)
+                .all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
+    };
+    if let Some(p) = cartesian.as_ref().filter(|p| line_free(p)) {
+        return Ok(Route::Line(p.clone()));
+    }
+    let line_end = cartesian
+        .as_ref()
+        .and_then(|p| p.last().copied())
+        .filter(|q| ignore_collisions || checker.collision_at(q).is_none());
+    Ok(Route::PlanTo(line_end.unwrap_or(goal)))
+}
+
 /// Moves the TCP of `side` to `target` (world frame) and reports what happened.
 pub fn move_to(
     scene: &mut Scene,
@@ -162,42 +206,22 @@ pub fn move_to(
     if pos_err(&current) < 1e-3 && rot_err(&current) < 0.25f64.to_radians() {
         return MoveOutcome::AlreadyThere;
     }
-    let local = arm.base.inverse() * target;
-    // The IK restarts draw from a fixed seed: deterministic, and the same
-    // goal for the same start whoever asks (the experts predict it).
-    let goal = match arm.kin.ik(&local, &q0, &IkOptions::default()) {
-        Ok(q) => q,
-        Err(e) => return MoveOutcome::Unreachable(e.to_string()),
-    };
-    // A straight TCP line first (what pulling a drawer or turning a lid needs),
-    // then a joint-space plan: to the line's end when IK follows the line but
-    // the line collides (the branch the arm is on), else to the IK goal.
     let checker = CollisionChecker::new(scene, side, cfg);
-    let cartesian = cartesian_path(&arm.kin, &arm.base, &q0, &current, target);
-    let line_free = |p: &Vec<JointVector>| {
-        ignore_collisions
-            || p.windows(2)
-                .all(|w| checker.segment_free(&w[0], &w[1], cfg.check_resolution))
-    };
-    let path = match cartesian.as_ref().filter(|p| line_free(p)) {
-        Some(p) => p.clone(),
-        None => {
-            let line_end = cartesian
-                .as_ref()
-                .and_then(|p| p.last().copied())
-                .filter(|q| ignore_collisions || checker.collision_at(q).is_none());
-            match plan(
-                scene,
-                side,
-                &line_end.unwrap_or(goal),
-                ignore_collisions,
-                cfg,
-                rng,
-            ) {
-                Ok(p) => p,
-                Err(e) => return MoveOutcome::PlanningFailed(e),
-            }
-        }
+    let path = match route(
+        &arm.kin,
+        &arm.base,
+        &checker,
+        &q0,
+        target,
+        ignore_collisions,
+        cfg,
+    ) {
+        Err(e) => return MoveOutcome::Unreachable(e),
+        Ok(Route::Line(p)) => p,
+        Ok(Route::PlanTo(goal)) => match plan(scene, side, &goal, ignore_collisions, cfg, rng) {
+            Ok(p) => p,
+            Err(e) => return MoveOutcome::PlanningFailed(e),
+        },
     };
     let vmax = scene.arm(side).kin.model.max_velocity();
     let traj = Trajectory::new(path, &vmax, cfg.velocity_scale);

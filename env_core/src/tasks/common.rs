@@ -11,8 +11,7 @@ use crate::action::{ArmAction, KeyframeAction};
 use crate::arm::{top_down, Side};
 use crate::convert::to_pose;
 use crate::error::{Result, SimError};
-use crate::kinematics::{IkOptions, JointVector};
-use crate::motion::{self, CollisionChecker, MotionConfig};
+use crate::motion::{self, CollisionChecker, MotionConfig, Route};
 use crate::scene::{base_pose, Scene};
 
 /// RLBench's 20 variation colours (`rlbench/const.py`), name and RGB.
@@ -414,11 +413,10 @@ pub fn top_down_at(p: Vector3<f64>, yaw: f64) -> Isometry3<f64> {
 }
 
 /// Where the motion layer would put `side`'s joints for each waypoint of
-/// `plan`, in turn, mirroring `motion::move_to`: the straight TCP line when IK
-/// follows it (and, for a collision-checked move, it is free), else the IK
-/// goal move_to computes (seeded by the previous configuration, then the
-/// solver's restarts, which draw from a fixed seed), which must then be
-/// collision-free. A move that ignores collisions must not reach anything
+/// `plan`, in turn, by `motion::route`, the decision `motion::move_to` itself
+/// makes (no copy of it here): the straight TCP line when IK follows it (and,
+/// for a collision-checked move, it is free), else the goal move_to plans to,
+/// which must then be collision-free (a `line_only` waypoint takes no plan). A move that ignores collisions must not reach anything
 /// but the objects it `touches`. Returns the summed joint motion, `None` when
 /// a waypoint is unreachable or would collide. Collisions are checked
 /// against the scene as it is now (objects do not move while an expert plans
@@ -439,43 +437,24 @@ pub fn plan_cost(scene: &Scene, plan: &[Waypoint]) -> Option<f64> {
     let motion = MotionConfig::default();
     let checker = CollisionChecker::new(scene, side, &motion);
     let resolution = motion.check_resolution;
-    let seeded_only = IkOptions {
-        restarts: 0,
-        ..IkOptions::default()
-    };
-    let with_restarts = IkOptions::default();
     let mut q = arm.q(&scene.world);
     let mut cost = 0.0;
     for wp in &plan {
-        let current = arm.base * arm.kin.fk(&q);
-        let free = |line: &Vec<JointVector>| {
-            wp.ignore_collisions
-                || line
-                    .windows(2)
-                    .all(|w| checker.segment_free(&w[0], &w[1], resolution))
-        };
-        let cartesian = motion::cartesian_path(&arm.kin, &arm.base, &q, &current, &wp.pose);
-        let path = match cartesian.as_ref().filter(|line| free(line)) {
-            Some(line) => line.clone(),
-            None if wp.line_only => return None,
-            None => {
-                // move_to's fallback goal: the line's end if it is free, else the IK goal.
-                let line_end = cartesian
-                    .as_ref()
-                    .and_then(|p| p.last().copied())
-                    .filter(|g| wp.ignore_collisions || checker.collision_at(g).is_none());
-                let goal = match line_end {
-                    Some(g) => g,
-                    None => {
-                        let local = arm.base.inverse() * wp.pose;
-                        // The seeded attempt first (cheap), then move_to's own restarts.
-                        let solved = arm
-                            .kin
-                            .ik(&local, &q, &seeded_only)
-                            .or_else(|_| arm.kin.ik(&local, &q, &with_restarts));
-                        solved.ok()?
-                    }
-                };
+        // move_to's own decision: the line, or a plan to the goal it would choose.
+        let route = motion::route(
+            &arm.kin,
+            &arm.base,
+            &checker,
+            &q,
+            &wp.pose,
+            wp.ignore_collisions,
+            &motion,
+        )
+        .ok()?;
+        let path = match route {
+            Route::Line(line) => line,
+            Route::PlanTo(_) if wp.line_only => return None,
+            Route::PlanTo(goal) => {
                 if !wp.ignore_collisions && checker.collision_at(&goal).is_some() {
                     return None;
                 }
