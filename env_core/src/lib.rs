@@ -16,6 +16,7 @@ pub mod observation;
 pub mod robot;
 pub mod scene;
 pub mod sim;
+pub mod snapshot;
 pub mod tasks;
 pub mod voxel;
 

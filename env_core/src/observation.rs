@@ -193,6 +193,11 @@ impl Observer {
         spec.map_err(|e| SimError::InvalidArgument(e.to_string()))
     }
 
+    /// Sets the episode's crop centre (a restored snapshot's), or forgets it.
+    pub fn set_crop_centre(&mut self, centre: Option<[f32; 3]>) {
+        self.crop_centre = centre;
+    }
+
     /// This episode's crop centre, once the first observation after reset fixed it.
     pub fn crop_centre(&self) -> Option<[f32; 3]> {
         self.crop_centre

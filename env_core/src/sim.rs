@@ -7,12 +7,13 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::arm::Side;
 use crate::convert::pose7;
-use crate::error::Result;
+use crate::error::{Result, SimError};
 use crate::kinematics::JointVector;
 use crate::motion::{self, MotionConfig, MoveOutcome};
 use crate::observation::{FrameCapture, Observer};
 use crate::robot::HOME_Q;
 use crate::scene::Scene;
+use crate::snapshot::{Op, Snapshot};
 use crate::tasks::{self, Task, TaskKind, TaskOptions};
 
 pub use crate::action::{
@@ -72,6 +73,8 @@ pub struct Sim {
     acting: Side,
     episode_step: usize,
     rng: ChaCha8Rng,
+    /// The state-changing calls since the reset, for snapshots (`snapshot.rs`).
+    history: Vec<Op>,
 }
 
 impl Sim {
@@ -96,6 +99,7 @@ impl Sim {
             acting: Side::Left,
             episode_step: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
+            history: Vec::new(),
         };
         sim.reset(0, None)?;
         Ok(sim)
@@ -120,6 +124,7 @@ impl Sim {
         self.seed = seed;
         self.acting = acting.unwrap_or_else(|| Self::default_acting_arm(seed));
         self.episode_step = 0;
+        self.history.clear();
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.task_impl = tasks::make(self.task, self.options);
         self.observer.reset();
@@ -148,8 +153,66 @@ impl Sim {
     /// The scripted expert's next keyframe for the current state, if its plan
     /// is not finished.
     pub fn expert_action(&mut self) -> Option<KeyframeAction> {
+        self.history.push(Op::Expert);
         self.task_impl
             .expert_action(&self.scene, self.acting, self.episode_step)
+    }
+
+    /// The current state as a [`Snapshot`] (the episode's inputs so far; see `snapshot.rs`).
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            task: self.task,
+            options: self.options,
+            seed: self.seed,
+            acting: self.acting,
+            image_size: (
+                self.observer.cameras.width as u32,
+                self.observer.cameras.height as u32,
+            ),
+            crop_centre: self.observer.crop_centre(),
+            ops: self.history.clone(),
+        }
+    }
+
+    /// Puts this simulator in the state `snapshot` was taken in, bit for bit: a reset and a
+    /// replay of the snapshot's calls. The snapshot must be of this task and options.
+    pub fn restore(&mut self, snapshot: &Snapshot) -> Result<()> {
+        if snapshot.task != self.task || snapshot.options != self.options {
+            return Err(SimError::InvalidArgument(format!(
+                "the state is of task {} ({:?}); this simulator runs {} ({:?})",
+                snapshot.task.name(),
+                snapshot.options,
+                self.task.name(),
+                self.options
+            )));
+        }
+        let (w, h) = snapshot.image_size;
+        crate::camera::Intrinsics::from_fov(w as usize, h as usize, 60.0)?;
+        self.observer.cameras.width = w as usize;
+        self.observer.cameras.height = h as usize;
+        self.reset(snapshot.seed, Some(snapshot.acting))?;
+        for op in &snapshot.ops {
+            match op {
+                Op::Step(a) => {
+                    self.step(a);
+                }
+                Op::Physics(n) => self.step_physics(*n as usize),
+                Op::Expert => {
+                    self.expert_action();
+                }
+            }
+        }
+        self.observer.set_crop_centre(snapshot.crop_centre);
+        // The recorder's buffers are not part of the state.
+        self.scene.frames.clear();
+        Ok(())
+    }
+
+    /// A new simulator in the state of `snapshot`.
+    pub fn from_snapshot(snapshot: &Snapshot) -> Result<Self> {
+        let mut sim = Self::with_options(snapshot.task, snapshot.options)?;
+        sim.restore(snapshot)?;
+        Ok(sim)
     }
 
     /// Name of the task-relevant object (the voxel crop's centre).
@@ -165,6 +228,7 @@ impl Sim {
     /// Executes one keyframe action: each arm in turn (left, then right)
     /// moves to its target and then opens or closes its gripper.
     pub fn step(&mut self, action: &KeyframeAction) -> StepReport {
+        self.history.push(Op::Step(action.clone()));
         self.observer.invalidate();
         let start_steps = self.scene.steps;
         self.scene.keyframe_index = self.episode_step as i32;
@@ -251,6 +315,10 @@ impl Sim {
 
     /// Advances the physics by `n` steps with the current motor targets.
     pub fn step_physics(&mut self, n: usize) {
+        match self.history.last_mut() {
+            Some(Op::Physics(m)) => *m += n as u64,
+            _ => self.history.push(Op::Physics(n as u64)),
+        }
         self.observer.invalidate();
         for _ in 0..n {
             self.scene.step();

@@ -10,6 +10,7 @@ use env_core::motion::MoveOutcome;
 use env_core::robot::{self, ARM_DOF};
 use env_core::scene;
 use env_core::sim::{self, KeyframeAction, Sim};
+use env_core::snapshot::Snapshot;
 use env_core::tasks::TaskKind;
 use env_core::SimError;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
@@ -17,7 +18,7 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 /// (position (3,), quaternion xyzw (4,)) as NumPy arrays.
 type PoseArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
@@ -149,6 +150,37 @@ impl PySim {
         Ok(Self {
             inner: Sim::with_options(task, options).map_err(to_py)?,
         })
+    }
+
+    /// The whole simulation state as bytes (`env_core::snapshot`: the episode's inputs so
+    /// far, replayed by `set_state`, which restores it bit for bit).
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.inner.snapshot().to_bytes())
+    }
+
+    /// Restores a state from `get_state` of a simulator of the same task and options.
+    fn set_state(&mut self, py: Python<'_>, state: &[u8]) -> PyResult<()> {
+        let snap = Snapshot::from_bytes(state).map_err(to_py)?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.restore(&snap)).map_err(to_py)
+    }
+
+    /// A new simulator in a state from `get_state` (its task and options included).
+    #[staticmethod]
+    fn from_state(py: Python<'_>, state: &[u8]) -> PyResult<Self> {
+        let snap = Snapshot::from_bytes(state).map_err(to_py)?;
+        Ok(Self {
+            inner: py.detach(|| Sim::from_snapshot(&snap)).map_err(to_py)?,
+        })
+    }
+
+    /// Pickling and `copy.deepcopy` go through the state bytes.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let py = slf.py();
+        let state = slf.borrow().get_state(py);
+        Ok((slf.get_type().getattr("from_state")?, (state,)))
     }
 
     /// Starts an episode; `acting_arm` None derives it from the seed.

@@ -140,6 +140,21 @@ class BimanualEnv(gym.Env):
             raise ValueError(f"image_size must be an int in [8, {max_image}], got {image_size!r}")
         if not isinstance(voxel_size, int) or not 1 <= voxel_size <= max_voxel:
             raise ValueError(f"voxel_size must be an int in [1, {max_voxel}], got {voxel_size!r}")
+        # What __init__ was given, for pickling (the native Sim and the featuriser are rebuilt).
+        self._init_kwargs = dict(
+            task=task,
+            render_mode=render_mode,
+            obs_mode=obs_mode,
+            attention_heads=heads,
+            dinov2=dinov2,
+            image_size=image_size,
+            voxel_size=voxel_size,
+            crop=crop,
+            attention_input_size=attention_input_size,
+            attention_precision=attention_precision,
+            attention_device=attention_device,
+            jar_thread=jar_thread,
+        )
         self.task = task
         self.obs_mode = obs_mode
         self.render_mode = render_mode
@@ -164,6 +179,35 @@ class BimanualEnv(gym.Env):
         self.action_space = _action_space()
         self.observation_space = self._observation_space()
         self._last_report: dict[str, Any] | None = None
+
+    # -- state ---------------------------------------------------------------------
+
+    def get_state(self) -> bytes:
+        """The whole simulation state as bytes (``Sim.get_state``); ``set_state`` restores it
+        bit for bit, so the same actions then give the same episode."""
+        return self.sim.get_state()
+
+    def set_state(self, state: bytes) -> None:
+        """Restores a state from ``get_state`` of an env of the same task (``ValueError``
+        otherwise). The next observation is rendered from the restored state."""
+        self.sim.set_state(state)
+        self._images = None
+        self._attention = None
+        self._last_report = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {
+            "kwargs": self._init_kwargs,
+            "sim": self.sim.get_state(),
+            "last_report": self._last_report,
+            "np_random": self._np_random,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["kwargs"])
+        self.sim.set_state(state["sim"])
+        self._last_report = state["last_report"]
+        self._np_random = state["np_random"]
 
     # -- gymnasium API -------------------------------------------------------------
 
