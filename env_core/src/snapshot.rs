@@ -1,4 +1,4 @@
-//! State snapshots of a [`Sim`](crate::sim::Sim) as bytes, restored bit for bit.
+//! State snapshots of a `Sim` (the `sim` module) as bytes, restored bit for bit.
 //!
 //! The simulation is deterministic for its inputs (same seed and calls, same state to the
 //! bit, on the same machine), so a snapshot stores the inputs of the episode so far rather than
