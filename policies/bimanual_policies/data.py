@@ -34,7 +34,7 @@ import torch
 
 from bimanual import _native
 from bimanual.demos.dataset import ARMS, DatasetError, DemoDataset
-from bimanual.envs import CAMERAS, MAX_EPISODE_STEPS
+from bimanual.envs import CAMERAS, MAX_EPISODE_STEPS, low_dim_vector
 from bimanual_policies import labels
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.language import LanguageEncoder
@@ -61,12 +61,7 @@ def time_feature(i: int) -> float:
 def low_dim_at(gripper_open: np.ndarray, fingers: np.ndarray, i: int) -> np.ndarray:
     """The env's ``low_dim`` (``_native.LOW_DIM_FIELDS``) from a frame's gripper states and
     finger positions, with the time entry of the role's i-th keyframe call."""
-    values = {"time": time_feature(i)}
-    for a, arm in enumerate(ARMS):
-        values[f"{arm}_gripper_open"] = float(gripper_open[a])
-        for j, q in enumerate(fingers[a]):
-            values[f"{arm}_finger_{j}"] = float(q)
-    return np.clip(np.asarray([values[f] for f in _native.LOW_DIM_FIELDS], np.float32), -1.0, 1.0)
+    return low_dim_vector(gripper_open, fingers, time_feature(i))
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,18 @@ MAX_EPISODE_STEPS: int = _native.MAX_EPISODE_STEPS
 MAX_JOINT_SPEED: float = 10.0
 
 
+def low_dim_vector(gripper_open: Any, fingers: Any, time: float) -> np.ndarray:
+    """``obs["low_dim"]`` in ``LOW_DIM_FIELDS`` order from per-arm (left first) gripper states,
+    finger positions and the time feature, clipped to [-1, 1]; the env and the training data
+    (``bimanual_policies.data``) both build it here."""
+    values = {"time": float(time)}
+    for a, arm in enumerate(ARMS):
+        values[f"{arm}_gripper_open"] = float(gripper_open[a])
+        for j, q in enumerate(fingers[a]):
+            values[f"{arm}_finger_{j}"] = float(q)
+    return np.clip(np.asarray([values[f] for f in LOW_DIM_FIELDS], dtype=np.float32), -1.0, 1.0)
+
+
 def _action_space() -> spaces.Box:
     lo = np.array([*_native.WORKSPACE_MIN, -1, -1, -1, -1, 0, 0], dtype=np.float32)
     hi = np.array([*_native.WORKSPACE_MAX, 1, 1, 1, 1, 1, 1], dtype=np.float32)
@@ -326,14 +338,12 @@ class BimanualEnv(gym.Env):
         sim = self.sim
         self._images = None
         self._attention = None
-        values: dict[str, float] = {}
-        for arm in ARMS:
-            values[f"{arm}_gripper_open"] = 1.0 if sim.gripper_open(arm) else 0.0
-            for i, q in enumerate(sim.finger_positions(arm)):
-                values[f"{arm}_finger_{i}"] = float(q)
-        # PerAct's time feature: 1 at the first keyframe, -1 at the last.
-        values["time"] = (1.0 - sim.episode_step / (MAX_EPISODE_STEPS - 1)) * 2.0 - 1.0
-        low_dim = np.clip(np.asarray([values[f] for f in LOW_DIM_FIELDS], dtype=np.float32), -1.0, 1.0)
+        low_dim = low_dim_vector(
+            [sim.gripper_open(arm) for arm in ARMS],
+            [sim.finger_positions(arm) for arm in ARMS],
+            # PerAct's time feature: 1 at the first keyframe, -1 at the last.
+            (1.0 - sim.episode_step / (MAX_EPISODE_STEPS - 1)) * 2.0 - 1.0,
+        )
 
         def both(f):
             return np.concatenate([f(arm) for arm in ARMS]).astype(np.float32)
