@@ -168,6 +168,12 @@ impl Scene {
         world.integration_parameters.static_contact_softness =
             SpringCoefficients::new(2.0 * CONTACT_FREQUENCY, 1.0);
         world.integration_parameters.num_internal_pgs_iterations = 4;
+        // Two substeps per step, not Rapier's default four. Every substep rebuilds both
+        // arms' multibody mass matrices (60 % of a step, profiled), so this halves the
+        // step; at 240 Hz, two keep every physics and task test within its tolerance and
+        // the experts' success and slips unchanged (50 seeds). One substep does not: the
+        // jar's lid slips its thread and the jar's grasps slip 9 mm instead of 4.
+        world.integration_parameters.num_solver_iterations = 2;
         let half = Vector3::new(
             (TABLE_X[1] - TABLE_X[0]) / 2.0,
             (TABLE_Y[1] - TABLE_Y[0]) / 2.0,

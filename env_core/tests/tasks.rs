@@ -390,6 +390,44 @@ fn a_hooked_handle_pulls_its_drawer() {
     );
 }
 
+/// Neighbouring drawers never touch (each meets only the arms, the items and the table),
+/// so pulling one open leaves the others in their bays.
+#[test]
+fn a_pulled_drawer_leaves_its_neighbours_in_their_bays() {
+    let mut sim = Sim::new(TaskKind::PutItemInDrawer).unwrap();
+    sim.reset(3, Some(Side::Left)).unwrap();
+    let body = |name: &str| sim.scene.object_by_name(name).unwrap().body;
+    let (top, middle, bottom, cabinet) = (
+        body("drawer_top"),
+        body("drawer_middle"),
+        body("drawer_bottom"),
+        body("cabinet"),
+    );
+    let out = |sim: &Sim, drawer| {
+        (sim.scene.body_pose(cabinet).inverse() * sim.scene.body_pose(drawer))
+            .translation
+            .x
+    };
+    let drawers = [top, middle, bottom];
+    let closed = drawers.map(|d| out(&sim, d));
+    run_expert_until(&mut sim, 8, |sim| out(sim, top) - closed[0] > 0.14);
+    for (d, c) in drawers.iter().zip(closed).skip(1) {
+        assert!(
+            (out(&sim, *d) - c).abs() < 1e-3,
+            "a neighbour moved {} m",
+            out(&sim, *d) - c
+        );
+    }
+    let world = &sim.scene.world;
+    for pair in world.narrow_phase.contact_pairs() {
+        let parent = |c: rapier3d::prelude::ColliderHandle| world.colliders[c].parent();
+        let (a, b) = (parent(pair.collider1), parent(pair.collider2));
+        let both_drawers =
+            drawers.iter().any(|d| Some(*d) == a) && drawers.iter().any(|d| Some(*d) == b);
+        assert!(!both_drawers, "two drawers are in contact");
+    }
+}
+
 #[test]
 fn put_item_check_needs_the_item_in_the_drawer() {
     let mut sim = Sim::new(TaskKind::PutItemInDrawer).unwrap();

@@ -14,7 +14,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::Vector;
-use rapier3d::prelude::{PrismaticJointBuilder, RigidBodyHandle};
+use rapier3d::prelude::{
+    Group, InteractionGroups, InteractionTestMode, PrismaticJointBuilder, RigidBodyHandle,
+};
 
 use super::common::{
     approaches, at, noise_phase, sample_noise, sample_scale, shifted, top_down_at, vertical_pinch,
@@ -56,6 +58,13 @@ pub const HANDLE_HALF_LENGTH: f64 = 0.0375;
 pub const HANDLE_PROUD: f64 = 0.016;
 pub const HANDLE_RAISE: f64 = 0.006;
 const STUB: f64 = 0.008;
+/// Collision groups of the drawers: members of their own group, which they filter out.
+const DRAWER_GROUPS: InteractionGroups = InteractionGroups::new(
+    Group::GROUP_2,
+    Group::ALL.difference(Group::GROUP_2),
+    InteractionTestMode::And,
+);
+
 /// Drawer travel (m): the prismatic joint's upper limit.
 pub const DRAWER_TRAVEL: f64 = 0.30;
 /// The carcass weighs the reference's 5.3 kg (its density follows from the
@@ -206,6 +215,16 @@ impl Cabinet {
                 .unwrap_or_default();
             for c in colliders.iter().skip(handle_parts) {
                 scene.set_color(*c, HANDLE_COLOR);
+            }
+            // Neighbouring drawers share a bay wall's plane: left to collide, their walls
+            // press on each other (30 contact pairs, ~115 solver contacts, a third of a
+            // step's time), and friction drags a drawer's neighbours along when it slides.
+            // In the reference the carcass's rails keep them apart; here the drawers
+            // simply ignore each other, and still meet the arms, the items and the table.
+            for c in &colliders {
+                if let Some(collider) = scene.world.colliders.get_mut(*c) {
+                    collider.set_collision_groups(DRAWER_GROUPS);
+                }
             }
             let joint = PrismaticJointBuilder::new(Vector::X)
                 .local_anchor1(Vector::new(front.x as f32, front.y as f32, front.z as f32))
