@@ -2,7 +2,8 @@
 
 * :mod:`bimanual.demos.keyframes` - the PerAct keyframe heuristic, per arm (no h5py).
 * :mod:`bimanual.demos.dataset` - the HDF5 format: :class:`Demo`, :class:`DatasetWriter`
-  (atomic, appendable), :class:`DemoDataset` (validating reader), :class:`DatasetError`.
+  (atomic, appendable, a commit costs what it adds), :class:`DemoDataset` (validating reader),
+  :func:`compact_dataset`, :class:`DatasetError`.
 * :mod:`bimanual.demos.record` - running the expert with the frame recorder,
   :func:`record_dataset` (retries, resume); ``bimanual demos``.
 * :mod:`bimanual.demos.replay` - bit-identical replay check; ``bimanual replay``.
@@ -30,6 +31,7 @@ _LAZY: dict[str, str] = {
     "DatasetError": "bimanual.demos.dataset",
     "DatasetWriter": "bimanual.demos.dataset",
     "Demo": "bimanual.demos.dataset",
+    "compact_dataset": "bimanual.demos.dataset",
     "DemoDataset": "bimanual.demos.dataset",
     "DemoRecordingError": "bimanual.demos.record",
     "record_dataset": "bimanual.demos.record",

@@ -1,8 +1,9 @@
-"""The demonstration dataset file: one HDF5 file per dataset, robomimic-like.
+"""The demonstration dataset: one HDF5 file per dataset, robomimic-like.
 
 Layout (see ``docs/datasets.md`` for the full table)::
 
-    /                       attrs: format_name, format_version, project_version, created
+    /                       attrs: format_name, format_version, project_version, created,
+                                   dataset_id, segments_folded
     /data                   attrs: num_demos + dataset attributes (task, env_id, ...)
     /data/demo_<i>          attrs: task, env_id, seed, variation, acting_arm, instruction,
                                    success, env_kwargs (JSON), project_version,
@@ -14,9 +15,12 @@ Layout (see ``docs/datasets.md`` for the full table)::
         keyframes/{left,right}  (n,) int32 frame indices (PerAct heuristic)
         obs/<camera>/{frame_index,rgb,depth,segmentation}   optional camera frames
 
-:class:`DatasetWriter` writes atomically (a temporary copy in the same directory, then
-``os.replace``) and appends to an existing file; :class:`DemoDataset` validates a file
-and reads demos. Every problem with a file is a :class:`DatasetError`.
+:class:`DatasetWriter` commits atomically at a cost independent of the dataset's size: each
+commit renames a new small *segment* file (``<path>.segments/<seq>.h5``, the same layout
+holding only the new demos) into place, and closing the writer folds the segments into the
+main file in one atomic compaction (:func:`compact_dataset`). :class:`DemoDataset` validates
+the main file and its segments and reads them as one list of demos. Every problem with a file
+is a :class:`DatasetError`.
 """
 
 from __future__ import annotations
@@ -27,7 +31,9 @@ import json
 import os
 import re
 import shutil
+import stat
 import tempfile
+import uuid
 import warnings
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -42,6 +48,10 @@ import numpy as np
 from bimanual import _native
 
 FORMAT_NAME: str = "bimanual-demos"
+#: ``format_name`` of a segment file (``<path>.segments/<seq>.h5``): the same layout, some demos.
+SEGMENT_FORMAT_NAME: str = "bimanual-demos-segment"
+#: Suffix of the directory beside a dataset file holding its committed, not yet compacted segments.
+SEGMENTS_SUFFIX: str = ".segments"
 #: Version of the layout described here; the reader accepts exactly this version.
 FORMAT_VERSION: int = 2
 #: What to tell a user holding a file of another version.
@@ -116,6 +126,9 @@ DEMO_ATTRS: dict[str, type] = {
 }
 _JSON_ATTRS = frozenset(k for k, t in DEMO_ATTRS.items() if t in (dict, list))
 _DEMO_RE = re.compile(r"^demo_(0|[1-9][0-9]*)$")
+_SEGMENT_RE = re.compile(r"^([0-9]+)\.h5$")
+#: Attempts at opening a dataset whose main file a compaction keeps replacing.
+_OPEN_ATTEMPTS = 5
 
 
 class DatasetError(ValueError):
@@ -414,6 +427,52 @@ def _decode_demo_attrs(raw: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+# -- segments -------------------------------------------------------------------------------
+
+
+def segments_dir(path: str | os.PathLike[str]) -> Path:
+    """The directory of a dataset's committed, not yet compacted segments: ``<path>.segments``."""
+    p = Path(path)
+    return p.with_name(p.name + SEGMENTS_SUFFIX)
+
+
+def _segment_path(path: Path, seq: int) -> Path:
+    return segments_dir(path) / f"{seq:08d}.h5"
+
+
+def _list_segments(path: Path) -> list[tuple[int, Path]]:
+    """``(seq, file)`` of every segment file beside ``path``, by sequence number."""
+    d = segments_dir(path)
+    try:
+        entries = os.listdir(d)
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    found = []
+    for entry in entries:
+        m = _SEGMENT_RE.match(entry)
+        if m:
+            found.append((int(m.group(1)), d / entry))
+    return sorted(found)
+
+
+def _identity(raw: Mapping[str, Any]) -> str:
+    """What ties segments to their main file: its ``dataset_id`` (or, in older files, ``created``)."""
+    v = raw.get("dataset_id") or raw.get("created") or ""
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def _stat_key(path: Path) -> tuple[int, ...] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+class _ChainChanged(Exception):
+    """The main file was replaced (compacted) while its segments were being opened: retry."""
+
+
 # -- reader ---------------------------------------------------------------------------------
 
 
@@ -421,12 +480,115 @@ def _corrupt(path: Path, err: BaseException) -> DatasetError:
     return DatasetError(f"{path}: truncated or corrupt HDF5 file ({err})")
 
 
-class DemoDataset:
-    """Read access to a dataset file; validated on open.
+@dataclass
+class _Part:
+    """One HDF5 file of a dataset: the main file (``seq`` 0) or a segment."""
 
-    Raises :class:`DatasetError` (with the path) when the file is truncated or corrupt,
-    lacks or has a wrong format version, or a demo has a missing group/dataset/attribute,
-    a wrong dtype or a wrong shape. ``FileNotFoundError`` when there is no file.
+    path: Path
+    h5: h5py.File
+    names: list[str]
+    seq: int = 0
+
+
+def _check_part(f: h5py.File, path: Path, *, first: int = 0, segment: bool = False) -> list[str]:
+    """Checks a file's version, name and ``data`` layout; returns its demo names in order.
+
+    A main file holds ``demo_0 .. demo_<n-1>``, a segment ``demo_<first> ..``; ``num_demos`` is the
+    count of the dataset up to and including the file.
+    """
+    if "format_version" not in f.attrs:
+        raise DatasetError(
+            f"{path}: missing format version (root attribute 'format_version'); not a {FORMAT_NAME} file"
+        )
+    version = f.attrs["format_version"]
+    if not isinstance(version, np.integer) or int(version) != FORMAT_VERSION:
+        shown = int(version) if isinstance(version, np.integer) else repr(version)
+        raise DatasetError(
+            f"{path}: unsupported format version {shown} (this reader supports {FORMAT_VERSION}); "
+            f"{REGENERATE_HINT}"
+        )
+    name = f.attrs.get("format_name")
+    if isinstance(name, bytes):
+        name = name.decode()
+    want = SEGMENT_FORMAT_NAME if segment else FORMAT_NAME
+    if name != want:
+        raise DatasetError(f"{path}: format_name is {name!r}, expected {want!r}")
+    if "data" not in f or not isinstance(f["data"], h5py.Group):
+        raise DatasetError(f"{path}: missing group 'data'")
+    names = list(f["data"].keys())
+    bad = [n for n in names if not _DEMO_RE.match(n)]
+    if bad:
+        raise DatasetError(f"{path}: unexpected entries in 'data': {', '.join(bad)}")
+    names.sort(key=lambda n: int(n.split("_")[1]))
+    have = {int(n.split("_")[1]) for n in names}
+    expected = set(range(first, first + len(names)))
+    if have != expected:
+        missing = sorted(expected - have)
+        raise DatasetError(f"{path}: missing group 'data/demo_{missing[0]}'")
+    recorded = f["data"].attrs.get("num_demos")
+    if recorded is not None and int(recorded) != first + len(names):
+        raise DatasetError(
+            f"{path}: data.attrs['num_demos'] is {int(recorded)}, but {first + len(names)} demos are stored"
+        )
+    return names
+
+
+def _open_part(path: Path, *, first: int = 0, seq: int = 0, identity: str = "") -> _Part:
+    """Opens and checks the layout of one file of a dataset (a segment when ``seq`` > 0)."""
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        if not path.exists():
+            raise FileNotFoundError(f"no dataset file at {path}") from e
+        raise _corrupt(path, e) from e
+    try:
+        names = _check_part(f, path, first=first, segment=seq > 0)
+        if seq:
+            raw = _decode_attrs(f.attrs)
+            if raw.get("segment") != seq or raw.get("first_demo") != first:
+                raise DatasetError(
+                    f"{path}: segment attributes say segment {raw.get('segment')!r} starting at demo "
+                    f"{raw.get('first_demo')!r}, expected segment {seq} starting at demo {first}"
+                )
+            if _identity(raw) != identity:
+                raise DatasetError(
+                    f"{path}: this segment belongs to another dataset than the main file beside it "
+                    f"(dataset_id {_identity(raw)!r}, not {identity!r}); move {path.parent} away"
+                )
+    except BaseException as e:
+        with contextlib.suppress(Exception):
+            f.close()
+        if isinstance(e, (OSError, KeyError, RuntimeError)):
+            raise _corrupt(path, e) from e
+        raise
+    return _Part(path, f, names, seq)
+
+
+def _validate_group(where: str, g: Any) -> None:
+    if not isinstance(g, h5py.Group):
+        raise DatasetError(f"{where} is not a group")
+    view = _ArrayView(g)
+    _validate_arrays(where, view)
+    try:
+        attrs = _decode_demo_attrs(g.attrs)
+    except DatasetError as e:
+        raise DatasetError(f"{where}: {e}") from None
+    _validate_attrs(where, attrs)
+    _validate_values(where, view, attrs)
+
+
+class DemoDataset:
+    """Read access to a dataset; validated on open.
+
+    A dataset is its main file ``path`` plus the segments committed since the last compaction
+    (``<path>.segments/<seq>.h5``, see :class:`DatasetWriter`); they read as one list of demos
+    ``demo_0 .. demo_<n-1>``, and :attr:`attrs` are the newest ones. After a writer has closed
+    normally there are no segments: the dataset is the one file.
+
+    Raises :class:`DatasetError` (with the path) when a file is truncated or corrupt, lacks or
+    has a wrong format version, a demo has a missing group/dataset/attribute, a wrong dtype or a
+    wrong shape, or a segment is missing or belongs to another file. ``FileNotFoundError`` when
+    there is no file.
 
     Usage::
 
@@ -439,12 +601,26 @@ class DemoDataset:
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(f"no dataset file at {self.path}")
+        self._h5: h5py.File | None = None
+        self._parts: list[_Part] = []
+        self._names: list[str] = []
+        self._where: dict[str, h5py.File] = {}
+        self._folded = 0
+        self._last_seq = 0
+        self._identity = ""
+        self._stale: list[Path] = []
         try:
-            self._h5: h5py.File | None = h5py.File(self.path, "r")
-        except OSError as e:
-            raise _corrupt(self.path, e) from e
-        try:
-            self._names = self._check_layout()
+            for attempt in range(_OPEN_ATTEMPTS):
+                try:
+                    self._open_chain()
+                    break
+                except _ChainChanged:
+                    self.close()
+                    if attempt == _OPEN_ATTEMPTS - 1:
+                        raise DatasetError(
+                            f"{self.path}: the file was replaced {_OPEN_ATTEMPTS} times while its "
+                            "segments were being opened (a writer compacting it?); try again"
+                        ) from None
             if validate:
                 self.validate()
         except BaseException as e:
@@ -453,77 +629,77 @@ class DemoDataset:
                 raise _corrupt(self.path, e) from e
             raise
 
+    def _open_chain(self) -> None:
+        """Opens the main file, then the segments that follow it (``segments_folded`` + 1, + 2, ...)."""
+        before = _stat_key(self.path)
+        main = _open_part(self.path)
+        self._parts = [main]
+        self._h5 = main.h5
+        folded = main.h5.attrs.get("segments_folded", 0)
+        if not isinstance(folded, (int, np.integer)) or int(folded) < 0:
+            raise DatasetError(f"{self.path}: root attribute 'segments_folded' is {folded!r}")
+        folded = int(folded)
+        identity = _identity(_decode_attrs(main.h5.attrs))
+        count, expected, stale = len(main.names), folded + 1, []
+        for seq, seg in _list_segments(self.path):
+            if seq <= folded:  # already in the main file (a compaction stopped before deleting it)
+                stale.append(seg)
+                continue
+            if seq != expected:
+                if _stat_key(self.path) != before:
+                    raise _ChainChanged
+                raise DatasetError(
+                    f"{self.path}: segment {seg.name} follows segment {expected - 1}, "
+                    f"but {_segment_path(self.path, expected).name} is missing"
+                )
+            try:
+                part = _open_part(seg, first=count, seq=seq, identity=identity)
+            except (FileNotFoundError, DatasetError):
+                if _stat_key(self.path) != before:
+                    raise _ChainChanged from None
+                raise
+            self._parts.append(part)
+            count += len(part.names)
+            expected += 1
+        self._folded, self._last_seq, self._identity, self._stale = folded, expected - 1, identity, stale
+        self._names = [n for p in self._parts for n in p.names]
+        self._where = {n: p.h5 for p in self._parts for n in p.names}
+
     # -- structure
 
     @property
     def h5(self) -> h5py.File:
-        """The open h5py file (read-only)."""
+        """The open h5py main file (read-only); the demos of :attr:`segment_paths` are not in it."""
         if self._h5 is None:
             raise DatasetError(f"{self.path}: dataset is closed")
         return self._h5
 
-    def _check_layout(self) -> list[str]:
-        f = self.h5
-        if "format_version" not in f.attrs:
-            raise DatasetError(
-                f"{self.path}: missing format version (root attribute 'format_version'); "
-                f"not a {FORMAT_NAME} file"
-            )
-        version = f.attrs["format_version"]
-        if not isinstance(version, np.integer) or int(version) != FORMAT_VERSION:
-            shown = int(version) if isinstance(version, np.integer) else repr(version)
-            raise DatasetError(
-                f"{self.path}: unsupported format version {shown} (this reader supports {FORMAT_VERSION}); "
-                f"{REGENERATE_HINT}"
-            )
-        name = f.attrs.get("format_name")
-        if isinstance(name, bytes):
-            name = name.decode()
-        if name != FORMAT_NAME:
-            raise DatasetError(f"{self.path}: format_name is {name!r}, expected {FORMAT_NAME!r}")
-        if "data" not in f or not isinstance(f["data"], h5py.Group):
-            raise DatasetError(f"{self.path}: missing group 'data'")
-        names = list(f["data"].keys())
-        bad = [n for n in names if not _DEMO_RE.match(n)]
-        if bad:
-            raise DatasetError(f"{self.path}: unexpected entries in 'data': {', '.join(bad)}")
-        names.sort(key=lambda n: int(n.split("_")[1]))
-        missing = sorted(set(range(len(names))) - {int(n.split("_")[1]) for n in names})
-        if missing:
-            raise DatasetError(f"{self.path}: missing group 'data/demo_{missing[0]}'")
-        recorded = f["data"].attrs.get("num_demos")
-        if recorded is not None and int(recorded) != len(names):
-            raise DatasetError(
-                f"{self.path}: data.attrs['num_demos'] is {int(recorded)}, but {len(names)} demos are stored"
-            )
-        return names
+    @property
+    def segment_paths(self) -> list[Path]:
+        """The committed segments not yet compacted into the main file (empty after a normal close)."""
+        return [p.path for p in self._parts[1:]]
 
     def validate(self) -> None:
         """Validates every demo (groups, dtypes, shapes, attributes, index ranges)."""
-        for name in self._names:
-            where = f"{self.path}: data/{name}"
-            g = self.h5["data"][name]
-            if not isinstance(g, h5py.Group):
-                raise DatasetError(f"{where} is not a group")
-            view = _ArrayView(g)
-            _validate_arrays(where, view)
-            try:
-                attrs = _decode_demo_attrs(g.attrs)
-            except DatasetError as e:
-                raise DatasetError(f"{where}: {e}") from None
-            _validate_attrs(where, attrs)
-            _validate_values(where, view, attrs)
+        for part in self._parts:
+            for name in part.names:
+                _validate_group(f"{part.path}: data/{name}", part.h5["data"][name])
 
     # -- access
 
     @property
     def attrs(self) -> dict[str, Any]:
-        """The ``data`` group's attributes (dataset-level metadata)."""
-        return _decode_attrs(self.h5["data"].attrs)
+        """The ``data`` group's attributes (dataset-level metadata), as of the newest commit."""
+        return _decode_attrs(self._raw_data_attrs())
+
+    def _raw_data_attrs(self) -> dict[str, Any]:
+        if not self._parts:
+            raise DatasetError(f"{self.path}: dataset is closed")
+        return dict(self._parts[-1].h5["data"].attrs)
 
     @property
     def file_attrs(self) -> dict[str, Any]:
-        """The root attributes (format name/version, project version, creation time)."""
+        """The main file's root attributes (format name/version, project version, creation time)."""
         return _decode_attrs(self.h5.attrs)
 
     @property
@@ -558,7 +734,9 @@ class DemoDataset:
             raise _corrupt(self.path, e) from e
 
     def _read(self, name: str) -> Demo:
-        g = self.h5["data"][name]
+        if self._h5 is None:
+            raise DatasetError(f"{self.path}: dataset is closed")
+        g = self._where[name]["data"][name]
 
         def read(path: str) -> np.ndarray:
             ds = g[path]
@@ -597,11 +775,15 @@ class DemoDataset:
         )
 
     def close(self) -> None:
-        """Closes the file (idempotent)."""
+        """Closes the files (idempotent)."""
+        for part in self._parts:
+            with contextlib.suppress(Exception):
+                part.h5.close()
         if self._h5 is not None:
             with contextlib.suppress(Exception):
                 self._h5.close()
-            self._h5 = None
+        self._parts = []
+        self._h5 = None
 
     def __enter__(self) -> DemoDataset:
         return self
@@ -642,20 +824,123 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _temp_beside(path: Path) -> Path:
+    """A new empty ``.<name>.<pid>.<random>.tmp`` in ``path``'s directory."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    return Path(name)
+
+
+def _default_mode() -> int:
+    # mkstemp makes files private (0600); a committed file gets the mode a plain open() would.
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def _remove_segments(path: Path, upto: int) -> None:
+    """Deletes the segments ``<= upto`` (already in the main file), then the directory if empty."""
+    for seq, seg in _list_segments(path):
+        if seq <= upto:
+            with contextlib.suppress(FileNotFoundError):
+                seg.unlink()
+    with contextlib.suppress(OSError):
+        segments_dir(path).rmdir()
+
+
+def compact_dataset(path: str | os.PathLike[str], *, validate: bool = True) -> int:
+    """Folds a dataset's committed segments into its main file, atomically; returns how many.
+
+    The main file is copied to a temporary file beside it, the segments' demo groups are copied
+    in (``H5Ocopy``: same values, dtypes, chunking and compression) with the newest attributes and
+    ``segments_folded``, the result is checked and fsynced, and it replaces the main file with
+    ``os.replace``. Only then are the segments deleted; a segment left over by a kill at that
+    point has a number ``<= segments_folded`` and is ignored by readers and deleted by the next
+    writer. A kill at any point leaves either the old main file and all the segments or the new
+    main file: the same demos either way. It costs one copy of the dataset, so a writer does it
+    once, when it closes. ``validate`` checks every demo before and the folded ones after
+    (else the layout only: a writer has validated every segment when it committed it).
+    """
+    path = Path(path)
+    with DemoDataset(path, validate=validate) as ds:
+        parts, last_seq, stale = ds._parts[1:], ds._last_seq, ds._stale
+        if not parts:
+            if stale:
+                _remove_segments(path, ds._folded)
+            elif segments_dir(path).is_dir():
+                with contextlib.suppress(OSError):
+                    segments_dir(path).rmdir()
+            return 0
+        new_names = [n for p in parts for n in p.names]
+        raw_attrs = ds._raw_data_attrs()
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+        tmp = _temp_beside(path)
+        try:
+            shutil.copyfile(path, tmp)
+            with h5py.File(tmp, "r+") as f:
+                data = f["data"]
+                for part in parts:
+                    src = part.h5["data"]
+                    for name in part.names:
+                        src.copy(src[name], data, name=name)
+                for key, value in raw_attrs.items():
+                    data.attrs[key] = value
+                f.attrs["segments_folded"] = np.int64(last_seq)
+            main = _open_part(tmp)  # the layout of all demos (and, with validate, the new ones in full)
+            try:
+                if main.names != ds.demo_names:
+                    raise DatasetError(f"{tmp}: compacted file holds {len(main.names)} demos, not {len(ds)}")
+                for name in new_names if validate else ():
+                    _validate_group(f"{tmp}: data/{name}", main.h5["data"][name])
+            finally:
+                main.h5.close()
+            _fsync_path(tmp)
+            os.chmod(tmp, mode)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+    _fsync_path(path.parent, directory=True)
+    _remove_segments(path, last_seq)
+    return len(parts)
+
+
 class DatasetWriter:
-    """Atomic, appendable writer of a dataset file.
+    """Appendable writer of a dataset whose commits are atomic and cost the size of what they add.
 
-    All writes go to a temporary copy in the target's directory
-    (``.<name>.<pid>.<random>.tmp``); :meth:`commit` validates it and moves it over the
-    target with ``os.replace``, so the target is always either the previous complete file
-    or the new complete file. An existing target is validated and then appended to
-    (``data/demo_<n>``, ``demo_<n+1>``, ...); the keys in ``match`` of ``attrs`` must
-    equal the existing file's dataset attributes.
+    **How a commit works.** A dataset is a main HDF5 file ``path`` plus, while a writer is
+    working, *segments*: small HDF5 files ``<path>.segments/00000001.h5``, ``00000002.h5``, ...
+    Everything written since the last commit goes to a temporary file beside the target
+    (``.<name>.<pid>.<random>.tmp``). :meth:`commit` writes the dataset attributes into it,
+    validates it, fsyncs it and renames it into place with ``os.replace``: as the main file when
+    the dataset is new, else as the next segment (number ``segments_folded`` + 1, + 2, ..., its
+    demos numbered on from the demos before it). The rename is the commit point, so a process
+    killed at any moment leaves the dataset either as it was or with the new demos complete;
+    no file that readers read is ever written in place. A commit writes only its own demos:
+    its cost does not depend on the size of the dataset (the former design, a copy of the whole
+    file per commit, made N demos cost O(N^2)).
 
-    Used as a context manager: leaving the block normally commits; leaving it with an
-    exception commits the demos completed since the last commit, if any (a demo is
-    written all or nothing), and re-raises. A killed process leaves only its temporary file behind (removed by
-    the next writer of the same target once that process is gone).
+    **Compaction.** :meth:`close` (``compact=True``, the default) then folds the segments into
+    the main file with :func:`compact_dataset`, itself atomic (a new main file replaces the old
+    one; the segments are deleted afterwards and ignored once folded). That is one copy of the
+    file per writer, not per commit, and it leaves one self-contained HDF5 file, readable by
+    h5py alone and by older versions of this reader. ``compact=False`` leaves the segments (the
+    next writer or :func:`compact_dataset` folds them); :class:`DemoDataset` reads them either
+    way. Why not the alternatives: HDF5 is not crash-safe when modified in place (a kill during
+    a write can leave its metadata unreadable), so appending to the one file needs a copy; and
+    one file per demo with a manifest would break the one-file ``data/x.h5`` that users copy
+    and open with h5py.
+
+    An existing target is validated and then appended to (``data/demo_<n>``,
+    ``demo_<n+1>``, ...); the keys in ``match`` of ``attrs`` must equal the existing file's
+    dataset attributes. Use one writer per dataset at a time.
+
+    Used as a context manager: leaving the block normally commits and compacts; leaving it with
+    an exception commits the demos completed since the last commit, if any (a demo is written
+    all or nothing), compacts and re-raises. A killed process leaves its temporary file
+    behind (removed by the next writer of the same target once that process is gone) and
+    possibly committed segments (read as part of the dataset, folded by the next writer).
 
     Args:
         path: the dataset file.
@@ -664,6 +949,7 @@ class DatasetWriter:
         match: keys of ``attrs`` that an existing file must agree with.
         compression: ``"gzip"`` (default) or ``"lzf"`` for the numeric datasets.
         compression_opts: gzip level (default 4).
+        compact: fold the segments into the main file when closing (default).
     """
 
     def __init__(
@@ -674,6 +960,7 @@ class DatasetWriter:
         match: Iterable[str] = (),
         compression: str = "gzip",
         compression_opts: int | None = 4,
+        compact: bool = True,
     ):
         if compression not in ("gzip", "lzf"):
             raise ValueError(f"compression must be 'gzip' or 'lzf', got {compression!r}")
@@ -685,10 +972,17 @@ class DatasetWriter:
             raise ValueError(f"match keys {missing} are not in attrs")
         self._compression = compression
         self._compression_opts = compression_opts if compression == "gzip" else None
+        self._compact_on_close = compact
         self._h5: h5py.File | None = None
         self._tmp: Path | None = None
         self._num_demos = 0
         self._existing_attrs: dict[str, Any] = {}
+        #: The ``data`` attributes (h5py values) as of now, and as of the last commit.
+        self._data_attrs: dict[str, Any] = {}
+        self._committed_attrs: dict[str, Any] = {}
+        self._identity = ""
+        self._main_exists = False
+        self._seq = 1  # the number of the next segment
         self._dirty = False
         self._pending_demos = 0
         self._poisoned = False
@@ -697,7 +991,7 @@ class DatasetWriter:
     # -- lifecycle
 
     def open(self) -> DatasetWriter:
-        """Validates an existing target (and checks ``match``) and prepares the temp copy."""
+        """Validates an existing target (and checks ``match``); a new one starts a new main file."""
         if self._opened:
             return self
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -706,6 +1000,10 @@ class DatasetWriter:
             with DemoDataset(self.path) as ds:
                 self._num_demos = len(ds)
                 self._existing_attrs = ds.attrs
+                self._data_attrs = ds._raw_data_attrs()
+                self._identity = ds._identity
+                self._seq = ds._last_seq + 1
+                folded, stale = ds._folded, ds._stale
             for key in self._match:
                 want = _decode_attrs({key: _encode_attr(self._attrs[key])})[key]
                 have = self._existing_attrs.get(key)
@@ -714,19 +1012,26 @@ class DatasetWriter:
                         f"{self.path}: cannot append, the existing file has {key}={have!r} "
                         f"but this run has {key}={want!r}; use another output file"
                     )
+            if stale:
+                _remove_segments(self.path, folded)
+            self._main_exists = True
         else:
+            orphans = _list_segments(self.path)
+            if orphans:
+                raise DatasetError(
+                    f"{segments_dir(self.path)} holds {len(orphans)} segment(s) of a dataset whose main "
+                    f"file {self.path} is missing; restore the file or move the directory away"
+                )
             self._existing_attrs = {}
+            self._data_attrs = {key: _encode_attr(value) for key, value in self._attrs.items()}
+            self._identity = uuid.uuid4().hex
+            self._main_exists = False
+            self._seq = 1
             self._begin()  # a new file is written even if no demo follows
             self._dirty = True
+        self._committed_attrs = dict(self._data_attrs)
         self._opened = True
         return self
-
-    def _temp_name(self) -> Path:
-        fd, name = tempfile.mkstemp(
-            prefix=f".{self.path.name}.{os.getpid()}.", suffix=".tmp", dir=self.path.parent
-        )
-        os.close(fd)
-        return Path(name)
 
     def _remove_stale_temps(self) -> None:
         prefix = f".{self.path.name}."
@@ -737,27 +1042,27 @@ class DatasetWriter:
                     p.unlink()
 
     def _begin(self) -> h5py.File:
-        """Opens the temporary file: a copy of the target, or a new file."""
+        """Opens the temporary file of the next commit: a new segment, or a new main file."""
         if self._h5 is not None:
             return self._h5
         if self._poisoned:
             raise DatasetError(f"{self.path}: writer is unusable after a failed write")
-        tmp = self._temp_name()
+        tmp = _temp_beside(self.path)
         self._tmp = tmp
         try:
-            if self.path.exists():
-                shutil.copyfile(self.path, tmp)
-                self._h5 = h5py.File(tmp, "r+")
+            self._h5 = h5py.File(tmp, "w")
+            root = self._h5.attrs
+            root["format_name"] = SEGMENT_FORMAT_NAME if self._main_exists else FORMAT_NAME
+            root["format_version"] = np.int64(FORMAT_VERSION)
+            root["project_version"] = _project_version()
+            root["created"] = datetime.now(timezone.utc).isoformat()
+            root["dataset_id"] = self._identity
+            if self._main_exists:
+                root["segment"] = np.int64(self._seq)
+                root["first_demo"] = np.int64(self._num_demos)
             else:
-                self._h5 = h5py.File(tmp, "w")
-                self._h5.attrs["format_name"] = FORMAT_NAME
-                self._h5.attrs["format_version"] = np.int64(FORMAT_VERSION)
-                self._h5.attrs["project_version"] = _project_version()
-                self._h5.attrs["created"] = datetime.now(timezone.utc).isoformat()
-                data = self._h5.create_group("data")
-                data.attrs["num_demos"] = np.int64(0)
-                for key, value in self._attrs.items():
-                    data.attrs[key] = _encode_attr(value)
+                root["segments_folded"] = np.int64(0)
+            self._h5.create_group("data")
         except BaseException:
             self._discard_temp()
             raise
@@ -781,9 +1086,9 @@ class DatasetWriter:
     def set_attrs(self, **attrs: Any) -> None:
         """Sets dataset (``data`` group) attributes; committed with the next :meth:`commit`."""
         self._require_open()
-        data = self._begin()["data"]
+        self._begin()
         for key, value in attrs.items():
-            data.attrs[key] = _encode_attr(value)
+            self._data_attrs[key] = _encode_attr(value)
         self._dirty = True
 
     def append(self, demo: Demo) -> str:
@@ -798,12 +1103,10 @@ class DatasetWriter:
         name = f"demo_{self._num_demos}"
         try:
             self._write_demo(data, name, demo)
-            data.attrs["num_demos"] = np.int64(self._num_demos + 1)
         except BaseException:
             try:
                 if name in data:
                     del data[name]
-                data.attrs["num_demos"] = np.int64(self._num_demos)
             except BaseException:
                 self._poisoned = True
             raise
@@ -846,46 +1149,108 @@ class DatasetWriter:
                 self._create(g, f"obs/{cam}/{key}", value)
 
     def commit(self) -> None:
-        """Makes everything written so far durable: validate the temp file, then replace."""
+        """Makes everything written so far durable: validate the temp file, then rename it into place.
+
+        Writes the demos appended since the last commit and the dataset attributes, nothing else.
+        """
         self._require_open()
         if self._poisoned:
             raise DatasetError(f"{self.path}: not committing after a failed write")
         if self._h5 is None or self._tmp is None:
             return  # nothing written since the last commit
+        data = self._h5["data"]
+        for key, value in self._data_attrs.items():
+            data.attrs[key] = value
+        data.attrs["num_demos"] = np.int64(self._num_demos)
         self._h5.flush()
         self._h5.close()
         self._h5 = None
         tmp = self._tmp
+        first = self._num_demos - self._pending_demos
         try:
-            with DemoDataset(tmp):
-                pass
+            if self._main_exists:
+                part = _open_part(tmp, first=first, seq=self._seq, identity=self._identity)
+            else:
+                part = _open_part(tmp)
+            try:
+                for name in part.names:
+                    _validate_group(f"{tmp}: data/{name}", part.h5["data"][name])
+            finally:
+                part.h5.close()
         except DatasetError as e:
+            self._poisoned = True
             self._discard_temp()
             raise DatasetError(f"{self.path}: refusing to commit an invalid file: {e}") from e
-        _fsync_path(tmp)
-        # mkstemp makes the file private (0600); give it the mode a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, self.path)
-        self._tmp = None
-        _fsync_path(self.path.parent, directory=True)
+        try:
+            _fsync_path(tmp)
+            os.chmod(tmp, _default_mode())
+            if self._main_exists:
+                seg = _segment_path(self.path, self._seq)
+                if not seg.parent.is_dir():
+                    seg.parent.mkdir(exist_ok=True)
+                    _fsync_path(self.path.parent, directory=True)
+                if seg.exists():
+                    raise DatasetError(f"{seg} exists: another writer is appending to {self.path}")
+                os.replace(tmp, seg)  # the commit point
+                self._tmp = None
+                _fsync_path(seg.parent, directory=True)
+                self._seq += 1
+            else:
+                os.replace(tmp, self.path)  # the commit point
+                self._tmp = None
+                _fsync_path(self.path.parent, directory=True)
+                self._main_exists = True
+        except BaseException:
+            if self._tmp is not None:  # not committed: the pending demos are lost with the temp file
+                self._poisoned = True
+                self._discard_temp()
+            raise
+        self._committed_attrs = dict(self._data_attrs)
         self._dirty = False
         self._pending_demos = 0
+
+    def compact(self) -> int:
+        """Folds the committed segments into the main file (:func:`compact_dataset`); returns how many.
+
+        Demos appended but not committed stay pending. Costs one copy of the dataset.
+        """
+        self._require_open()
+        if not self._main_exists or self._poisoned:
+            return 0
+        if not _list_segments(self.path) and not segments_dir(self.path).exists():
+            return 0
+        # Every segment was validated when it was committed, the main file when the writer opened.
+        return compact_dataset(self.path, validate=False)
 
     def abort(self) -> None:
         """Discards everything not yet committed; the target stays as it was."""
         self._discard_temp()
         self._num_demos -= self._pending_demos
         self._pending_demos = 0
+        self._data_attrs = dict(self._committed_attrs)
         self._dirty = False
 
     def close(self) -> None:
-        """Commits pending changes and closes."""
-        if self._opened and self._dirty and not self._poisoned:
-            self.commit()
-        self._discard_temp()
-        self._opened = False
+        """Commits pending changes, compacts (unless ``compact=False``) and closes.
+
+        A failed commit raises; a failed compaction only warns: everything is committed, and
+        the segments stay part of the dataset until a later compaction folds them.
+        """
+        try:
+            if self._opened and self._dirty and not self._poisoned:
+                self.commit()
+            if self._opened and self._compact_on_close:
+                try:
+                    self.compact()
+                except Exception as e:
+                    warnings.warn(
+                        f"{self.path}: could not compact ({e}); every demo is committed, the "
+                        f"segments stay in {segments_dir(self.path)}",
+                        stacklevel=2,
+                    )
+        finally:
+            self._discard_temp()
+            self._opened = False
 
     def _discard_temp(self) -> None:
         if self._h5 is not None:
@@ -917,8 +1282,10 @@ class DatasetWriter:
         try:
             if self._opened and self._pending_demos and not self._poisoned:
                 self.commit()
+            if self._opened and self._compact_on_close:
+                self.compact()
         except Exception as commit_error:  # keep the original exception
-            warnings.warn(f"could not commit {self.path}: {commit_error}", stacklevel=2)
+            warnings.warn(f"could not commit or compact {self.path}: {commit_error}", stacklevel=2)
         finally:
             self._discard_temp()
             self._opened = False
