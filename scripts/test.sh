@@ -8,6 +8,7 @@ source scripts/env.sh
 echo "== cargo fmt --check, cargo clippy -D warnings"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+bash scripts/check_features.sh
 echo "== cargo test (env_core)"
 # The release profile, as the extension that install.sh just built: the dependencies compile once.
 cargo test --release -p env_core
