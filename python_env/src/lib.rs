@@ -245,12 +245,31 @@ impl PySim {
     /// Renders the three cameras (front, wrist_left, wrist_right) at the current
     /// state: rgb (3, H, W, 3) uint8, depth (3, H, W) float32 metres (0 = no hit),
     /// segmentation (3, H, W) uint16, intrinsics (3, 3, 3), extrinsics (3, 4, 4)
-    /// world-from-camera (OpenCV optical frame), names.
+    /// world-from-camera (OpenCV optical frame), names, points (3, H, W, 3) float32.
+    /// `render()` then `camera_images()`.
     fn render_cameras<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.render(py)?;
+        self.camera_images(py)
+    }
+
+    /// Renders the three cameras at the current state and keeps the images and their
+    /// point clouds in the simulator, for `voxelize` and `camera_images`, without
+    /// copying them out (what a voxel observation without attention needs).
+    fn render(&mut self, py: Python<'_>) -> PyResult<()> {
         let inner = &mut self.inner;
         py.detach(|| inner.observer.render(&inner.scene).map(|_| ()))
-            .map_err(to_py)?;
+            .map_err(to_py)
+    }
+
+    /// The images of the last render, as `render_cameras` returns them; an error if
+    /// nothing was rendered since the last step or reset.
+    fn camera_images<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let images = self.inner.observer.images();
+        if images.is_empty() {
+            return Err(PyValueError::new_err(
+                "nothing rendered since the last step: call render() first",
+            ));
+        }
         let n = images.len();
         let (w, h) = (
             self.inner.observer.cameras.width,

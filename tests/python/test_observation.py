@@ -132,3 +132,28 @@ def test_a_step_invalidates_the_render():
         sim.voxelize(16, True)
     sim.render_cameras()
     sim.voxelize(16, True)
+
+
+def test_render_keeps_the_images_in_the_simulator_and_camera_images_copies_them_out():
+    """``render()`` (what the env's voxel observation uses) renders what ``render_cameras()``
+    returns; ``camera_images()`` copies the last render out, and only while it is current."""
+    from bimanual import _native
+
+    sim = _native.Sim("put_item_in_drawer")
+    sim.reset(5, None)
+    with pytest.raises(ValueError, match="render"):
+        sim.camera_images()
+    state = sim.get_state()
+    expected = sim.render_cameras()
+    grid = sim.voxelize(16, True)[0]
+    sim.step_physics(1)
+    sim.set_state(state)  # back where the images were taken
+    sim.render()
+    np.testing.assert_array_equal(sim.voxelize(16, True)[0], grid)
+    got = sim.camera_images()
+    assert sorted(got) == sorted(expected)
+    for key, value in expected.items():
+        np.testing.assert_array_equal(np.asarray(got[key]), np.asarray(value), err_msg=key)
+    sim.step_physics(1)
+    with pytest.raises(ValueError, match="render"):
+        sim.camera_images()

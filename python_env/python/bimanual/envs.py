@@ -185,6 +185,9 @@ class BimanualEnv(gym.Env):
             self.featuriser = shared_featuriser(
                 dinov2, heads, attention_input_size, attention_precision, device=attention_device
             )
+        # The last render: done (kept in the simulator, for the voxeliser) and, when asked
+        # for, copied out as arrays (attention, rgbd observations, env.render()).
+        self._rendered = False
         self._images: dict[str, np.ndarray] | None = None
         self._attention: np.ndarray | None = None
         self._bounds: np.ndarray | None = None
@@ -204,6 +207,7 @@ class BimanualEnv(gym.Env):
         otherwise). The next observation is rendered from the restored state."""
         self.sim.set_state(state)
         self._images = None
+        self._rendered = False
         self._attention = None
         self._last_report = None
 
@@ -271,9 +275,15 @@ class BimanualEnv(gym.Env):
 
     # -- perception ------------------------------------------------------------------
 
+    def _ensure_rendered(self) -> None:
+        if not self._rendered:
+            self.sim.render()
+            self._rendered = True
+
     def _render(self) -> dict[str, np.ndarray]:
         if self._images is None:
-            self._images = self.sim.render_cameras()
+            self._ensure_rendered()
+            self._images = self.sim.camera_images()
         return self._images
 
     def attention_maps(self) -> np.ndarray:
@@ -287,7 +297,7 @@ class BimanualEnv(gym.Env):
         return self._attention
 
     def _voxels(self) -> np.ndarray:
-        self._render()
+        self._ensure_rendered()
         attention = self.attention_maps() if self.featuriser is not None else None
         voxels, bounds = self.sim.voxelize(self.voxel_size, self.crop, attention)
         self._bounds = bounds
@@ -337,6 +347,7 @@ class BimanualEnv(gym.Env):
     def _obs(self) -> dict[str, np.ndarray]:
         sim = self.sim
         self._images = None
+        self._rendered = False
         self._attention = None
         low_dim = low_dim_vector(
             [sim.gripper_open(arm) for arm in ARMS],
