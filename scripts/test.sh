@@ -18,4 +18,5 @@ echo "== ruff (lint and format)"
 echo "== stubtest: _native.pyi against the built extension"
 "$PY" -m mypy.stubtest bimanual._native
 echo "== pytest"
-"$PY" -m pytest -q tests/python
+# One worker per core (pytest-xdist): the Python tests are independent processes' work.
+"$PY" -m pytest -q -n auto tests/python
