@@ -1,12 +1,18 @@
 """Benchmark the DINOv2 attention featuriser against transformers' eager attention output.
 
 Times the last-block CLS attention for a batch of camera images (default: three 128 x 128 RGB
-images at a 224 px network input), warm, as the median of several runs:
+images at a 224 px network input), warm, over several runs in which the rows are interleaved (each
+run times every row once, in a rotated order), so that a busy machine slows all rows alike. The
+speed-up of a row is the median over runs of (eager time / row time) within the same run. "cpu s"
+is the median thread CPU time (meaningful with ``--threads 1``: with more threads only the calling
+thread's share is counted):
 
 * transformers ``Dinov2Model(..., output_attentions=True)`` with eager attention on the already
   preprocessed batch (the baseline; its preprocessing is *not* timed);
 * transformers ``Dinov2Model`` with SDPA and no attention output (for reference: a full forward);
-* ``DinoAttention.raw_attention`` (preprocessing + blocks 0..10 SDPA + last-block CLS q.k);
+* ``DinoAttention.raw_attention`` with blocks 0..10 through the transformers layers (the
+  featuriser's fallback path, for reference);
+* ``DinoAttention.raw_attention`` (preprocessing + blocks 0..10 + last-block CLS q.k);
 * ``DinoAttention.__call__`` (the above + min-max, resize to the camera size, mass threshold);
 * the same two with ``precision="bfloat16"``.
 
@@ -38,15 +44,27 @@ from bimanual.perception.attention import (
 )
 
 
-def _time(fn: Callable[[], object], runs: int, warmup: int) -> tuple[float, float]:
+def _time_interleaved(
+    fns: list[Callable[[], object]], runs: int, warmup: int
+) -> tuple[list[list[float]], list[list[float]]]:
+    """Wall and thread-CPU seconds per run for every function, the functions interleaved.
+
+    Each run times every function once, in an order rotated from run to run, so that slow phases of
+    a busy machine hit all rows alike; compare rows through the per-run ratios.
+    """
     for _ in range(warmup):
-        fn()
-    samples = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples), min(samples)
+        for fn in fns:
+            fn()
+    wall: list[list[float]] = [[] for _ in fns]
+    cpu: list[list[float]] = [[] for _ in fns]
+    for r in range(runs):
+        for j in range(len(fns)):
+            i = (j + r) % len(fns)
+            start, start_cpu = time.perf_counter(), time.thread_time()
+            fns[i]()
+            cpu[i].append(time.thread_time() - start_cpu)
+            wall[i].append(time.perf_counter() - start)
+    return wall, cpu
 
 
 def main() -> None:
@@ -101,13 +119,21 @@ def main() -> None:
             ("transformers eager, output_attentions=True", eager_attention),
             ("transformers sdpa forward (no attentions)", sdpa_forward),
         ]
+    # the same featuriser with blocks 0..10 through the transformers layers (its fallback path)
+    layers = DinoAttention(config)
+    layers._fused = None
     rows += [
+        ("ours raw_attention, float32, transformers layers", lambda: layers.raw_attention(images)),
         ("ours raw_attention, float32", lambda: ours.raw_attention(images)),
         ("ours __call__ (maps), float32", lambda: ours(images)),
         ("ours raw_attention, bfloat16 trunk", lambda: ours_bf16.raw_attention(images)),
         ("ours __call__ (maps), bfloat16 trunk", lambda: ours_bf16(images)),
     ]
-    results = [(name, *_time(fn, args.runs, args.warmup)) for name, fn in rows]
+    wall, cpu = _time_interleaved([fn for _, fn in rows], args.runs, args.warmup)
+    results = [
+        (name, statistics.median(w), min(w), statistics.median(c), w)
+        for (name, _), w, c in zip(rows, wall, cpu, strict=True)
+    ]
 
     print(
         f"DINOv2 ViT-S/14 attention, RANDOM-INIT weights; {args.cameras} x "
@@ -118,16 +144,22 @@ def main() -> None:
         f"torch {torch.__version__}, transformers {transformers.__version__}, "
         f"{torch.get_num_threads()} threads, {platform.processor() or platform.machine()}"
     )
-    base = None if args.no_baseline else results[0][1]
-    print(f"{'':44s} {'median s':>9s} {'min s':>8s} {'speed-up':>9s}")
-    for name, median, best in results:
-        speed = f"{base / median:8.2f}x" if base else f"{'-':>9s}"
-        print(f"{name:44s} {median:9.4f} {best:8.4f} {speed}")
+    base = None if args.no_baseline else results[0][4]
+    print(
+        f"{'':50s} {'median s':>9s} {'min s':>8s} {'cpu s':>8s} {'speed-up':>9s}"
+        "   (speed-up: median over runs of eager / row, same run)"
+    )
+    speedups = []
+    for name, median, best, cpu_median, samples in results:
+        speed = None if base is None else statistics.median(b / x for b, x in zip(base, samples, strict=True))
+        speedups.append(speed)
+        shown = f"{speed:8.2f}x" if speed is not None else f"{'-':>9s}"
+        print(f"{name:50s} {median:9.4f} {best:8.4f} {cpu_median:8.4f} {shown}")
     if agreement:
         print(agreement)
-    for name, median, _ in results[-4:]:
+    for (name, median, *_), speed in list(zip(results, speedups, strict=True))[-4:]:
         ok_time = "met" if median <= 0.2 else "NOT met"
-        ok_speed = "n/a" if base is None else ("met" if base / median >= 1.5 else "NOT met")
+        ok_speed = "n/a" if speed is None else ("met" if speed >= 1.5 else "NOT met")
         print(f"targets (<= 0.2 s / >= 1.5x) for {name}: {ok_time} / {ok_speed}")
 
 

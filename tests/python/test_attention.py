@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 
@@ -10,7 +11,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 from safetensors.torch import save_file
-from transformers import Dinov2WithRegistersConfig, Dinov2WithRegistersModel
+from transformers import Dinov2Config, Dinov2Model, Dinov2WithRegistersConfig, Dinov2WithRegistersModel
 
 from bimanual.perception.attention import (
     IMAGENET_MEAN,
@@ -60,6 +61,30 @@ def peaked_model() -> torch.nn.Module:
     with torch.no_grad():
         model.encoder.layer[-1].attention.q_proj.weight.mul_(40.0)
     return model
+
+
+def _dense_random_model(seed: int) -> torch.nn.Module:
+    """Random dinov2-small with *every* parameter non-trivial (random_dinov2_small leaves biases 0,
+    LayerNorms 1 / 0 and layer scales 1, which would hide a mishandled bias, affine or scale), and a
+    sharpened last-block query so that the maps are peaked."""
+    model = random_dinov2_small(seed=seed)
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for name, param in model.named_parameters():
+            noise = torch.randn(param.shape, generator=gen)
+            if name.endswith("lambda1"):  # layer scale in [0.1, 1]
+                param.copy_(0.1 + 0.9 * torch.rand(param.shape, generator=gen))
+            elif name.endswith("bias"):
+                param.copy_(0.05 * noise)
+            elif param.ndim == 1:  # LayerNorm weights
+                param.copy_(1.0 + 0.1 * noise)
+        model.encoder.layer[-1].attention.q_proj.weight.mul_(8.0)
+    return model
+
+
+@pytest.fixture(scope="module")
+def dense_model() -> torch.nn.Module:
+    return _dense_random_model(seed=7)
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +221,104 @@ def test_raw_attention_matches_transformers_eager(
     ref = _eager_cls_attention(peaked_model, pixels)
     assert ours.shape == (3, 6, 8, 8)
     assert float(ref.amax()) > 0.05  # the maps are peaked, so the comparison means something
-    torch.testing.assert_close(ours, ref, atol=1e-5, rtol=1e-4)
+    # the maps peak near 1 and the last-block logits are scaled up 40x, which amplifies float32
+    # rounding (transformers' own SDPA forward is ~2e-6 off its eager one here)
+    torch.testing.assert_close(ours, ref, atol=1e-5, rtol=0)
+
+
+def _reference_pixels(imgs: np.ndarray, size: int) -> torch.Tensor:
+    """The documented preprocessing, written out: /255, antialiased bilinear resize, ImageNet norm."""
+    x = torch.from_numpy(imgs).float().div(255).permute(0, 3, 1, 2)
+    x = F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False, antialias=True)
+    return (x - torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
+
+
+def test_float32_maps_match_eager_to_1e6_at_224(dense_model: torch.nn.Module) -> None:
+    """The benchmarked setting (3 camera images, 224 px input), every parameter non-trivial: the raw
+    maps (preprocessing included) match transformers' eager attention to 1e-6 absolute."""
+    f = DinoAttention.from_model(dense_model, AttentionConfig(input_size=224))
+    assert f._fused is not None  # the packed trunk is what is tested here
+    imgs = _images(3, 128, 128, seed=4)
+    ours = f.raw_attention(imgs)
+    ref = _eager_cls_attention(dense_model, _reference_pixels(imgs, 224))
+    assert ours.dtype == torch.float32 and ours.shape == (3, 6, 16, 16)
+    assert float(ref.amax()) > 0.05
+    torch.testing.assert_close(ours, ref, atol=1e-6, rtol=0)
+    torch.testing.assert_close(f.preprocess(imgs), _reference_pixels(imgs, 224), atol=1e-6, rtol=0)
+
+
+def test_packed_trunk_matches_transformers_layers(dense_model: torch.nn.Module) -> None:
+    f = DinoAttention.from_model(dense_model, AttentionConfig(input_size=SIZE))
+    fallback = DinoAttention.from_model(dense_model, AttentionConfig(input_size=SIZE))
+    fallback._fused = None  # blocks 0..10 through the transformers layers
+    pixels = torch.randn(2, 3, SIZE, SIZE, generator=torch.Generator().manual_seed(1))
+    with torch.inference_mode():
+        hidden = dense_model.embeddings(pixels)
+        for layer in dense_model.encoder.layer[:-1]:
+            hidden = layer(hidden, None)
+        assert f._fused is not None
+        tokens = f._fused.embed(pixels)
+        torch.testing.assert_close(tokens, dense_model.embeddings(pixels), atol=1e-6, rtol=1e-6)
+        packed = f._fused(tokens)
+        assert packed.data_ptr() != tokens.data_ptr()  # overwrite=False leaves the input alone
+        torch.testing.assert_close(tokens, dense_model.embeddings(pixels), atol=1e-6, rtol=1e-6)
+    torch.testing.assert_close(packed, hidden, atol=1e-5, rtol=1e-5)
+    # maps up to ~0.4 here: float32 reordering noise is a few 1e-7 (the 224 px test above is the 1e-6 one)
+    torch.testing.assert_close(
+        f.attention_from_pixels(pixels), fallback.attention_from_pixels(pixels), atol=2e-6, rtol=0
+    )
+    # repeated calls reuse the buffers and give the same result
+    torch.testing.assert_close(
+        f.attention_from_pixels(pixels), f.attention_from_pixels(pixels), atol=0, rtol=0
+    )
+
+
+def test_unsupported_block_layout_falls_back_to_transformers_layers() -> None:
+    config = Dinov2Config(
+        hidden_size=128, num_hidden_layers=3, num_attention_heads=2, mlp_ratio=4, patch_size=14,
+        image_size=56, use_swiglu_ffn=True,
+    )  # fmt: skip
+    torch.manual_seed(0)
+    model = Dinov2Model(config).eval()
+    with torch.no_grad():
+        model.encoder.layer[-1].attention.q_proj.weight.mul_(20.0)
+    f = DinoAttention.from_model(model, AttentionConfig(heads=(0, 1), input_size=SIZE))
+    assert f._fused is None
+    pixels = torch.randn(2, 3, SIZE, SIZE)
+    torch.testing.assert_close(
+        f.attention_from_pixels(pixels), _eager_cls_attention(model, pixels), atol=1e-6, rtol=0
+    )
+
+
+def test_weights_changed_after_construction_are_seen(dense_model: torch.nn.Module) -> None:
+    model = copy.deepcopy(dense_model)
+    f = DinoAttention.from_model(model, AttentionConfig(input_size=SIZE))
+    imgs = _images(2, 40, 40)
+    before = f.raw_attention(imgs)
+    with torch.no_grad():  # in place, as load_state_dict does
+        model.encoder.layer[4].mlp.fc1.weight.mul_(1.5)
+        model.embeddings.position_embeddings.mul_(3.0)
+    changed = f.raw_attention(imgs)
+    assert not torch.allclose(changed, before)
+    torch.testing.assert_close(
+        changed,
+        DinoAttention.from_model(model, AttentionConfig(input_size=SIZE)).raw_attention(imgs),
+        atol=0,
+        rtol=0,
+    )
+    model.encoder.layer[2].attention.v_proj.weight = torch.nn.Parameter(torch.zeros(384, 384))  # replaced
+    replaced = f.raw_attention(imgs)
+    ref = _eager_cls_attention(model, f.preprocess(imgs))
+    torch.testing.assert_close(replaced, ref, atol=2e-6, rtol=0)
+    assert not torch.allclose(replaced, changed)
+
+
+def test_float_images_are_not_modified(featuriser: DinoAttention) -> None:
+    imgs = np.random.default_rng(0).uniform(-5e-4, 1 + 5e-4, size=(2, 20, 24, 3)).astype(np.float32)
+    copy_of = imgs.copy()
+    featuriser(imgs)
+    featuriser.raw_attention(imgs)
+    np.testing.assert_array_equal(imgs, copy_of)
 
 
 def test_raw_attention_preprocessing(peaked_model: torch.nn.Module) -> None:
@@ -206,10 +328,7 @@ def test_raw_attention_preprocessing(peaked_model: torch.nn.Module) -> None:
     x = F.interpolate(x, size=(SIZE, SIZE), mode="bilinear", align_corners=False, antialias=True)
     x = (x - torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
     torch.testing.assert_close(
-        f.raw_attention(imgs),
-        _eager_cls_attention(peaked_model, x),
-        atol=1e-5,
-        rtol=1e-4,
+        f.raw_attention(imgs), _eager_cls_attention(peaked_model, x), atol=1e-5, rtol=0
     )
     # float input in [0, 1] is equivalent to uint8
     torch.testing.assert_close(f.raw_attention(imgs.astype(np.float32) / 255), f.raw_attention(imgs))
@@ -228,11 +347,9 @@ def test_register_tokens_are_skipped() -> None:
     f = DinoAttention.from_model(model, AttentionConfig(heads=(0, 1), input_size=SIZE))
     assert f.num_register_tokens == 4
     pixels = torch.randn(2, 3, SIZE, SIZE)
+    assert f._fused is not None
     torch.testing.assert_close(
-        f.attention_from_pixels(pixels),
-        _eager_cls_attention(model, pixels, registers=4),
-        atol=1e-5,
-        rtol=1e-4,
+        f.attention_from_pixels(pixels), _eager_cls_attention(model, pixels, registers=4), atol=1e-6, rtol=0
     )
     with pytest.raises(ValueError, match="out of range"):
         DinoAttention.from_model(model, AttentionConfig(heads=(2,), input_size=SIZE))
@@ -263,6 +380,7 @@ def test_bfloat16_precision_is_close(peaked_model: torch.nn.Module) -> None:
     imgs = _images(2)
     f32 = DinoAttention.from_model(peaked_model, AttentionConfig(input_size=SIZE))
     bf16 = DinoAttention.from_model(peaked_model, AttentionConfig(input_size=SIZE, precision="bfloat16"))
+    assert bf16._fused is not None and bf16._fused.dtype == torch.bfloat16
     a, b = f32.raw_attention(imgs), bf16.raw_attention(imgs)
     assert b.dtype == torch.float32
     assert float((a - b).abs().max()) < 0.1 * float(a.amax())

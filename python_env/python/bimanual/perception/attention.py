@@ -36,14 +36,20 @@ to obtain them.  There is never a silent fallback to random weights.
 
 Speed
 -----
-Only the last block's attention is needed, so blocks 0..10 run through the
-transformers layers with the fused SDPA attention kernel; for block 11 only
-``norm1`` and the query (CLS row only) / key projections are evaluated and
-``softmax(q_cls k^T / sqrt(d))`` is formed explicitly.  The value path, output
-projection and MLP of the last block are never computed.  All cameras of a
-call go through the network as one batch.  ``precision="bfloat16"`` runs blocks
-0..10 in bfloat16 (several times faster on CPUs with AMX / AVX-512-BF16); the
-last block's q/k and softmax always run in float32.
+Only the last block's CLS attention row is needed. Blocks 0..10 run through
+:class:`~bimanual.perception.fused_vit.FusedTrunk`: the transformers blocks' own kernels
+(SDPA attention) with one fused q/k/v matmul, no layout copies, an in-place residual stream
+(the layer scales and the value bias folded into the projections, the key bias dropped: exact in
+real arithmetic), reused intermediate buffers and a cached position embedding (models of another
+block layout fall back to the transformers layers). For block 11 only ``norm1`` and the CLS query are
+evaluated; the key projection is folded into the query (``u_h = W_k,h^T q_h``, see
+``DinoAttention._cls_attention``), so ``softmax(q_cls k^T / sqrt(d))`` costs one small
+matrix-vector product per image instead of a key matmul over all tokens. The value path, output
+projection and MLP of the last block are never computed. All cameras of a call go through the
+network as one batch. Everything is float32 and matches transformers' eager attention to float32
+rounding (a few 1e-9 on random-init maps, ~3e-7 on peaked ones; tested to 1e-6 at 224 px).
+``precision="bfloat16"`` runs blocks 0..10 in bfloat16 (several times faster on CPUs with AMX /
+AVX-512-BF16); the last block's q/k and softmax always run in float32.
 """
 
 from __future__ import annotations
@@ -68,6 +74,8 @@ from transformers import (
     Dinov2WithRegistersConfig,
     Dinov2WithRegistersModel,
 )
+
+from bimanual.perception.fused_vit import FusedTrunk
 
 __all__ = [
     "IMAGENET_MEAN",
@@ -709,7 +717,9 @@ class DinoAttention:
         """Wrap an already loaded transformers DINOv2 model (``config.source`` is then not loaded).
 
         The featuriser takes the model over without copying it: it is cast to float32, switched to
-        SDPA attention and eval mode, and its gradients are disabled.
+        SDPA attention and eval mode, and its gradients are disabled. Blocks 0..10 are packed for the
+        lean trunk (q/k/v concatenated, layer scales folded: ~50 MB of copies for ViT-S); later
+        changes to the model's parameters (in place or replaced) are detected and packed again.
         """
         if not isinstance(model, (Dinov2Model, Dinov2WithRegistersModel)):
             raise TypeError(
@@ -737,12 +747,27 @@ class DinoAttention:
         self.grid: int = config.input_size // patch
         self._mean = torch.tensor(IMAGENET_MEAN, device=self.device).view(1, 3, 1, 1)
         self._std = torch.tensor(IMAGENET_STD, device=self.device).view(1, 3, 1, 1)
+        # ImageNet normalisation folded into one multiply-add on the camera-sized image (see preprocess)
+        self._pixel_scale = 1.0 / (255.0 * self._std)
+        self._pixel_shift = -self._mean / self._std
         layers = self.model.encoder.layer
         self._last = layers[-1]
-        self._trunk = layers[:-1]
-        if config.precision == "bfloat16":
-            self._trunk = copy.deepcopy(self._trunk).to(torch.bfloat16)
+        self._trunk_layers = list(layers[:-1])
         self._trunk_dtype = torch.bfloat16 if config.precision == "bfloat16" else torch.float32
+        # blocks 0..10: the packed lean forward where the layout allows (see fused_vit), else the
+        # transformers layers themselves (a bfloat16 copy of them for precision="bfloat16")
+        self._fused = FusedTrunk.build(self.model, self._trunk_layers, self._trunk_dtype)
+        self._trunk: torch.nn.ModuleList | None = None
+        if self._fused is None:
+            self._layers_trunk()
+
+    def _layers_trunk(self) -> torch.nn.ModuleList:
+        """Blocks 0..10 as transformers layers (a bfloat16 copy for precision="bfloat16")."""
+        if self._trunk is None:
+            layers = self.model.encoder.layer[:-1]
+            bf16 = self._trunk_dtype == torch.bfloat16
+            self._trunk = copy.deepcopy(layers).to(torch.bfloat16) if bf16 else layers
+        return self._trunk
 
     @property
     def heads(self) -> tuple[int, ...]:
@@ -785,16 +810,24 @@ class DinoAttention:
         """``(N, H, W, 3)`` RGB images -> ``(N, 3, S, S)`` network input, ``S = input_size``.
 
         Validates the images (see :meth:`__call__`), scales uint8 to [0, 1], resizes bilinearly
-        (antialiased when shrinking) to ``S x S`` and normalises with the ImageNet mean / std.
+        (antialiased when shrinking) to ``S x S`` and normalises with the ImageNet mean / std. The
+        scaling and normalisation are applied (as one multiply-add) before the resize, which is the
+        same map up to float32 rounding (~1e-7) and cheaper on camera images smaller than ``S``.
         """
         images = self._check_images(images)
+        # (N, H, W, 3) -> contiguous (N, 3, H, W): the antialiased resize is faster on planar images
         if images.dtype == np.uint8:
             x = torch.from_numpy(np.ascontiguousarray(images)).to(self.device)
-            x = x.float().div_(255.0)
+            x = x.permute(0, 3, 1, 2).contiguous().float()
+            # (x / 255 - mean) / std as one multiply-add (equal up to float32 rounding, ~1e-7)
+            x = x.mul_(self._pixel_scale).add_(self._pixel_shift)
         else:
-            x = torch.from_numpy(np.ascontiguousarray(images, dtype=np.float32))
-            x = x.to(self.device).clamp_(0.0, 1.0)
-        x = x.permute(0, 3, 1, 2)
+            x = torch.from_numpy(np.ascontiguousarray(images, dtype=np.float32)).to(self.device)
+            # clamp makes a new tensor: the caller's array is never written
+            x = x.permute(0, 3, 1, 2).clamp(0.0, 1.0).contiguous()
+            x = x.sub_(self._mean).div_(self._std)
+        # Normalising before resizing is exact up to rounding: the bilinear weights of every output
+        # pixel sum to 1, so the per-channel affine map commutes with the resize.
         size = self.config.input_size
         if x.shape[-2:] != (size, size):
             x = F.interpolate(
@@ -804,7 +837,7 @@ class DinoAttention:
                 align_corners=False,
                 antialias=True,
             )
-        return (x - self._mean) / self._std
+        return x
 
     def attention_from_pixels(self, pixel_values: torch.Tensor) -> torch.Tensor:
         """Last-block CLS -> patch attention of all heads for ``(N, 3, S, S)`` network inputs.
@@ -828,19 +861,40 @@ class DinoAttention:
         grid = (hgt // self.patch_size, wid // self.patch_size)
         with torch.inference_mode():
             x = pixel_values.to(self.device, torch.float32)
-            hidden = self.model.embeddings(x).to(self._trunk_dtype)
-            for layer in self._trunk:  # blocks 0..10: transformers layers, SDPA kernel
-                hidden = layer(hidden, None)
-            # Last block: only norm1 and the query (CLS row) / key projections are needed.
-            attn = self._last.attention
-            normed = self._last.norm1(hidden.float())
-            heads, dim = self.num_heads, attn.head_dim
-            q = attn.q_proj(normed[:, :1]).view(n, 1, heads, dim).transpose(1, 2)
-            k = attn.k_proj(normed).view(n, -1, heads, dim).transpose(1, 2)
-            scores = torch.matmul(q, k.transpose(-1, -2)) * attn.scaling  # (N, h, 1, T)
-            probs = scores.softmax(dim=-1)[:, :, 0, 1 + self.num_register_tokens :]
+            hidden = self._trunk_forward(x)
+            probs = self._cls_attention(hidden)[:, :, 1 + self.num_register_tokens :]
         # cloning outside inference mode returns an ordinary tensor
-        return probs.reshape(n, heads, *grid).clone()
+        return probs.reshape(n, self.num_heads, *grid).clone()
+
+    def _trunk_forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Float32 pixels -> hidden states after blocks 0..10 (in the trunk dtype)."""
+        fused = self._fused
+        if fused is not None and fused.stale():
+            # the model's weights changed since they were packed: pack them again
+            fused = self._fused = FusedTrunk.build(self.model, self._trunk_layers, self._trunk_dtype)
+        if fused is None:
+            hidden = self.model.embeddings(x).to(self._trunk_dtype)
+            for layer in self._layers_trunk():  # transformers layers, SDPA kernel
+                hidden = layer(hidden, None)
+            return hidden
+        return fused(fused.embed(x), overwrite=True)  # the tokens are ours: the blocks may overwrite them
+
+    def _cls_attention(self, hidden: torch.Tensor) -> torch.Tensor:
+        """Last block's softmax attention of the CLS query over all tokens: ``(N, heads, T)`` float32.
+
+        Only ``norm1`` and the CLS query are evaluated. The key projection is folded into the query:
+        ``q_h . (W_h y_j + b_h) = (W_h^T q_h) . y_j + q_h . b_h``, and the last term is the same for
+        every token ``j``, so it drops out of the softmax; the scores are ``y_j . u_h`` with
+        ``u_h = scaling * W_h^T q_h`` (one (C,)-vector per image and head instead of a key matmul).
+        """
+        attn = self._last.attention
+        normed = self._last.norm1(hidden.float())  # (N, T, C)
+        n, heads, dim = normed.shape[0], self.num_heads, attn.head_dim
+        q = attn.q_proj(normed[:, 0]).view(n, heads, dim)
+        w_k = attn.k_proj.weight.reshape(heads, dim, -1)  # (heads, head_dim, C)
+        u = torch.einsum("nhd,hdc->nhc", q * attn.scaling, w_k)  # (N, heads, C)
+        scores = torch.bmm(u, normed.transpose(1, 2))  # (N, heads, T)
+        return scores.softmax(dim=-1)
 
     def raw_attention(self, images: np.ndarray) -> torch.Tensor:
         """All heads' last-block CLS -> patch attention, before normalisation / resizing / threshold.
