@@ -1,22 +1,28 @@
 #!/usr/bin/env bash
 # Installs the project and runs the whole test suite: Rust (cargo test) and Python (pytest),
-# plus the linter. CI runs exactly this script (.ci/run).
+# plus the linters. CI runs exactly this script (.ci/run). Each stage prints the seconds since
+# the start, so a slow stage shows.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+stage() { echo "== [${SECONDS} s] $*"; }
+stage "install"
 bash scripts/install.sh
 source scripts/env.sh
-echo "== cargo fmt --check, cargo clippy -D warnings"
+stage "cargo fmt --check, cargo clippy -D warnings"
 cargo fmt --all -- --check
-cargo clippy --workspace --all-targets -- -D warnings
+# The release profile, as the extension that install.sh just built: the proc-macros and build
+# scripts it compiled are reused (the dev profile would compile them again, optimised).
+cargo clippy --release --workspace --all-targets -- -D warnings
 bash scripts/check_features.sh
-echo "== cargo test (env_core)"
-# The release profile, as the extension that install.sh just built: the dependencies compile once.
+stage "cargo test (env_core)"
+# The release profile again: the extension's compiled dependencies are reused (workspace_hack).
 cargo test --release -p env_core
-echo "== ruff (lint and format)"
+stage "ruff (lint and format)"
 "$PY" -m ruff check python_env/python policies tests benchmarks
 "$PY" -m ruff format --check python_env/python policies tests benchmarks
-echo "== stubtest: _native.pyi against the built extension"
+stage "stubtest: _native.pyi against the built extension"
 "$PY" -m mypy.stubtest bimanual._native
-echo "== pytest"
+stage "pytest"
 # One worker per core (pytest-xdist): the Python tests are independent processes' work.
 "$PY" -m pytest -q -n auto tests/python
+stage "done"
