@@ -20,9 +20,7 @@ cargo test --release -p env_core
 stage "ruff (lint and format)"
 "$PY" -m ruff check python_env/python policies tests benchmarks
 "$PY" -m ruff format --check python_env/python policies tests benchmarks
-stage "stubtest: _native.pyi against the built extension"
-"$PY" -m mypy.stubtest bimanual._native
-stage "pytest"
+stage "pytest (tests/python/test_stub.py checks _native.pyi against the built extension)"
 # One worker per core (pytest-xdist): the Python tests are independent processes' work.
 "$PY" -m pytest -q -n auto tests/python
 stage "done"
