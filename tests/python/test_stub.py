@@ -135,7 +135,8 @@ def test_every_public_name_is_stubbed_and_every_stubbed_name_exists():
         for n in TREE.body
         if isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "__all__" for t in n.targets)
     )
-    assert set(declared) == set(_native.__all__) if hasattr(_native, "__all__") else True
+    if hasattr(_native, "__all__"):
+        assert set(declared) == set(_native.__all__), "the stub's __all__ differs from the extension's"
     assert set(declared) <= runtime, f"__all__ names what the extension lacks: {set(declared) - runtime}"
 
 
