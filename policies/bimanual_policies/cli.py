@@ -110,7 +110,12 @@ def train_command(args: argparse.Namespace) -> int:
 
 
 def add_eval_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--run", required=True, help="training run folder")
+    p.add_argument(
+        "--run",
+        required=True,
+        help="training run folder; 'expert' (the scripted expert) or 'expert-quantized' (the expert "
+        "through the action encoding: voxel centres and 5-degree bins, the discretisation's ceiling)",
+    )
     p.add_argument("--task", required=True, help="task name or gymnasium id")
     p.add_argument("--episodes", type=int, default=25)
     p.add_argument("--seed", type=int, default=88, help="88: the reference's test seed, 43: validation")

@@ -74,6 +74,11 @@ def _env_kwargs(cfg) -> dict[str, Any]:
 
 #: ``evaluate(EXPERT, ...)``: the task's scripted expert, driven through the same loop.
 EXPERT = "expert"
+#: ``evaluate(EXPERT_QUANTIZED, ...)``: the expert with each moving arm's target put through the
+#: policies' action encoding (the centre of its voxel of the episode's 50^3 crop, rotation to the
+#: nearest 5-degree Euler bins). A perfect classifier can score no more: the discretisation's ceiling.
+EXPERT_QUANTIZED = "expert-quantized"
+EXPERTS = (EXPERT, EXPERT_QUANTIZED)
 
 
 class ExpertPolicy:
@@ -83,9 +88,10 @@ class ExpertPolicy:
 
     saliency = "none"
 
-    def __init__(self) -> None:
+    def __init__(self, quantize_voxels: int | None = None) -> None:
         self._env = None
         self._sim = None
+        self.quantize_voxels = quantize_voxels
 
     def reset(self, env) -> None:
         self._env = env.unwrapped
@@ -94,10 +100,11 @@ class ExpertPolicy:
     def act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
         if self._sim is None:
             raise RuntimeError("ExpertPolicy.act before reset(env)")
+        from bimanual.demos.dataset import ARMS
+
         a = self._env.expert_action()
         if a is not None:
-            return a
-        from bimanual.demos.dataset import ARMS
+            return a if self.quantize_voxels is None else self._quantize(a, info, ARMS)
 
         hold = []
         for arm in ARMS:
@@ -106,11 +113,39 @@ class ExpertPolicy:
             )
         return np.asarray(hold, np.float32)
 
+    def _quantize(self, action: np.ndarray, info: dict[str, Any], arms) -> np.ndarray:
+        """Each arm whose target is not its current pose, through the label encoding."""
+        from bimanual_policies import labels
+
+        size = int(self.quantize_voxels or 0)
+        out = np.array(action, dtype=np.float64)
+        bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
+        per_arm = len(out) // len(arms)
+        for k, arm in enumerate(arms):
+            part = out[k * per_arm : (k + 1) * per_arm]
+            here = np.asarray(info["ee_pose"][arm], dtype=np.float64)
+            held = (
+                np.allclose(part[:3], here[:3], atol=1e-6)
+                and labels.rotation_angle_between(part[3:7], here[3:7]) < 1e-3
+            )
+            if held:
+                continue
+            idx = labels.voxel_index(part[:3], bounds, size)
+            if idx is not None:  # a target outside the crop has no label: it stays as it is
+                part[:3] = labels.voxel_centre(idx, bounds, size)
+            part[3:7] = labels.bins_to_quaternion(labels.quaternion_to_bins(part[3:7]))
+        return out.astype(np.float32)
+
 
 def _load(run: str, steps: dict[str, int | None]):
-    """The policy and the env kwargs it needs (a run folder, or ``EXPERT``)."""
+    """The policy and the env kwargs it needs (a run folder, ``EXPERT`` or ``EXPERT_QUANTIZED``)."""
     if run == EXPERT:
         return ExpertPolicy(), {"obs_mode": "state"}
+    if run == EXPERT_QUANTIZED:
+        from bimanual_policies.config import CONFIGS
+
+        size = CONFIGS["cpu"].model.voxel_size
+        return ExpertPolicy(quantize_voxels=size), {"attention_heads": (), "voxel_size": size}
     from bimanual_policies.policy import BimanualPolicy
 
     policy = BimanualPolicy.load(run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"])
@@ -193,7 +228,7 @@ def episode_frames(run: str | Path, task: str, *, seed: int = 88, episode: int =
 
 
 def ckpt_steps(run: str | Path) -> dict[str, int | None]:
-    if str(run) == EXPERT:
+    if str(run) in EXPERTS:
         return {"acting": None, "stabilizing": None}
     from bimanual_policies import checkpoint as ckpt
 
@@ -217,7 +252,8 @@ def evaluate(
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
 
-    expert = str(run) == EXPERT
+    expert = str(run) in EXPERTS
+    name = str(run)
     run = Path(run)
     if expert:
         cfg, steps = None, {"acting": None, "stabilizing": None}
@@ -280,7 +316,7 @@ def evaluate(
         "success_rate": k / max(len(results), 1),
         "wilson95": [lo, hi],
         "checkpoints": steps,
-        "config": cfg.name if cfg else EXPERT,
+        "config": cfg.name if cfg else name,
         "saliency": cfg.saliency if cfg else "none",
         "attention_heads": list(cfg.attention_heads) if cfg else [],
         "dinov2": cfg.dinov2 if cfg and cfg.saliency == "dinov2" else None,

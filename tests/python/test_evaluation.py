@@ -17,7 +17,15 @@ from bimanual.demos.record import record_dataset  # noqa: E402
 from bimanual_policies import ablate  # noqa: E402
 from bimanual_policies import checkpoint as ckpt  # noqa: E402
 from bimanual_policies.config import get_config  # noqa: E402
-from bimanual_policies.evaluate import EXPERT, SEED_STRIDE, _oracle_voxels, episode_arm, evaluate  # noqa: E402
+from bimanual_policies.evaluate import (  # noqa: E402
+    EXPERT,
+    EXPERT_QUANTIZED,
+    SEED_STRIDE,
+    ExpertPolicy,
+    _oracle_voxels,
+    episode_arm,
+    evaluate,
+)
 from bimanual_policies.saliency import NON_TASK_SEGMENTS  # noqa: E402
 
 TASK = "open_drawer"
@@ -54,6 +62,39 @@ def test_the_expert_through_the_evaluation_loop_scores_what_the_expert_scores(ta
     assert s["successes"] >= n - 1  # the experts solve 98-100 % of seeds
     with pytest.raises(ValueError, match="output folder"):
         evaluate(EXPERT, task, episodes=1, progress=False)
+
+
+def test_the_quantized_expert_moves_each_moving_arm_to_its_voxel_centre_and_rotation_bins(tmp_path):
+    from bimanual_policies import labels
+
+    size = 50
+    env = gym.make("BimanualOpenDrawer-v0", attention_heads=(), voxel_size=size)
+    obs, info = env.reset(seed=5, options={"acting_arm": "right"})
+    plain, quant = ExpertPolicy(), ExpertPolicy(quantize_voxels=size)
+    plain.reset(env)
+    quant.reset(env)
+    bounds = np.asarray(info["voxel_bounds"], np.float64)
+    res = (bounds[1] - bounds[0]) / size
+    moved = 0
+    for _ in range(4):
+        a, q = plain.act(obs, info), quant.act(obs, info)
+        for k, arm in enumerate(("left", "right")):
+            pa, pq = a[k * 9 : k * 9 + 9], q[k * 9 : k * 9 + 9]
+            here = np.asarray(info["ee_pose"][arm])
+            assert np.array_equal(pa[7:], pq[7:])  # gripper and ignore_collisions untouched
+            if np.allclose(pa[:3], here[:3], atol=1e-6):
+                assert np.array_equal(pa, pq)  # a holding arm is left exactly where it is
+                continue
+            moved += 1
+            idx = labels.voxel_index(pa[:3], bounds, size)
+            np.testing.assert_allclose(pq[:3], labels.voxel_centre(idx, bounds, size), atol=1e-6)
+            assert np.all(np.abs(pq[:3] - pa[:3]) <= res / 2 + 1e-6)
+            assert labels.rotation_angle_between(pq[3:7], pa[3:7]) <= 2.5 * np.sqrt(3) + 1e-3
+        obs, _, terminated, _, info = env.step(a)
+        assert not terminated
+    assert moved >= 3
+    s = evaluate(EXPERT_QUANTIZED, "open_drawer", episodes=2, seed=3, out=tmp_path / "q", progress=False)
+    assert s["config"] == EXPERT_QUANTIZED and s["successes"] >= 1
 
 
 def test_oracle_saliency_is_one_on_task_object_voxels_and_zero_elsewhere():
