@@ -8,9 +8,10 @@
   1x1x1 conv + strided conv at 50^3; a per-token sub-voxel decoder (each of the 10^3 tokens emits
   one patch logit and 125 within-patch logits; the Q-map is their log-sum, still one logit per
   voxel of the full 50^3 grid) instead of PerAct's upsampling conv decoder; 128 latents x 128
-  dims, depth 2, 4 latent heads; batch 8; the rotation / gripper / collision / arm-id heads from
-  the max-pooled tokens and the mean latent instead of 3-D spatial softmax of the conv features;
-  no dropout on the attention weights (the feed-forward dropout 0.1 stays).
+  dims, depth 2, 4 latent heads; batch 8; AdamW lr 1e-3 instead of LAMB 5e-4; the rotation /
+  gripper / collision / arm-id heads from the max-pooled tokens and the mean latent instead of
+  3-D spatial softmax of the conv features; no dropout on the attention weights (the
+  feed-forward dropout 0.1 stays).
 * ``cpu-small`` / ``paper-small``: the same architectures shrunk (tests, smoke runs).
 """
 
@@ -191,7 +192,16 @@ _SMALL_MODEL: dict[str, Any] = dict(
 _SMALL_RUN: dict[str, Any] = dict(steps=200, checkpoint_every=50, val_every=50)
 
 CONFIGS: dict[str, TrainConfig] = {
-    "cpu": TrainConfig(name="cpu", model=ModelConfig(attention_dropout=0.0), batch_size=8, steps=20_000),
+    # AdamW 1e-3 instead of LAMB 5e-4: several times faster learning per step at this size
+    # (docs/policies.md, "Optimiser").
+    "cpu": TrainConfig(
+        name="cpu",
+        model=ModelConfig(attention_dropout=0.0),
+        batch_size=8,
+        optimizer="adamw",
+        lr=1e-3,
+        steps=20_000,
+    ),
     "paper": TrainConfig(
         name="paper",
         model=PAPER_MODEL,
