@@ -10,6 +10,18 @@ if ! command -v cargo >/dev/null; then
   echo "error: a Rust toolchain (cargo) is needed to build the simulator: https://rustup.rs" >&2
   exit 1
 fi
+# PyTorch with its CUDA libraries is most of a fresh machine's install (~5 GB). Where the
+# environment has none, uv (from the registry) fetches it first, about 5x faster than pip
+# (`benchmarks/bench_install.sh`: 88 s against 430 s for the same packages on empty caches). Where it
+# already has one (a .venv that sees the machine's packages), pip below reuses it: uv is not used
+# there, because uv does not look at system site-packages and would download PyTorch again.
+if ! "$PY" -c "import torch" 2>/dev/null; then
+  if "$PY" -m pip install --disable-pip-version-check -q uv 2>/dev/null; then
+    echo "== no PyTorch in $PY's environment: installing it with uv"
+    "$(dirname "$PY")/uv" pip install --python "$PY" -q "torch>=2.2" "transformers>=4.40" "safetensors>=0.4" \
+      || echo "warning: uv could not install PyTorch; pip will" >&2
+  fi
+fi
 # The simulator (Rust extension + gymnasium envs) and, beside it, the learning package
 # (policies/, import bimanual_policies), as robomimic sits beside robosuite.
 "$PY" -m pip install --disable-pip-version-check -q -e ".[learn,dev]" -e "policies[minilm,clip,video,sb3]"
