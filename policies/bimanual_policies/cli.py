@@ -127,6 +127,13 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stabilizing-step", type=int, default=None)
     p.add_argument("--video", action="store_true", help="an MP4 of the front camera per episode")
     p.add_argument("--out", default=None, help="output folder (default: RUN/eval_TASK_seedSEED)")
+    p.add_argument(
+        "--expert-steps",
+        type=int,
+        default=0,
+        help="diagnostic, not the protocol: the scripted expert takes the first K env steps, the policy the "
+        "rest",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -146,11 +153,14 @@ def eval_command(args: argparse.Namespace) -> int:
             acting_step=args.acting_step,
             stabilizing_step=args.stabilizing_step,
             progress=not args.no_progress,
+            expert_steps=args.expert_steps,
         )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     lo, hi = s["wilson95"]
+    if s["expert_steps"]:
+        print(f"DIAGNOSTIC: the scripted expert took the first {s['expert_steps']} steps of every episode")
     print(
         f"{s['task']}: success {s['successes']}/{s['episodes']} = {100 * s['success_rate']:.1f} % "
         f"(95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %), seed {s['seed']}, "

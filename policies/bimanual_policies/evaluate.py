@@ -11,6 +11,10 @@ function of its seed and the checkpoint, so the result does not depend on the nu
 Output: the success rate with its 95 % Wilson interval, ``episodes.jsonl`` (one line per episode:
 seed, arm, steps, outcome, failure reason), ``summary.json``, and with ``video`` one MP4 of the
 front camera per episode.
+
+``expert_steps=K`` (``--expert-steps``) is a diagnostic, not the protocol: the scripted expert takes
+the first K env steps of every episode and the policy the rest, which says whether the policy
+fails at the start or later. Its summary records ``expert_steps``.
 """
 
 from __future__ import annotations
@@ -152,7 +156,7 @@ def _load(run: str, steps: dict[str, int | None]):
     return policy, _env_kwargs(policy.cfg)
 
 
-def _init(run: str, steps: dict[str, int | None], task: str, video: bool) -> None:
+def _init(run: str, steps: dict[str, int | None], task: str, video: bool, expert_steps: int = 0) -> None:
     import gymnasium as gym
     import torch
 
@@ -162,7 +166,7 @@ def _init(run: str, steps: dict[str, int | None], task: str, video: bool) -> Non
     torch.set_num_threads(1)
     policy, kw = _load(run, steps)
     env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
-    _WORKER.update(policy=policy, env=env, video=video)
+    _WORKER.update(policy=policy, env=env, video=video, expert_steps=expert_steps)
 
 
 def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
@@ -188,6 +192,7 @@ def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
 def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult, list[np.ndarray]]:
     e, seed, arm, video_dir = args
     policy, env = _WORKER["policy"], _WORKER["env"]
+    expert_steps = int(_WORKER.get("expert_steps", 0))
     t0 = time.perf_counter()
     obs, info = env.reset(seed=seed, options={"acting_arm": arm})
     policy.reset(env)
@@ -196,7 +201,9 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
     while True:
         if policy.saliency == "oracle":
             obs = {**obs, "voxels": _oracle_voxels(env, info, policy.cfg.model.voxel_size)}
-        action = policy.act(obs, info)
+        action = env.unwrapped.expert_action() if steps < expert_steps else None
+        if action is None:
+            action = policy.act(obs, info)
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
         if video_dir:
@@ -248,10 +255,13 @@ def evaluate(
     acting_step: int | None = None,
     stabilizing_step: int | None = None,
     progress: bool = True,
+    expert_steps: int = 0,
 ) -> dict[str, Any]:
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
 
+    if expert_steps < 0:
+        raise ValueError(f"expert_steps must be >= 0, got {expert_steps}")
     expert = str(run) in EXPERTS
     name = str(run)
     run = Path(run)
@@ -282,14 +292,14 @@ def evaluate(
 
     bar = tqdm(total=episodes, disable=not progress, unit="episode")
     if workers <= 1:
-        _init(str(run), steps, task, video)
+        _init(str(run), steps, task, video, expert_steps)
         done = map(_run_episode, jobs)
     else:
         pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init,
-            initargs=(str(run), steps, task, video),
+            initargs=(str(run), steps, task, video, expert_steps),
         )
         done = pool.map(_run_episode, jobs)
     for res, frames in done:
@@ -324,6 +334,7 @@ def evaluate(
         "outcomes": {o: sum(r.outcome == o for r in results) for o in ("success", "failure", "timeout")},
         "wall_s": time.perf_counter() - t0,
         "workers": workers,
+        "expert_steps": expert_steps,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

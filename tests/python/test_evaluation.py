@@ -97,6 +97,50 @@ def test_the_quantized_expert_moves_each_moving_arm_to_its_voxel_centre_and_rota
     assert s["config"] == EXPERT_QUANTIZED and s["successes"] >= 1
 
 
+def test_expert_steps_hand_the_first_steps_to_the_expert_and_say_so(tmp_path):
+    n, seed = 2, 4
+    plain = evaluate(EXPERT, "open_drawer", episodes=n, seed=seed, out=tmp_path / "a", progress=False)
+    assert plain["expert_steps"] == 0
+    # The quantized expert with every step handed to the exact expert is the exact expert.
+    s = evaluate(
+        EXPERT_QUANTIZED,
+        "open_drawer",
+        episodes=n,
+        seed=seed,
+        out=tmp_path / "b",
+        progress=False,
+        expert_steps=25,
+    )
+    assert s["expert_steps"] == 25
+    rows = lambda d: [  # noqa: E731
+        {k: v for k, v in json.loads(line).items() if k != "wall_s"}
+        for line in (tmp_path / d / "episodes.jsonl").open()
+    ]
+    assert rows("a") == rows("b")
+    with pytest.raises(ValueError, match="expert_steps"):
+        evaluate(EXPERT, "open_drawer", episodes=1, out=tmp_path / "c", progress=False, expert_steps=-1)
+
+    class Counting(ExpertPolicy):
+        calls = 0
+
+        def act(self, obs, info):
+            Counting.calls += 1
+            return super().act(obs, info)
+
+    from bimanual_policies import evaluate as ev
+
+    env = gym.make("BimanualOpenDrawer-v0", obs_mode="state")
+    try:
+        for k in (0, 3):
+            Counting.calls = 0
+            ev._WORKER.update(policy=Counting(), env=env, video=False, expert_steps=k)
+            res, _ = ev._run_episode((0, 5, "left", None))
+            assert res.steps > 3 and Counting.calls == res.steps - k  # the policy acts only after step k
+    finally:
+        ev._WORKER.clear()
+        env.close()
+
+
 def test_oracle_saliency_is_one_on_task_object_voxels_and_zero_elsewhere():
     size = 30
     env = gym.make("BimanualPutItemInDrawer-v0", attention_heads=(), voxel_size=size, obs_mode="voxels+rgbd")
