@@ -18,7 +18,8 @@ fi
 if ! "$PY" -c "import torch" 2>/dev/null; then
   if "$PY" -m pip install --disable-pip-version-check -q uv 2>/dev/null; then
     echo "== no PyTorch in $PY's environment: installing it with uv"
-    "$(dirname "$PY")/uv" pip install --python "$PY" -q "torch>=2.2" "transformers>=4.40" "safetensors>=0.4" \
+    # The simulator's own requirements with its `learn` extra, read from pyproject.toml (not built).
+    "$(dirname "$PY")/uv" pip install --python "$PY" -q -r pyproject.toml --extra learn \
       || echo "warning: uv could not install PyTorch; pip will" >&2
   fi
 fi

@@ -121,7 +121,7 @@ class ExpertPolicy:
         """Each arm whose target is not its current pose, through the label encoding."""
         from bimanual_policies import labels
 
-        size = int(self.quantize_voxels or 0)
+        size = int(self.quantize_voxels)
         out = np.array(action, dtype=np.float64)
         bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
         per_arm = len(out) // len(arms)

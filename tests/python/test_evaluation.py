@@ -75,11 +75,12 @@ def test_the_quantized_expert_moves_each_moving_arm_to_its_voxel_centre_and_rota
     quant.reset(env)
     bounds = np.asarray(info["voxel_bounds"], np.float64)
     res = (bounds[1] - bounds[0]) / size
+    w = int(_native.ARM_ACTION_DIM)
     moved = 0
     for _ in range(4):
         a, q = plain.act(obs, info), quant.act(obs, info)
-        for k, arm in enumerate(("left", "right")):
-            pa, pq = a[k * 9 : k * 9 + 9], q[k * 9 : k * 9 + 9]
+        for k, arm in enumerate(_native.ARMS):
+            pa, pq = a[k * w : (k + 1) * w], q[k * w : (k + 1) * w]
             here = np.asarray(info["ee_pose"][arm])
             assert np.array_equal(pa[7:], pq[7:])  # gripper and ignore_collisions untouched
             if np.allclose(pa[:3], here[:3], atol=1e-6):
@@ -112,10 +113,11 @@ def test_expert_steps_hand_the_first_steps_to_the_expert_and_say_so(tmp_path):
         expert_steps=25,
     )
     assert s["expert_steps"] == 25
-    rows = lambda d: [  # noqa: E731
-        {k: v for k, v in json.loads(line).items() if k != "wall_s"}
-        for line in (tmp_path / d / "episodes.jsonl").open()
-    ]
+
+    def rows(d: str) -> list[dict]:
+        lines = (tmp_path / d / "episodes.jsonl").open()
+        return [{k: v for k, v in json.loads(line).items() if k != "wall_s"} for line in lines]
+
     assert rows("a") == rows("b")
     with pytest.raises(ValueError, match="expert_steps"):
         evaluate(EXPERT, "open_drawer", episodes=1, out=tmp_path / "c", progress=False, expert_steps=-1)
