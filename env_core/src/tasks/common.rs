@@ -509,11 +509,29 @@ pub fn approaches(side: Side, pre: &Isometry3<f64>, rest: Vec<Waypoint>) -> Vec<
 /// unreachable keyframe does). Candidates differ in choices that are
 /// equivalent for the object: mirror-image wrists, symmetric grasp yaws.
 pub fn cheapest(scene: &Scene, candidates: Vec<Vec<Waypoint>>) -> Vec<Waypoint> {
+    if candidates.len() == 1 {
+        return candidates.into_iter().next().unwrap_or_default();
+    }
     let costs: Vec<Option<f64>> = candidates.iter().map(|c| plan_cost(scene, c)).collect();
     let best = (0..candidates.len())
         .filter_map(|i| costs[i].map(|c| (c, i)))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map_or(0, |(_, i)| i);
+    candidates.into_iter().nth(best).unwrap_or_default()
+}
+
+/// The first candidate plan its arm can execute, for candidates listed in
+/// the expert's order of preference; the first one when none is feasible
+/// (its failing move then reports why). Unlike `cheapest`, the choice does
+/// not hinge on which of several equivalent plans moves the joints least
+/// from wherever the start noise left them, so demos of similar scenes share
+/// one label: a behaviour-cloning policy otherwise learns the mix of them,
+/// whose argmax can be none of the plans.
+pub fn first_feasible(scene: &Scene, candidates: Vec<Vec<Waypoint>>) -> Vec<Waypoint> {
+    let best = candidates
+        .iter()
+        .position(|c| plan_cost(scene, c).is_some())
+        .unwrap_or(0);
     candidates.into_iter().nth(best).unwrap_or_default()
 }
 

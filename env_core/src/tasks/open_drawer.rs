@@ -19,8 +19,8 @@ use rapier3d::prelude::{
 };
 
 use super::common::{
-    approaches, at, noise_phase, sample_noise, sample_scale, shifted, top_down_at, vertical_pinch,
-    Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
+    approaches, at, first_feasible, noise_phase, sample_noise, sample_scale, shifted, top_down_at,
+    vertical_pinch, Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
 };
 use super::{Task, TaskKind};
 use crate::action::KeyframeAction;
@@ -112,6 +112,13 @@ const MAX_APPROACH_TURN: f64 = 0.6;
 const REST_X: [f64; 2] = [0.12, 0.04];
 const REST_Y: [f64; 4] = [-0.12, -0.04, 0.04, 0.12];
 const REST_APPROACH: f64 = 0.06;
+/// The canonical rest of each stabilizing side (indexed by `Side::index`):
+/// cabinet-frame x, y (m at scale 1) and the hand's quarter turn from the
+/// cabinet's yaw, as the reference's one waypoint on the top. Each is the
+/// spot, on its arm's side of the top, that the planner found feasible for
+/// every sampled placement (80 episodes, seeds 1000-1039, both arms); the
+/// other spots are fallbacks, nearest first.
+const REST_CANONICAL: [(f64, f64, usize); 2] = [(0.04, -0.12, 1), (0.12, 0.04, 0)];
 
 /// The three drawers, bottom first (their bay index).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -336,45 +343,63 @@ impl Cabinet {
         let out = handle.rotation * Vector3::x();
         let from_base = handle.translation.vector - base_pose(side).translation.vector;
         let towards_base = (-out).cross(&from_base).z.signum();
-        let mut plans = Vec::new();
-        for k in 0..APPROACH_TURNS {
-            let turn = towards_base * MAX_APPROACH_TURN * k as f64 / (APPROACH_TURNS - 1) as f64;
-            let approach_yaw = (-out.y).atan2(-out.x) + turn;
-            let back = -Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0) * APPROACH;
-            for up in [true, false] {
+        let mut direct = Vec::new();
+        let mut raised = Vec::new();
+        for up in [false, true] {
+            for k in (0..APPROACH_TURNS).rev() {
+                let turn =
+                    towards_base * MAX_APPROACH_TURN * k as f64 / (APPROACH_TURNS - 1) as f64;
+                let approach_yaw = (-out.y).atan2(-out.x) + turn;
+                let back = -Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0) * APPROACH;
                 let grasp = at(handle.translation.vector, vertical_pinch(approach_yaw, up));
                 let touches = drawer.touches();
                 let rest = vec![
                     Waypoint::contact(side, grasp, false, touches),
                     Waypoint::contact(side, shifted(&grasp, out * pull), false, touches),
                 ];
-                plans.extend(approaches(side, &shifted(&grasp, back), rest));
+                let [d, r] = <[_; 2]>::try_from(approaches(side, &shifted(&grasp, back), rest))
+                    .expect("approaches gives a direct and a raised plan");
+                direct.push(d);
+                raised.push(r);
             }
         }
-        plans
+        direct.extend(raised);
+        direct
     }
 
     /// The expert's candidate plans for `side` to rest its closed gripper on
     /// the top: pre-pose above a rest point (the gripper closes there, in the
     /// air), then down until the TCP is `REST_TCP_ABOVE_TOP` above the top.
+    /// In order of preference: `REST_CANONICAL` first, then the other spots
+    /// nearest it, its hand turn before the other.
     pub fn rest_plans(&self, scene: &Scene, side: Side) -> Vec<Vec<Waypoint>> {
         let frame = self.pose(scene);
         let s = self.scale;
         let along = frame.rotation * Vector3::x();
         let yaw = along.y.atan2(along.x);
-        let mut plans = Vec::new();
-        for (x, y) in REST_X.iter().flat_map(|&x| REST_Y.map(|y| (x, y))) {
-            let p = frame * Point3::new(x * s, y * s, self.top() + REST_TCP_ABOVE_TOP);
-            for k in 0..2 {
+        let (cx, cy, ck) = REST_CANONICAL[side.index()];
+        let mut spots: Vec<(f64, f64, usize)> = REST_X
+            .iter()
+            .flat_map(|&x| REST_Y.map(|y| (x, y)))
+            .flat_map(|(x, y)| [ck, 1 - ck].map(|k| (x, y, k)))
+            .collect();
+        // A stable sort: equally near spots keep the canonical turn first.
+        spots.sort_by(|a, b| {
+            let d = |(x, y, _): &(f64, f64, usize)| (x - cx).hypot(y - cy);
+            d(a).total_cmp(&d(b))
+        });
+        spots
+            .into_iter()
+            .map(|(x, y, k)| {
+                let p = frame * Point3::new(x * s, y * s, self.top() + REST_TCP_ABOVE_TOP);
                 let rest = top_down_at(p.coords, yaw + k as f64 * PI / 2.0);
                 let pre = shifted(&rest, Vector3::z() * REST_APPROACH);
-                plans.push(vec![
+                vec![
                     Waypoint::free(side, pre, false),
                     Waypoint::contact(side, rest, false, &["cabinet"]),
-                ]);
-            }
-        }
-        plans
+                ]
+            })
+            .collect()
     }
 }
 
@@ -489,17 +514,20 @@ pub struct OpenDrawer {
 impl OpenDrawer {
     /// The expert: both noise moves; the stabilizing arm closes its gripper
     /// above the top and rests it there; then the acting arm closes its
-    /// fingers on the bottom handle and pulls.
+    /// fingers on the bottom handle and pulls. Both take the first feasible
+    /// plan in their order of preference, so that one cabinet pose gives one
+    /// rest and one approach (see `first_feasible`).
     fn phase(&self, k: usize, scene: &Scene, acting: Side) -> Option<Vec<Vec<Waypoint>>> {
         if let Some(p) = noise_phase(k, scene, acting, &self.noise) {
             return Some(p);
         }
         let cabinet = self.cabinet.as_ref()?;
-        match k {
-            2 => Some(cabinet.rest_plans(scene, acting.other())),
-            3 => Some(cabinet.handle_plans(scene, acting, Drawer::Bottom, PULL * cabinet.scale)),
-            _ => None,
-        }
+        let plans = match k {
+            2 => cabinet.rest_plans(scene, acting.other()),
+            3 => cabinet.handle_plans(scene, acting, Drawer::Bottom, PULL * cabinet.scale),
+            _ => return None,
+        };
+        Some(vec![first_feasible(scene, plans)])
     }
 }
 
