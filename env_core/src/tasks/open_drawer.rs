@@ -600,6 +600,70 @@ mod tests {
     /// Rapier averages the two friction coefficients of a contact by default.
     const TABLE_FRICTION: f64 = 0.8;
 
+    /// The stabilizing arm's rest is one function of the cabinet pose: on
+    /// any seed (start noise, placement, scale) it is its side's canonical
+    /// spot and hand turn in the cabinet frame, which a policy can learn,
+    /// rather than whichever of 16 rests moved the noisy joints least.
+    #[test]
+    fn the_expert_rests_on_its_sides_canonical_spot_whatever_the_seed() {
+        use crate::sim::Sim;
+        let mut sim = Sim::new(TaskKind::OpenDrawer).unwrap();
+        for seed in [2, 7, 19, 40, 77] {
+            for acting in Side::BOTH {
+                sim.reset(seed, Some(acting)).unwrap();
+                let stab = acting.other();
+                let cabinet = sim.scene.objects.iter().find(|o| o.name == "cabinet");
+                let cabinet = cabinet.unwrap().body;
+                // Keyframes: two noise moves, the pre-rest, the rest; the
+                // phase is planned from the cabinet pose when it starts.
+                let (mut rest, mut frame) = (None, None);
+                for k in 0..4 {
+                    if k == 2 {
+                        frame = Some(sim.scene.body_pose(cabinet));
+                    }
+                    let action = sim.expert_action().unwrap();
+                    rest = Some(action.arms[stab.index()].pose());
+                    sim.step(&action);
+                }
+                let local = frame.unwrap().inverse() * rest.unwrap();
+                let (cx, cy, ck) = REST_CANONICAL[stab.index()];
+                let t = local.translation.vector;
+                // The scale is sampled in +-5 %: the spot is (cx, cy) times it.
+                let s = t.x / cx;
+                assert!((0.9..1.1).contains(&s), "seed {seed}: {t:?}");
+                assert!((t.y - cy * s).abs() < 1e-9, "seed {seed}: {t:?}");
+                let turn = crate::arm::top_down(ck as f64 * PI / 2.0);
+                let angle = local.rotation.angle_to(&turn);
+                // The carcass settles on the table within a hair of level.
+                assert!(
+                    angle < 1e-3,
+                    "seed {seed} {acting:?}: turned {angle} rad off"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn rest_candidates_start_at_the_canonical_spot_and_go_nearest_first() {
+        let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
+        let cabinet = Cabinet::build(&mut scene, 0.6, 0.0, 0.2, 1.0, STIFF_DRAWER_FRICTION);
+        let frame = cabinet.pose(&scene);
+        for side in Side::BOTH {
+            let plans = cabinet.rest_plans(&scene, side);
+            assert_eq!(plans.len(), REST_X.len() * REST_Y.len() * 2);
+            let (cx, cy, _) = REST_CANONICAL[side.index()];
+            let d: Vec<f64> = plans
+                .iter()
+                .map(|p| {
+                    let t = (frame.inverse() * p[1].pose).translation.vector;
+                    (t.x - cx).hypot(t.y - cy)
+                })
+                .collect();
+            assert!(d[0] < 1e-9, "{side:?}: first rest {} m off", d[0]);
+            assert!(d.windows(2).all(|w| w[0] <= w[1] + 1e-12), "{d:?}");
+        }
+    }
+
     #[test]
     fn the_cabinet_has_the_reference_size_and_mass() {
         let mut scene = Scene::new(&HOME_Q, &HOME_Q).unwrap();
