@@ -11,7 +11,7 @@ import logging
 import sys
 
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
-from bimanual_policies.config import CONFIGS, get_config
+from bimanual_policies.config import CONFIGS, add_augment_arguments, augment_changes, get_config
 from bimanual_policies.qmap import add_qmap_arguments, qmap_command
 
 
@@ -46,6 +46,7 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
         "--dinov2", default=None, help="DINOv2 weights: HF id, local path, or random-init (a control)"
     )
     p.add_argument("--no-augment", action="store_true", help="turn off the SE(3) augmentation")
+    add_augment_arguments(p)
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument(
@@ -81,6 +82,7 @@ def config_from_args(args: argparse.Namespace):
             changes["attention_heads"] = ()
     if args.no_augment:
         changes["augment"] = False
+    changes.update(augment_changes(args))
     return cfg.replace(**changes)
 
 

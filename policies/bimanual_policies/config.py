@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 from dataclasses import dataclass, field
@@ -114,6 +115,11 @@ class TrainConfig:
             raise ValueError("batch_size and checkpoint_every must be positive and steps >= 0")
         if self.optimizer not in ("lamb", "adamw"):
             raise ValueError(f"optimizer must be 'lamb' or 'adamw', got {self.optimizer!r}")
+        if not (0.0 <= self.augment_translation <= 0.5 and 0.0 <= self.augment_yaw_max_deg <= 180.0):
+            raise ValueError(
+                "augment_translation must be in [0, 0.5] (of the crop extent) and augment_yaw_max_deg in "
+                f"[0, 180], got {self.augment_translation} and {self.augment_yaw_max_deg}"
+            )
         if self.saliency not in ("none", "dinov2", "oracle"):
             raise ValueError(f"saliency must be 'none', 'dinov2' or 'oracle', got {self.saliency!r}")
         heads = tuple(int(h) for h in self.attention_heads)
@@ -231,3 +237,28 @@ def get_config(name: str) -> TrainConfig:
     if name not in CONFIGS:
         raise ValueError(f"unknown config {name!r}; named configs: {', '.join(CONFIGS)}")
     return CONFIGS[name]
+
+
+def add_augment_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--augment-translation",
+        type=float,
+        default=None,
+        help="SE(3) augmentation: translation U(-f, f) x crop extent per axis (default: the config's)",
+    )
+    p.add_argument(
+        "--augment-yaw",
+        type=float,
+        default=None,
+        help="SE(3) augmentation: yaw in [-deg, deg] (default: the config's)",
+    )
+
+
+def augment_changes(args: argparse.Namespace) -> dict:
+    """The config changes of ``--augment-translation`` / ``--augment-yaw``."""
+    changes = {}
+    if args.augment_translation is not None:
+        changes["augment_translation"] = args.augment_translation
+    if args.augment_yaw is not None:
+        changes["augment_yaw_max_deg"] = args.augment_yaw
+    return changes

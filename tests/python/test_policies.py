@@ -558,3 +558,26 @@ def test_evaluation_does_not_depend_on_workers(demos, tmp_path):
     assert len(list((tmp_path / "e1" / "videos").glob("*.mp4"))) == 3
     summary = json.loads((tmp_path / "e1" / "summary.json").read_text())
     assert summary["saliency"] == "none" and 0.0 <= summary["wilson95"][0] <= summary["wilson95"][1] <= 1.0
+
+
+def test_augmentation_flags_reach_the_config_of_train_and_ablate():
+    import argparse
+
+    from bimanual_policies.ablate import add_ablate_arguments
+    from bimanual_policies.cli import add_train_arguments, config_from_args
+    from bimanual_policies.config import augment_changes
+
+    p = argparse.ArgumentParser()
+    add_train_arguments(p)
+    base = ["--data", "d.h5", "--out", "r"]
+    default = config_from_args(p.parse_args(base))
+    assert default == get_config("cpu")
+    cfg = config_from_args(p.parse_args([*base, "--augment-translation", "0.03", "--augment-yaw", "20"]))
+    assert (cfg.augment_translation, cfg.augment_yaw_max_deg) == (0.03, 20.0)
+    assert cfg.augment and cfg.augment_yaw_step_deg == default.augment_yaw_step_deg
+    q = argparse.ArgumentParser()
+    add_ablate_arguments(q)
+    args = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--augment-yaw", "15"])
+    assert augment_changes(args) == {"augment_yaw_max_deg": 15.0}
+    with pytest.raises(ValueError, match="augment"):
+        get_config("cpu").replace(augment_translation=-0.1)
