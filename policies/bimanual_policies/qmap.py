@@ -40,7 +40,7 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
     shown: dict[str, list] = {}
     for role in ROLES:
         ds = KeyframeDataset(data, role, cfg, language, sal, augment=False)
-        err, rot, rot_deg, grip, coll, items = [], [], [], [], [], []
+        err, rot, rot_deg, grip, coll, items, per_sample = [], [], [], [], [], [], []
         with torch.no_grad():
             for i in range(len(ds)):
                 b = {k: v[None] for k, v in ds[i].items()}
@@ -62,7 +62,23 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
                 coll.append(bool(out.collision[0].argmax() == b["collision"][0]))
                 prob = torch.softmax(q.reshape(-1), 0).reshape(q.shape).numpy()
                 items.append((b["voxels"][0, -1].numpy() > 0, prob, label, np.asarray(arg)))
+                smp = ds.samples[i]
+                per_sample.append(
+                    {
+                        "seed": ds.demos[smp.demo].seed,
+                        "acting_arm": ds.demos[smp.demo].acting_arm,
+                        "frame": smp.frame,
+                        "keyframe_number": smp.keyframe_number,
+                        "label_voxel": [int(v) for v in label],
+                        "argmax_voxel": [int(v) for v in arg],
+                        "translation_error_voxels": err[-1],
+                        "q_max": float(prob.max()),
+                    }
+                )
         e = np.asarray(err)
+        # The episode's first call (the start frame): every test episode begins there, and a
+        # wrong first move ends it, while the median is dominated by the many holding samples.
+        first = np.asarray([x["translation_error_voxels"] for x in per_sample if x["frame"] == 0])
         stats[role] = {
             "samples": len(e),
             "translation_error_median_voxels": float(np.median(e)),
@@ -72,6 +88,10 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
             "rotation_within_10_deg": float((np.asarray(rot_deg) <= 10).mean()),
             "gripper": float(np.mean(grip)),
             "collision": float(np.mean(coll)),
+            "start_frame_samples": len(first),
+            "start_frame_translation_error_median_voxels": float(np.median(first)) if len(first) else None,
+            "start_frame_translation_within_3_voxels": float((first <= 3).mean()) if len(first) else None,
+            "per_sample": per_sample,
         }
         shown[role] = items
     return stats, shown
@@ -135,5 +155,11 @@ def qmap_command(args: argparse.Namespace) -> int:
             f"(within 10 deg {100 * s['rotation_within_10_deg']:.0f} %), "
             f"gripper {100 * s['gripper']:.0f} %, collision {100 * s['collision']:.0f} %"
         )
+        if s["start_frame_samples"]:
+            print(
+                f"  {role} at the start frame (the episode's first call): {s['start_frame_samples']} "
+                f"samples, translation error median {s['start_frame_translation_error_median_voxels']:.1f} "
+                f"voxels, within 3 voxels {100 * s['start_frame_translation_within_3_voxels']:.0f} %"
+            )
     print(f"figure {out}")
     return 0

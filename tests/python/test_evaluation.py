@@ -256,3 +256,8 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     stats = json.loads(q.with_suffix(".json").read_text())
     assert set(stats) == {"acting", "stabilizing"} and stats["acting"]["samples"] > 0
     assert 0 <= stats["acting"]["translation_within_3_voxels"] <= 1 and q.stat().st_size > 10000
+    rows = stats["acting"]["per_sample"]
+    assert len(rows) == stats["acting"]["samples"] and {r["frame"] for r in rows} >= {0}
+    starts = [r["translation_error_voxels"] for r in rows if r["frame"] == 0]
+    assert stats["acting"]["start_frame_samples"] == len(starts) > 0
+    assert stats["acting"]["start_frame_translation_error_median_voxels"] == float(np.median(starts))
