@@ -577,3 +577,45 @@ fn expert_episodes_are_deterministic() {
         assert!(a == b, "{}: states differ", task.name());
     }
 }
+
+/// The stabilizing arm's rest is one function of the cabinet pose: on
+/// any seed (start noise, placement, scale) it is its side's canonical
+/// spot and hand turn in the cabinet frame, which a policy can learn,
+/// rather than whichever of 16 rests moved the noisy joints least.
+#[test]
+fn the_expert_rests_on_its_sides_canonical_spot_whatever_the_seed() {
+    let mut sim = Sim::new(TaskKind::OpenDrawer).unwrap();
+    for seed in [2, 7, 19, 40, 77] {
+        for acting in Side::BOTH {
+            sim.reset(seed, Some(acting)).unwrap();
+            let stab = acting.other();
+            let cabinet = sim.scene.objects.iter().find(|o| o.name == "cabinet");
+            let cabinet = cabinet.unwrap().body;
+            // Keyframes: two noise moves, the pre-rest, the rest; the
+            // phase is planned from the cabinet pose when it starts.
+            let (mut rest, mut frame) = (None, None);
+            for k in 0..4 {
+                if k == 2 {
+                    frame = Some(sim.scene.body_pose(cabinet));
+                }
+                let action = sim.expert_action().unwrap();
+                rest = Some(action.arms[stab.index()].pose());
+                sim.step(&action);
+            }
+            let local = frame.unwrap().inverse() * rest.unwrap();
+            let (cx, cy, ck) = env_core::tasks::open_drawer::REST_CANONICAL[stab.index()];
+            let t = local.translation.vector;
+            // The scale is sampled in +-5 %: the spot is (cx, cy) times it.
+            let s = t.x / cx;
+            assert!((0.9..1.1).contains(&s), "seed {seed}: {t:?}");
+            assert!((t.y - cy * s).abs() < 1e-9, "seed {seed}: {t:?}");
+            let turn = env_core::arm::top_down(ck as f64 * std::f64::consts::FRAC_PI_2);
+            let angle = local.rotation.angle_to(&turn);
+            // The carcass settles on the table within a hair of level.
+            assert!(
+                angle < 1e-3,
+                "seed {seed} {acting:?}: turned {angle} rad off"
+            );
+        }
+    }
+}

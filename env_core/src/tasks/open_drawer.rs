@@ -118,7 +118,7 @@ const REST_APPROACH: f64 = 0.06;
 /// spot, on its arm's side of the top, that the planner found feasible for
 /// every sampled placement (80 episodes, seeds 1000-1039, both arms); the
 /// other spots are fallbacks, nearest first.
-const REST_CANONICAL: [(f64, f64, usize); 2] = [(0.04, -0.12, 1), (0.12, 0.04, 0)];
+pub const REST_CANONICAL: [(f64, f64, usize); 2] = [(0.04, -0.12, 1), (0.12, 0.04, 0)];
 
 /// The three drawers, bottom first (their bay index).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -599,49 +599,6 @@ mod tests {
 
     /// Rapier averages the two friction coefficients of a contact by default.
     const TABLE_FRICTION: f64 = 0.8;
-
-    /// The stabilizing arm's rest is one function of the cabinet pose: on
-    /// any seed (start noise, placement, scale) it is its side's canonical
-    /// spot and hand turn in the cabinet frame, which a policy can learn,
-    /// rather than whichever of 16 rests moved the noisy joints least.
-    #[test]
-    fn the_expert_rests_on_its_sides_canonical_spot_whatever_the_seed() {
-        use crate::sim::Sim;
-        let mut sim = Sim::new(TaskKind::OpenDrawer).unwrap();
-        for seed in [2, 7, 19, 40, 77] {
-            for acting in Side::BOTH {
-                sim.reset(seed, Some(acting)).unwrap();
-                let stab = acting.other();
-                let cabinet = sim.scene.objects.iter().find(|o| o.name == "cabinet");
-                let cabinet = cabinet.unwrap().body;
-                // Keyframes: two noise moves, the pre-rest, the rest; the
-                // phase is planned from the cabinet pose when it starts.
-                let (mut rest, mut frame) = (None, None);
-                for k in 0..4 {
-                    if k == 2 {
-                        frame = Some(sim.scene.body_pose(cabinet));
-                    }
-                    let action = sim.expert_action().unwrap();
-                    rest = Some(action.arms[stab.index()].pose());
-                    sim.step(&action);
-                }
-                let local = frame.unwrap().inverse() * rest.unwrap();
-                let (cx, cy, ck) = REST_CANONICAL[stab.index()];
-                let t = local.translation.vector;
-                // The scale is sampled in +-5 %: the spot is (cx, cy) times it.
-                let s = t.x / cx;
-                assert!((0.9..1.1).contains(&s), "seed {seed}: {t:?}");
-                assert!((t.y - cy * s).abs() < 1e-9, "seed {seed}: {t:?}");
-                let turn = crate::arm::top_down(ck as f64 * PI / 2.0);
-                let angle = local.rotation.angle_to(&turn);
-                // The carcass settles on the table within a hair of level.
-                assert!(
-                    angle < 1e-3,
-                    "seed {seed} {acting:?}: turned {angle} rad off"
-                );
-            }
-        }
-    }
 
     #[test]
     fn rest_candidates_start_at_the_canonical_spot_and_go_nearest_first() {
