@@ -343,28 +343,22 @@ impl Cabinet {
         let out = handle.rotation * Vector3::x();
         let from_base = handle.translation.vector - base_pose(side).translation.vector;
         let towards_base = (-out).cross(&from_base).z.signum();
-        let mut direct = Vec::new();
-        let mut raised = Vec::new();
-        for up in [false, true] {
-            for k in (0..APPROACH_TURNS).rev() {
-                let turn =
-                    towards_base * MAX_APPROACH_TURN * k as f64 / (APPROACH_TURNS - 1) as f64;
-                let approach_yaw = (-out.y).atan2(-out.x) + turn;
-                let back = -Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0) * APPROACH;
+        let mut plans = Vec::new();
+        for k in 0..APPROACH_TURNS {
+            let turn = towards_base * MAX_APPROACH_TURN * k as f64 / (APPROACH_TURNS - 1) as f64;
+            let approach_yaw = (-out.y).atan2(-out.x) + turn;
+            let back = -Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0) * APPROACH;
+            for up in [true, false] {
                 let grasp = at(handle.translation.vector, vertical_pinch(approach_yaw, up));
                 let touches = drawer.touches();
                 let rest = vec![
                     Waypoint::contact(side, grasp, false, touches),
                     Waypoint::contact(side, shifted(&grasp, out * pull), false, touches),
                 ];
-                let [d, r] = <[_; 2]>::try_from(approaches(side, &shifted(&grasp, back), rest))
-                    .expect("approaches gives a direct and a raised plan");
-                direct.push(d);
-                raised.push(r);
+                plans.extend(approaches(side, &shifted(&grasp, back), rest));
             }
         }
-        direct.extend(raised);
-        direct
+        plans
     }
 
     /// The expert's candidate plans for `side` to rest its closed gripper on
@@ -514,20 +508,23 @@ pub struct OpenDrawer {
 impl OpenDrawer {
     /// The expert: both noise moves; the stabilizing arm closes its gripper
     /// above the top and rests it there; then the acting arm closes its
-    /// fingers on the bottom handle and pulls. Both take the first feasible
-    /// plan in their order of preference, so that one cabinet pose gives one
-    /// rest and one approach (see `first_feasible`).
+    /// fingers on the bottom handle and pulls. The rest is the first feasible
+    /// one in its order of preference, so that one cabinet pose gives one rest
+    /// (see `first_feasible`); the handle approach is the cheapest, which
+    /// solves more episodes than any fixed order tried (`docs/tasks.md`).
     fn phase(&self, k: usize, scene: &Scene, acting: Side) -> Option<Vec<Vec<Waypoint>>> {
         if let Some(p) = noise_phase(k, scene, acting, &self.noise) {
             return Some(p);
         }
         let cabinet = self.cabinet.as_ref()?;
-        let plans = match k {
-            2 => cabinet.rest_plans(scene, acting.other()),
-            3 => cabinet.handle_plans(scene, acting, Drawer::Bottom, PULL * cabinet.scale),
-            _ => return None,
-        };
-        Some(vec![first_feasible(scene, plans)])
+        match k {
+            2 => Some(vec![first_feasible(
+                scene,
+                cabinet.rest_plans(scene, acting.other()),
+            )]),
+            3 => Some(cabinet.handle_plans(scene, acting, Drawer::Bottom, PULL * cabinet.scale)),
+            _ => None,
+        }
     }
 }
 
