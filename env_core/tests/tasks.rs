@@ -589,8 +589,7 @@ fn the_expert_rests_on_its_sides_canonical_spot_whatever_the_seed() {
         for acting in Side::BOTH {
             sim.reset(seed, Some(acting)).unwrap();
             let stab = acting.other();
-            let cabinet = sim.scene.objects.iter().find(|o| o.name == "cabinet");
-            let cabinet = cabinet.unwrap().body;
+            let cabinet = sim.scene.object_by_name("cabinet").unwrap().body;
             // Keyframes: two noise moves, the pre-rest, the rest; the
             // phase is planned from the cabinet pose when it starts.
             let (mut rest, mut frame) = (None, None);
