@@ -71,7 +71,7 @@ def paper_rate(iters: int) -> float:
     for i in range(iters + 1):
         t = time.perf_counter()
         opt.zero_grad()
-        out = model(b["voxels"], b["low_dim"], b["lang"], b["lang_mask"])
+        out = model(b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"])
         loss, _ = policy_loss(out, b)
         loss.backward()
         opt.step()

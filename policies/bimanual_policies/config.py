@@ -11,7 +11,7 @@
   dims, depth 2, 4 latent heads; batch 8; AdamW lr 1e-3 instead of LAMB 5e-4; the rotation /
   gripper / collision / arm-id heads from the max-pooled tokens and the mean latent instead of
   3-D spatial softmax of the conv features; no dropout on the attention weights (the
-  feed-forward dropout 0.1 stays).
+  feed-forward dropout 0.1 stays); the controlled arm as an input (``ModelConfig.arm_input``).
 * ``cpu-small`` / ``paper-small``: the same architectures shrunk (tests, smoke runs).
 """
 
@@ -57,6 +57,12 @@ class ModelConfig:
     head_hidden: int = 256
     #: Channels of PerAct's decoder (``peract`` only).
     final_dim: int = 64
+    #: The physical arm the network moves as an input: one entry (-1 left, +1 right) appended to
+    #: the proprio ``low_dim``. A deviation from VoxAct-B, whose networks tell the arms apart only
+    #: by the instruction's one differing word (left / right); on 10 demos the ``cpu`` network
+    #: did not learn that word and sent a stabilizing hand to the other arm's rest spot. The arm
+    #: is known at evaluation (the instruction names it), so this adds no privileged information.
+    arm_input: bool = False
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract"):
@@ -202,7 +208,7 @@ CONFIGS: dict[str, TrainConfig] = {
     # (docs/policies.md, "Optimiser").
     "cpu": TrainConfig(
         name="cpu",
-        model=ModelConfig(attention_dropout=0.0),
+        model=ModelConfig(attention_dropout=0.0, arm_input=True),
         batch_size=8,
         optimizer="adamw",
         lr=1e-3,
@@ -218,7 +224,7 @@ CONFIGS: dict[str, TrainConfig] = {
     ),
     "cpu-small": TrainConfig(
         name="cpu-small",
-        model=ModelConfig(**_SMALL_MODEL, token_dim=32, head_hidden=64),
+        model=ModelConfig(**_SMALL_MODEL, token_dim=32, head_hidden=64, arm_input=True),
         **_SMALL_RUN,
         batch_size=4,
     ),

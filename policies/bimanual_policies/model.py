@@ -1,7 +1,8 @@
 """The PerceiverIO policy network of PerAct / VoxAct-B (one network per role).
 
-Inputs: the voxel grid ``(B, C, S, S, S)``, proprio ``low_dim`` ``(B, 7)`` and language token
-features ``(B, L, E)`` with a mask ``(B, L)``. Outputs (:class:`PolicyOutput`): the translation
+Inputs: the voxel grid ``(B, C, S, S, S)``, proprio ``low_dim`` ``(B, 7)``, language token
+features ``(B, L, E)`` with a mask ``(B, L)`` and, with ``ModelConfig.arm_input``, the physical
+arm the network moves ``(B,)`` (0 left, 1 right; appended to the proprio as -1 / +1). Outputs (:class:`PolicyOutput`): the translation
 Q-map, one logit per voxel of the full ``S^3`` grid, and logits of the rotation (3 x 72),
 gripper (2), ignore_collisions (2) and arm-id (2) heads.
 
@@ -151,11 +152,12 @@ class BimanualPerceiver(nn.Module):
         self.spatial = s // p
         n_vox = self.spatial**3
         d = cfg.token_dim
+        self.proprio_dim = LOW_DIM + (1 if cfg.arm_input else 0)
         if cfg.architecture == "peract":
             f = cfg.voxel_feature_dim
             self.preprocess = nn.Sequential(nn.Conv3d(in_channels, f, 1), nn.LeakyReLU(0.02))
             self.patchify = nn.Sequential(nn.Conv3d(f, d - f, p, stride=p), nn.LeakyReLU(0.02))
-            self.proprio = nn.Sequential(nn.Linear(LOW_DIM, f), nn.LeakyReLU(0.02))
+            self.proprio = nn.Sequential(nn.Linear(self.proprio_dim, f), nn.LeakyReLU(0.02))
             self.up = nn.Sequential(
                 nn.Conv3d(d, cfg.final_dim, 3, padding=1),
                 nn.LeakyReLU(0.02),
@@ -171,7 +173,7 @@ class BimanualPerceiver(nn.Module):
             pooled = 4 * f + 4 * cfg.final_dim
         else:
             self.patch_embed = nn.Linear(in_channels * p**3, d)
-            self.proprio = nn.Linear(LOW_DIM, d)
+            self.proprio = nn.Linear(self.proprio_dim, d)
             self.trans_out = nn.Sequential(nn.LayerNorm(d), nn.Linear(d, 1 + p**3))
             pooled = d + cfg.latent_dim
         self.lang_proj = nn.Linear(lang_dim, d)
@@ -193,8 +195,15 @@ class BimanualPerceiver(nn.Module):
         return self.patch_embed(x) + self.proprio(low_dim)[:, None, :]
 
     def forward(
-        self, voxels: torch.Tensor, low_dim: torch.Tensor, lang: torch.Tensor, lang_mask: torch.Tensor
+        self,
+        voxels: torch.Tensor,
+        low_dim: torch.Tensor,
+        lang: torch.Tensor,
+        lang_mask: torch.Tensor,
+        arm: torch.Tensor | None = None,
     ) -> PolicyOutput:
+        """``arm`` (B,) 0 / 1: the physical arm this network moves; required with
+        ``cfg.arm_input``, ignored without."""
         cfg = self.cfg
         b = voxels.shape[0]
         if voxels.shape[1:] != (self.in_channels, cfg.voxel_size, cfg.voxel_size, cfg.voxel_size):
@@ -202,6 +211,11 @@ class BimanualPerceiver(nn.Module):
                 f"voxels must have shape (B, {self.in_channels}, {cfg.voxel_size}, {cfg.voxel_size}, "
                 f"{cfg.voxel_size}), got {tuple(voxels.shape)}"
             )
+        if cfg.arm_input:
+            if arm is None or arm.shape != (b,):
+                got = None if arm is None else tuple(arm.shape)
+                raise ValueError(f"this network takes the arm it moves (arm_input): arm must be ({b},), got {got}")
+            low_dim = torch.cat([low_dim, (arm.to(low_dim.dtype) * 2 - 1)[:, None]], dim=1)
         n, p = self.spatial, cfg.patch_size
         if cfg.architecture == "peract":
             d0 = self.preprocess(voxels)

@@ -130,13 +130,21 @@ class BimanualPolicy:
         low[_LOW_DIM.index("time")] = time_feature(keyframe_number)
         lang, mask = self.language.encode(info["instruction"])
         t = lambda a: torch.from_numpy(np.ascontiguousarray(a))[None].to(self.device)  # noqa: E731
-        out = self.models[role](t(vox), t(low), t(lang), t(mask))
+        known = role_arm(role, info["acting_arm"]) if "acting_arm" in info else None
+        arm_in = None
+        if self.cfg.model.arm_input:
+            if known is None:
+                raise ValueError(
+                    "this run's networks take the arm they move (arm_input), so info needs 'acting_arm'"
+                )
+            arm_in = torch.tensor([labels.ARM_IDS[known]], device=self.device)
+        out = self.models[role](t(vox), t(low), t(lang), t(mask), arm_in)
         q = out.translation[0]
         flat = int(q.reshape(-1).argmax())
         idx = labels.unflat_voxel(flat, s)
         bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
         arm_id = ARMS[int(out.arm[0].argmax())]
-        arm = role_arm(role, info["acting_arm"]) if "acting_arm" in info else arm_id
+        arm = known if known is not None else arm_id
         return Prediction(
             role=role,
             arm=arm,

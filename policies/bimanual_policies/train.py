@@ -34,7 +34,7 @@ from bimanual_policies.saliency import SaliencySource, make_saliency
 
 logger = logging.getLogger(__name__)
 
-_BATCH_KEYS = ("voxels", "low_dim", "lang", "lang_mask")
+_BATCH_KEYS = ("voxels", "low_dim", "lang", "lang_mask", "arm")
 
 
 def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, BimanualPerceiver]:
@@ -52,7 +52,7 @@ def make_optimizer(cfg: TrainConfig, params) -> torch.optim.Optimizer:
 
 
 def forward(model: torch.nn.Module, batch: dict[str, torch.Tensor]):
-    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"])
+    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"], batch["arm"])
 
 
 @dataclass

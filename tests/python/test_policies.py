@@ -249,6 +249,26 @@ def test_paper_config_runs_forward_and_backward():
     assert all(p.grad is not None for p in model.parameters() if p.requires_grad)
 
 
+def test_the_cpu_network_takes_the_arm_it_moves():
+    cfg = get_config("cpu-small")
+    assert cfg.model.arm_input and get_config("cpu").model.arm_input
+    assert not get_config("paper").model.arm_input  # VoxAct-B's exact inputs
+    torch.manual_seed(0)
+    model = BimanualPerceiver(cfg.model, 10, 8).eval()
+    b = random_batch(cfg.model, 10, 8, batch=2)
+    args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"])
+    with torch.no_grad():
+        left = model(*args, torch.zeros(2, dtype=torch.long))
+        right = model(*args, torch.ones(2, dtype=torch.long))
+    assert not torch.allclose(left.translation, right.translation)
+    with pytest.raises(ValueError, match="arm_input"):
+        model(*args)
+    # A run saved before the option existed loads with VoxAct-B's inputs (and its weights fit).
+    old = cfg.to_dict()
+    del old["model"]["arm_input"]
+    assert TrainConfig.from_dict(old).model.arm_input is False
+
+
 # -- training, resume, checkpoints, policy ------------------------------------------------------
 
 
