@@ -9,7 +9,8 @@ demo seeds (which count up from small numbers). Episodes run in worker processes
 function of its seed and the checkpoint, so the result does not depend on the number of workers.
 
 Output: the success rate with its 95 % Wilson interval, ``episodes.jsonl`` (one line per episode:
-seed, arm, steps, outcome, failure reason), ``summary.json``, and with ``video`` one MP4 of the
+seed, arm, steps, outcome, failure reason, and a per-step trace of each arm's target and move
+outcome), ``summary.json``, and with ``video`` one MP4 of the
 front camera per episode.
 
 ``expert_steps=K`` (``--expert-steps``) is a diagnostic, not the protocol: the scripted expert takes
@@ -24,7 +25,7 @@ import math
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +60,9 @@ class EpisodeResult:
     outcome: str  # success | failure | timeout
     failure_reason: str
     wall_s: float
+    #: Per env step and arm: the action's target (xyz, quaternion xyzw), gripper open and
+    #: ignore_collisions, and the move's outcome (``reached``, ``already_there``, ...).
+    trace: list[dict[str, Any]] = field(default_factory=list)
 
 
 _WORKER: dict[str, Any] = {}
@@ -189,6 +193,24 @@ def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
     )
 
 
+def _trace_step(action: np.ndarray, info: dict[str, Any]) -> dict[str, Any]:
+    """One step of an episode's trace: what each arm was sent and what its move did."""
+    from bimanual import _native
+
+    n = int(_native.ARM_ACTION_DIM)
+    row: dict[str, Any] = {}
+    outcomes = info.get("outcome") or {}
+    for a, arm in enumerate(_native.ARMS):
+        part = np.asarray(action[a * n : (a + 1) * n], dtype=np.float64)
+        row[arm] = {
+            "target": [round(float(v), 4) for v in part[:7]],
+            "gripper_open": bool(part[7] > 0.5),
+            "ignore_collisions": bool(part[8] > 0.5),
+            "outcome": str(outcomes.get(arm, "")),
+        }
+    return row
+
+
 def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult, list[np.ndarray]]:
     e, seed, arm, video_dir = args
     policy, env = _WORKER["policy"], _WORKER["env"]
@@ -198,6 +220,7 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
     policy.reset(env)
     frames = [env.render()] if video_dir else []
     steps, outcome, reason = 0, "timeout", ""
+    trace: list[dict[str, Any]] = []
     while True:
         if policy.saliency == "oracle":
             obs = {**obs, "voxels": _oracle_voxels(env, info, policy.cfg.model.voxel_size)}
@@ -206,6 +229,7 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
             action = policy.act(obs, info)
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
+        trace.append(_trace_step(action, info))
         if video_dir:
             frames.append(env.render())
         if info["success"]:
@@ -218,7 +242,8 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
         if truncated:
             reason = f"not solved within {steps} steps"
             break
-    res = EpisodeResult(e, seed, arm, steps, outcome == "success", outcome, reason, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    res = EpisodeResult(e, seed, arm, steps, outcome == "success", outcome, reason, wall, trace)
     return res, frames
 
 

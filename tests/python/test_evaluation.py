@@ -58,6 +58,13 @@ def test_the_expert_through_the_evaluation_loop_scores_what_the_expert_scores(ta
     rows = [json.loads(line) for line in (tmp_path / "e" / "episodes.jsonl").open()]
     direct = [_expert_rollout(task, seed * SEED_STRIDE + e, episode_arm(e, n)) for e in range(n)]
     assert [(r["success"], r["steps"]) for r in rows] == direct
+    for r in rows:  # the trace has a row per step; the expert's first move is the stabilizing arm's
+        assert len(r["trace"]) == r["steps"]
+        stab = "right" if r["acting_arm"] == "left" else "left"
+        first = r["trace"][0]
+        if task == "open_drawer":
+            assert first[stab]["outcome"] == "reached" and first[r["acting_arm"]]["outcome"] == "already_there"
+        assert all(len(step[a]["target"]) == 7 for step in r["trace"] for a in ("left", "right"))
     assert s["successes"] == sum(ok for ok, _ in direct) and s["config"] == EXPERT
     assert s["successes"] >= n - 1  # the experts solve 98-100 % of seeds
     with pytest.raises(ValueError, match="output folder"):
