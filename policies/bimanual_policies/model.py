@@ -2,9 +2,10 @@
 
 Inputs: the voxel grid ``(B, C, S, S, S)``, proprio ``low_dim`` ``(B, 7)``, language token
 features ``(B, L, E)`` with a mask ``(B, L)`` and, with ``ModelConfig.arm_input``, the physical
-arm the network moves ``(B,)`` (0 left, 1 right; appended to the proprio as -1 / +1). Outputs (:class:`PolicyOutput`): the translation
-Q-map, one logit per voxel of the full ``S^3`` grid, and logits of the rotation (3 x 72),
-gripper (2), ignore_collisions (2) and arm-id (2) heads.
+arm the network moves ``(B,)`` (0 left, 1 right; appended to the proprio as -1 / +1).
+Outputs (:class:`PolicyOutput`): the translation Q-map, one logit per voxel of the full ``S^3``
+grid, and logits of the rotation (3 x 72), gripper (2), ignore_collisions (2) and arm-id (2)
+heads.
 
 Two encoders/decoders around the same Perceiver core (:class:`PerceiverCore`):
 
@@ -214,7 +215,9 @@ class BimanualPerceiver(nn.Module):
         if cfg.arm_input:
             if arm is None or arm.shape != (b,):
                 got = None if arm is None else tuple(arm.shape)
-                raise ValueError(f"this network takes the arm it moves (arm_input): arm must be ({b},), got {got}")
+                raise ValueError(
+                    f"this network takes the arm it moves (arm_input): arm must be ({b},), got {got}"
+                )
             low_dim = torch.cat([low_dim, (arm.to(low_dim.dtype) * 2 - 1)[:, None]], dim=1)
         n, p = self.spatial, cfg.patch_size
         if cfg.architecture == "peract":

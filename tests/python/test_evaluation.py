@@ -63,7 +63,8 @@ def test_the_expert_through_the_evaluation_loop_scores_what_the_expert_scores(ta
         stab = "right" if r["acting_arm"] == "left" else "left"
         first = r["trace"][0]
         if task == "open_drawer":
-            assert first[stab]["outcome"] == "reached" and first[r["acting_arm"]]["outcome"] == "already_there"
+            assert first[stab]["outcome"] == "reached"
+            assert first[r["acting_arm"]]["outcome"] == "already_there"
         assert all(len(step[a]["target"]) == 7 for step in r["trace"] for a in ("left", "right"))
     assert s["successes"] == sum(ok for ok, _ in direct) and s["config"] == EXPERT
     assert s["successes"] >= n - 1  # the experts solve 98-100 % of seeds
