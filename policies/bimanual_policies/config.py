@@ -104,6 +104,10 @@ class TrainConfig:
     augment_yaw_step_deg: float = 5.0
     #: Demo augmentation: every n-th frame is also a start observation.
     demo_augmentation_every: int = 10
+    #: Draw samples so that every keyframe transition (a demo's label keyframe) has the same
+    #: weight, instead of every start frame (PerAct / VoxAct-B: uniform over start frames, so a
+    #: label after a long approach is drawn ~15x as often as a gripper change in place).
+    balance_keyframes: bool = False
     #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
     #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).
     language: str = "minilm"
@@ -258,11 +262,20 @@ def add_augment_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="SE(3) augmentation: yaw in [-deg, deg] (default: the config's)",
     )
+    p.add_argument(
+        "--balance-keyframes",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="draw every keyframe transition equally often, not every start frame (default: the config's)",
+    )
 
 
 def augment_changes(args: argparse.Namespace) -> dict:
-    """The config changes of ``--augment-translation`` / ``--augment-yaw``."""
+    """The config changes of ``--augment-translation`` / ``--augment-yaw`` /
+    ``--balance-keyframes``."""
     changes = {}
+    if getattr(args, "balance_keyframes", None) is not None:
+        changes["balance_keyframes"] = args.balance_keyframes
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
     if args.augment_yaw is not None:

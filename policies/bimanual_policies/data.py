@@ -209,6 +209,16 @@ class KeyframeDataset(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return len(self.samples)
 
+    def sample_weights(self) -> np.ndarray:
+        """Probabilities (n,) that give every keyframe transition (a demo's label keyframe) the
+        same total weight, however many start frames lead to it: a label reached after a long
+        approach has ~15 start frames (demo augmentation), a gripper change in place only one."""
+        groups: dict[tuple[int, int], int] = {}
+        for s in self.samples:
+            groups[(s.demo, s.keyframe)] = groups.get((s.demo, s.keyframe), 0) + 1
+        w = np.array([1.0 / groups[(s.demo, s.keyframe)] for s in self.samples])
+        return w / w.sum()
+
     def instructions(self) -> list[str]:
         return sorted({d.instruction for d in self.demos})
 
@@ -308,8 +318,16 @@ def sample_seed(seed: int, step: int, rank: int, role: int, j: int) -> int:
     return int(np.random.SeedSequence([seed, step, rank, role, j]).generate_state(1)[0])
 
 
-def batch_keys(n: int, batch: int, seed: int, step: int, rank: int, role: int) -> list[tuple[int, int]]:
-    """(sample index, augmentation seed) of each item of a step's batch."""
+def batch_keys(
+    n: int, batch: int, seed: int, step: int, rank: int, role: int, weights: np.ndarray | None = None
+) -> list[tuple[int, int]]:
+    """(sample index, augmentation seed) of each item of a step's batch; samples drawn uniformly,
+    or with probabilities ``weights`` (n,)."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, step, rank, role, 1 << 20]))
-    idx = rng.integers(0, n, batch)
+    if weights is None:
+        idx = rng.integers(0, n, batch)
+    else:
+        if weights.shape != (n,):
+            raise ValueError(f"weights must have shape ({n},), got {weights.shape}")
+        idx = rng.choice(n, batch, p=weights)
     return [(int(i), sample_seed(seed, step, rank, role, j)) for j, i in enumerate(idx)]

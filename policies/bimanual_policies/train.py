@@ -87,6 +87,9 @@ class StepBatches(torch.utils.data.Dataset):
         self, datasets: dict[str, KeyframeDataset], cfg: TrainConfig, rank: int, first: int, last: int
     ):
         self.datasets, self.cfg, self.rank, self.first, self.last = datasets, cfg, rank, first, last
+        self.weights = {
+            role: ds.sample_weights() if cfg.balance_keyframes else None for role, ds in datasets.items()
+        }
 
     def __len__(self) -> int:
         return max(0, self.last - self.first)
@@ -96,7 +99,9 @@ class StepBatches(torch.utils.data.Dataset):
         out = {}
         for r, role in enumerate(ROLES):
             ds = self.datasets[role]
-            keys = batch_keys(len(ds), self.cfg.batch_size, self.cfg.seed, step, self.rank, r)
+            keys = batch_keys(
+                len(ds), self.cfg.batch_size, self.cfg.seed, step, self.rank, r, self.weights[role]
+            )
             out[role] = collate([ds[k] for k in keys])
         return out
 

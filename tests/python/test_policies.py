@@ -172,6 +172,27 @@ def test_augmentation_moves_scene_and_label_together(demos):
         assert labels.rotation_angle_between(q, q_expected) < 5.0
 
 
+def test_balanced_sampling_gives_every_keyframe_transition_the_same_weight(demos):
+    from bimanual_policies.data import batch_keys
+
+    d = dataset(demos, "stabilizing")
+    w = d.sample_weights()
+    groups: dict[tuple[int, int], float] = {}
+    for s, p in zip(d.samples, w):
+        groups[(s.demo, s.keyframe)] = groups.get((s.demo, s.keyframe), 0.0) + p
+    sizes = [sum(1 for s in d.samples if (s.demo, s.keyframe) == g) for g in groups]
+    assert max(sizes) > 1 and min(sizes) == 1  # an approach with several start frames, a change in place
+    assert np.allclose(list(groups.values()), 1.0 / len(groups)) and np.isclose(w.sum(), 1.0)
+    draws = [i for step in range(400) for i, _ in batch_keys(len(d), 8, 0, step, 0, 1, w)]
+    counts = np.bincount(draws, minlength=len(d)) / len(draws)
+    assert np.abs(counts - w).max() < 0.02
+    assert batch_keys(len(d), 8, 0, 3, 0, 1, w) == batch_keys(len(d), 8, 0, 3, 0, 1, w)
+    # The weighted draw is not the uniform one (which stays what it was for runs without the option).
+    assert batch_keys(len(d), 8, 0, 3, 0, 1) != batch_keys(len(d), 8, 0, 3, 0, 1, w)
+    with pytest.raises(ValueError, match="weights must have shape"):
+        batch_keys(len(d), 8, 0, 3, 0, 1, w[:-1])
+
+
 def test_bad_data_is_named(demos, tmp_path):
     old = tmp_path / "old.h5"
     old.write_bytes(demos.read_bytes())
@@ -599,5 +620,10 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     add_ablate_arguments(q)
     args = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--augment-yaw", "15"])
     assert augment_changes(args) == {"augment_yaw_max_deg": 15.0}
+    on = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--balance-keyframes"])
+    off = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--no-balance-keyframes"])
+    assert augment_changes(on) == {"balance_keyframes": True}
+    assert augment_changes(off) == {"balance_keyframes": False}
+    assert config_from_args(p.parse_args([*base, "--balance-keyframes"])).balance_keyframes
     with pytest.raises(ValueError, match="augment"):
         get_config("cpu").replace(augment_translation=-0.1)
