@@ -178,7 +178,7 @@ def test_balanced_sampling_gives_every_keyframe_transition_the_same_weight(demos
     d = dataset(demos, "stabilizing")
     w = d.sample_weights()
     groups: dict[tuple[int, int], float] = {}
-    for s, p in zip(d.samples, w):
+    for s, p in zip(d.samples, w, strict=True):
         groups[(s.demo, s.keyframe)] = groups.get((s.demo, s.keyframe), 0.0) + p
     sizes = [sum(1 for s in d.samples if (s.demo, s.keyframe) == g) for g in groups]
     assert max(sizes) > 1 and min(sizes) == 1  # an approach with several start frames, a change in place
