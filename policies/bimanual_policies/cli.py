@@ -45,7 +45,6 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--dinov2", default=None, help="DINOv2 weights: HF id, local path, or random-init (a control)"
     )
-    p.add_argument("--no-augment", action="store_true", help="turn off the SE(3) augmentation")
     add_augment_arguments(p)
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
@@ -80,8 +79,6 @@ def config_from_args(args: argparse.Namespace):
         changes["saliency"] = args.saliency
         if args.saliency != "dinov2":
             changes["attention_heads"] = ()
-    if args.no_augment:
-        changes["augment"] = False
     changes.update(augment_changes(args))
     return cfg.replace(**changes)
 

@@ -11,7 +11,10 @@
   dims, depth 2, 4 latent heads; batch 8; AdamW lr 1e-3 instead of LAMB 5e-4; the rotation /
   gripper / collision / arm-id heads from the max-pooled tokens and the mean latent instead of
   3-D spatial softmax of the conv features; no dropout on the attention weights (the
-  feed-forward dropout 0.1 stays); the controlled arm as an input (``ModelConfig.arm_input``).
+  feed-forward dropout 0.1 stays); the controlled arm as an input (``ModelConfig.arm_input``);
+  no SE(3) augmentation and keyframe-balanced sampling (``balance_keyframes``): at this budget
+  PerAct's augmentation kept the network from fitting its 10 demos and no augmented run won a
+  validation episode, while un-augmented ones did (README, docs/policies.md).
 * ``cpu-small`` / ``paper-small``: the same architectures shrunk (tests, smoke runs).
 """
 
@@ -217,6 +220,8 @@ CONFIGS: dict[str, TrainConfig] = {
         optimizer="adamw",
         lr=1e-3,
         steps=20_000,
+        augment=False,
+        balance_keyframes=True,
     ),
     "paper": TrainConfig(
         name="paper",
@@ -251,6 +256,12 @@ def get_config(name: str) -> TrainConfig:
 
 def add_augment_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
+        "--augment",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="PerAct's SE(3) augmentation on / off (default: the config's; cpu: off, paper: on)",
+    )
+    p.add_argument(
         "--augment-translation",
         type=float,
         default=None,
@@ -271,13 +282,17 @@ def add_augment_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def augment_changes(args: argparse.Namespace) -> dict:
-    """The config changes of ``--augment-translation`` / ``--augment-yaw`` /
-    ``--balance-keyframes``."""
+    """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw`` and
+    ``--[no-]balance-keyframes``."""
     changes = {}
+    if getattr(args, "augment", None) is not None:
+        changes["augment"] = args.augment
     if getattr(args, "balance_keyframes", None) is not None:
         changes["balance_keyframes"] = args.balance_keyframes
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
     if args.augment_yaw is not None:
         changes["augment_yaw_max_deg"] = args.augment_yaw
+    if "augment" not in changes and ({"augment_translation", "augment_yaw_max_deg"} & set(changes)):
+        changes["augment"] = True  # sizing the augmentation asks for it (cpu has it off)
     return changes

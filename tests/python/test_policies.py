@@ -135,7 +135,7 @@ def test_unaugmented_sample_is_the_env_observation(demos):
 
 
 def test_augmentation_moves_scene_and_label_together(demos):
-    d = dataset(demos, "acting")
+    d = dataset(demos, "acting", augment=True)
     size = 50
     for i in range(0, len(d), max(1, len(d) // 6)):
         plain = d[(i, None)]
@@ -619,7 +619,11 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     q = argparse.ArgumentParser()
     add_ablate_arguments(q)
     args = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--augment-yaw", "15"])
-    assert augment_changes(args) == {"augment_yaw_max_deg": 15.0}
+    assert augment_changes(args) == {"augment_yaw_max_deg": 15.0, "augment": True}
+    assert not default.augment and default.balance_keyframes  # cpu: no augmentation, balanced draws
+    assert not config_from_args(p.parse_args([*base, "--no-augment", "--augment-yaw", "20"])).augment
+    assert config_from_args(p.parse_args([*base, "--augment"])).augment
+    assert get_config("paper").augment and not get_config("paper").balance_keyframes
     on = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--balance-keyframes"])
     off = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--no-balance-keyframes"])
     assert augment_changes(on) == {"balance_keyframes": True}
