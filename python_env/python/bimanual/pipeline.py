@@ -138,7 +138,9 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
     first, last = rows[0], rows[-1]
     lines += [
         f"`cpu` config, {cfg.train_steps} steps of batch {tcfg.batch_size} per role on {cfg.train_demos} "
-        f"{cfg.train_task} demos, no saliency channel, language `{tcfg.language}`, seed {cfg.seed}; "
+        f"{cfg.train_task} demos, no saliency channel, language `{tcfg.language}`, seed {cfg.seed}, "
+        f"SE(3) augmentation {'on' if tcfg.augment else 'off'}, keyframe-balanced sampling "
+        f"{'on' if tcfg.balance_keyframes else 'off'}, arm input {'on' if tcfg.model.arm_input else 'off'}; "
         f"{wall:.0f} s on this machine ({float(last['samples_per_s']):.1f} samples/s at the end).",
         "",
         f"| role | loss at step {first['step']} | loss at step {last['step']} | "
