@@ -65,6 +65,7 @@ class ModelConfig:
     #: by the instruction's one differing word (left / right); on 10 demos the ``cpu`` network
     #: did not learn that word and sent a stabilizing hand to the other arm's rest spot. The arm
     #: is known at evaluation (the instruction names it), so this adds no privileged information.
+    #: The arm-id head's label is then an input too, so that auxiliary loss becomes trivial.
     arm_input: bool = False
 
     def __post_init__(self) -> None:
@@ -234,6 +235,8 @@ CONFIGS: dict[str, TrainConfig] = {
     "cpu-small": TrainConfig(
         name="cpu-small",
         model=ModelConfig(**_SMALL_MODEL, token_dim=32, head_hidden=64, arm_input=True),
+        # Balanced like cpu; the augmentation stays on so the training tests cover both paths.
+        balance_keyframes=True,
         **_SMALL_RUN,
         batch_size=4,
     ),
@@ -274,6 +277,12 @@ def add_augment_arguments(p: argparse.ArgumentParser) -> None:
         help="SE(3) augmentation: yaw in [-deg, deg] (default: the config's)",
     )
     p.add_argument(
+        "--arm-input",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the network takes the arm it moves as an input (default: the config's; cpu: on, paper: off)",
+    )
+    p.add_argument(
         "--balance-keyframes",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -282,8 +291,9 @@ def add_augment_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def augment_changes(args: argparse.Namespace) -> dict:
-    """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw`` and
-    ``--[no-]balance-keyframes``."""
+    """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
+    ``--[no-]balance-keyframes`` and ``--[no-]arm-input`` (as ``model={...}``, which
+    :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if getattr(args, "augment", None) is not None:
         changes["augment"] = args.augment
@@ -295,4 +305,6 @@ def augment_changes(args: argparse.Namespace) -> dict:
         changes["augment_yaw_max_deg"] = args.augment_yaw
     if "augment" not in changes and ({"augment_translation", "augment_yaw_max_deg"} & set(changes)):
         changes["augment"] = True  # sizing the augmentation asks for it (cpu has it off)
+    if getattr(args, "arm_input", None) is not None:
+        changes["model"] = {"arm_input": args.arm_input}
     return changes

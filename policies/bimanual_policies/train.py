@@ -34,8 +34,6 @@ from bimanual_policies.saliency import SaliencySource, make_saliency
 
 logger = logging.getLogger(__name__)
 
-_BATCH_KEYS = ("voxels", "low_dim", "lang", "lang_mask", "arm")
-
 
 def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, BimanualPerceiver]:
     in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])

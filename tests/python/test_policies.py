@@ -290,6 +290,20 @@ def test_the_cpu_network_takes_the_arm_it_moves():
     assert TrainConfig.from_dict(old).model.arm_input is False
 
 
+def test_a_committed_run_from_before_the_arm_input_still_loads_and_acts():
+    run = Path(__file__).resolve().parents[2] / "results" / "open_drawer" / "none"
+    policy = BimanualPolicy.load(run)
+    assert not policy.cfg.model.arm_input and not policy.cfg.balance_keyframes
+    env = gym.make("BimanualOpenDrawer-v0", attention_heads=(), voxel_size=policy.cfg.model.voxel_size)
+    obs, info = env.reset(seed=5)
+    env.close()
+    a = policy.act(obs, info)
+    assert a.shape == (18,) and np.all(np.isfinite(a))
+    # Such a run can still fall back to its arm-id head; one with the arm input cannot.
+    p = policy.predict(obs, {k: v for k, v in info.items() if k != "acting_arm"}, "acting", 0)
+    assert p.arm == p.arm_id
+
+
 # -- training, resume, checkpoints, policy ------------------------------------------------------
 
 
@@ -349,6 +363,9 @@ def test_policy_acts_in_the_env(demos, tmp_path):
         if terminated or truncated:
             break
     env.close()
+    assert policy.cfg.model.arm_input
+    with pytest.raises(ValueError, match="acting_arm"):
+        policy.predict(obs, {k: v for k, v in info.items() if k != "acting_arm"}, "acting", 0)
     wrong = gym.make("BimanualOpenDrawer-v0", attention_heads=())
     obs, info = wrong.reset(seed=3)
     wrong.close()
@@ -629,5 +646,7 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     assert augment_changes(on) == {"balance_keyframes": True}
     assert augment_changes(off) == {"balance_keyframes": False}
     assert config_from_args(p.parse_args([*base, "--balance-keyframes"])).balance_keyframes
+    assert not config_from_args(p.parse_args([*base, "--no-arm-input"])).model.arm_input
+    assert config_from_args(p.parse_args([*base, "--config", "paper", "--arm-input"])).model.arm_input
     with pytest.raises(ValueError, match="augment"):
         get_config("cpu").replace(augment_translation=-0.1)
