@@ -35,7 +35,13 @@ from pathlib import Path
 from typing import Any
 
 from bimanual_policies import checkpoint as ckpt
-from bimanual_policies.config import CONFIGS, TrainConfig, add_augment_arguments, augment_changes, get_config
+from bimanual_policies.config import (
+    CONFIGS,
+    TrainConfig,
+    add_training_switches,
+    get_config,
+    training_switch_changes,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -385,7 +391,7 @@ def add_ablate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=2, help="evaluation processes")
     p.add_argument("--work", default="runs/ablate", help="training runs (with full checkpoints)")
     p.add_argument("--out", default="results", help="exported runs, table and plot")
-    add_augment_arguments(p)
+    add_training_switches(p)
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -401,7 +407,7 @@ def ablate_command(args: argparse.Namespace) -> int:
         for name in ("checkpoint_every", "val_every"):
             if getattr(args, name) is not None:
                 changes[name] = getattr(args, name)
-        changes.update(augment_changes(args))
+        changes.update(training_switch_changes(args))
         base = get_config(args.config).replace(**changes)
         out, work = Path(args.out), Path(args.work)
         rows = []

@@ -11,7 +11,7 @@ import logging
 import sys
 
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
-from bimanual_policies.config import CONFIGS, add_augment_arguments, augment_changes, get_config
+from bimanual_policies.config import CONFIGS, add_training_switches, get_config, training_switch_changes
 from bimanual_policies.qmap import add_qmap_arguments, qmap_command
 
 
@@ -45,7 +45,7 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--dinov2", default=None, help="DINOv2 weights: HF id, local path, or random-init (a control)"
     )
-    add_augment_arguments(p)
+    add_training_switches(p)
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument(
@@ -79,7 +79,7 @@ def config_from_args(args: argparse.Namespace):
         changes["saliency"] = args.saliency
         if args.saliency != "dinov2":
             changes["attention_heads"] = ()
-    changes.update(augment_changes(args))
+    changes.update(training_switch_changes(args))
     return cfg.replace(**changes)
 
 

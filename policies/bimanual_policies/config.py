@@ -257,7 +257,10 @@ def get_config(name: str) -> TrainConfig:
     return CONFIGS[name]
 
 
-def add_augment_arguments(p: argparse.ArgumentParser) -> None:
+def add_training_switches(p: argparse.ArgumentParser) -> None:
+    """The options ``train`` and ``ablate`` share for what a run trains on and with: the SE(3)
+    augmentation and its size, the arm input, keyframe-balanced draws (see
+    :func:`training_switch_changes`)."""
     p.add_argument(
         "--augment",
         action=argparse.BooleanOptionalAction,
@@ -290,14 +293,14 @@ def add_augment_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def augment_changes(args: argparse.Namespace) -> dict:
+def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes`` and ``--[no-]arm-input`` (as ``model={...}``, which
     :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
-    if getattr(args, "augment", None) is not None:
+    if args.augment is not None:
         changes["augment"] = args.augment
-    if getattr(args, "balance_keyframes", None) is not None:
+    if args.balance_keyframes is not None:
         changes["balance_keyframes"] = args.balance_keyframes
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
@@ -305,6 +308,6 @@ def augment_changes(args: argparse.Namespace) -> dict:
         changes["augment_yaw_max_deg"] = args.augment_yaw
     if "augment" not in changes and ({"augment_translation", "augment_yaw_max_deg"} & set(changes)):
         changes["augment"] = True  # sizing the augmentation asks for it (cpu has it off)
-    if getattr(args, "arm_input", None) is not None:
+    if args.arm_input is not None:
         changes["model"] = {"arm_input": args.arm_input}
     return changes

@@ -623,7 +623,7 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
 
     from bimanual_policies.ablate import add_ablate_arguments
     from bimanual_policies.cli import add_train_arguments, config_from_args
-    from bimanual_policies.config import augment_changes
+    from bimanual_policies.config import training_switch_changes
 
     p = argparse.ArgumentParser()
     add_train_arguments(p)
@@ -636,15 +636,15 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     q = argparse.ArgumentParser()
     add_ablate_arguments(q)
     args = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--augment-yaw", "15"])
-    assert augment_changes(args) == {"augment_yaw_max_deg": 15.0, "augment": True}
+    assert training_switch_changes(args) == {"augment_yaw_max_deg": 15.0, "augment": True}
     assert not default.augment and default.balance_keyframes  # cpu: no augmentation, balanced draws
     assert not config_from_args(p.parse_args([*base, "--no-augment", "--augment-yaw", "20"])).augment
     assert config_from_args(p.parse_args([*base, "--augment"])).augment
     assert get_config("paper").augment and not get_config("paper").balance_keyframes
     on = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--balance-keyframes"])
     off = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--no-balance-keyframes"])
-    assert augment_changes(on) == {"balance_keyframes": True}
-    assert augment_changes(off) == {"balance_keyframes": False}
+    assert training_switch_changes(on) == {"balance_keyframes": True}
+    assert training_switch_changes(off) == {"balance_keyframes": False}
     assert config_from_args(p.parse_args([*base, "--balance-keyframes"])).balance_keyframes
     assert not config_from_args(p.parse_args([*base, "--no-arm-input"])).model.arm_input
     assert config_from_args(p.parse_args([*base, "--config", "paper", "--arm-input"])).model.arm_input
