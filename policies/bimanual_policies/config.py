@@ -3,18 +3,21 @@
 * ``paper``: VoxAct-B's network and hyper-parameters exactly (PerAct's PerceiverIO with its
   conv encoder/decoder, 2048 x 512 latents, depth 6, patch 5, LAMB 5e-4, batch 1). What a user
   with a GPU trains.
-* ``cpu``: sized to learn on 2 CPU cores. Differences from ``paper`` (also in docs/policies.md):
-  a linear patch embedding (each 5^3 patch -> one token, ViT-style) instead of the 64-channel
-  1x1x1 conv + strided conv at 50^3; a per-token sub-voxel decoder (each of the 10^3 tokens emits
-  one patch logit and 125 within-patch logits; the Q-map is their log-sum, still one logit per
-  voxel of the full 50^3 grid) instead of PerAct's upsampling conv decoder; 128 latents x 128
-  dims, depth 2, 4 latent heads; batch 8; AdamW lr 1e-3 instead of LAMB 5e-4; the rotation /
-  gripper / collision / arm-id heads from the max-pooled tokens and the mean latent instead of
-  3-D spatial softmax of the conv features; no dropout on the attention weights (the
-  feed-forward dropout 0.1 stays); the controlled arm as an input (``ModelConfig.arm_input``);
-  no SE(3) augmentation and keyframe-balanced sampling (``balance_keyframes``): at this budget
-  PerAct's augmentation kept the network from fitting its 10 demos and no augmented run won a
-  validation episode, while un-augmented ones did (README, docs/policies.md).
+* ``cpu``: sized to learn on 2 CPU cores: a 3-D U-Net Q-network (architecture ``unet``) instead of
+  PerAct's Perceiver: a k2 s2 stem to 25^3, two stride-2 levels (16 / 32 / 64 channels), a global
+  context (max-pooled bottleneck + proprio + mean language token) added back, a decoder with
+  skips, and one logit per voxel of the full 50^3 grid (a coarse logit + a softmax within each
+  2^3 cell); the rotation / gripper / collision / arm-id heads read the decoder's features at the
+  target voxel (the label's in training, the argmax when acting) beside the global context.
+  Batch 8, AdamW lr 1e-3 instead of LAMB 5e-4, the controlled arm as an input
+  (``ModelConfig.arm_input``), no SE(3) augmentation and keyframe-balanced sampling
+  (``balance_keyframes``). Convolutions are translation-equivariant, which is what 10 demos
+  need; the Perceiver (``cpu-patch``) fitted its demos and generalised poorly (README,
+  docs/policies.md).
+* ``cpu-patch``: the ``cpu`` config before 2026-12-15: a small Perceiver (128 x 128 latents,
+  depth 2) over 5^3 patch tokens (a linear patch embedding instead of the 64-channel convs), a
+  per-token sub-voxel decoder (a patch logit + 125 within-patch logits), heads from max-pooled
+  tokens and the mean latent; otherwise as ``cpu``.
 * ``cpu-small`` / ``paper-small``: the same architectures shrunk (tests, smoke runs).
 """
 
@@ -27,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-Architecture = Literal["patch", "peract"]
+Architecture = Literal["patch", "peract", "unet"]
 
 
 @dataclass(frozen=True)
@@ -67,10 +70,20 @@ class ModelConfig:
     #: is known at evaluation (the instruction names it), so this adds no privileged information.
     #: The arm-id head's label is then an input too, so that auxiliary loss becomes trivial.
     arm_input: bool = False
+    #: Channels of the ``unet`` levels (25^3, 13^3, 7^3 for a 50^3 grid).
+    unet_channels: tuple[int, int, int] = (16, 32, 64)
 
     def __post_init__(self) -> None:
-        if self.architecture not in ("patch", "peract"):
-            raise ValueError(f"architecture must be 'patch' or 'peract', got {self.architecture!r}")
+        if self.architecture not in ("patch", "peract", "unet"):
+            raise ValueError(f"architecture must be 'patch', 'peract' or 'unet', got {self.architecture!r}")
+        object.__setattr__(self, "unet_channels", tuple(int(c) for c in self.unet_channels))
+        ch = self.unet_channels
+        if len(ch) != 3 or min(ch) < 4 or any(c % 4 for c in ch):
+            raise ValueError(
+                f"unet_channels must be 3 multiples of 4 (GroupNorm of 4 groups), got {self.unet_channels}"
+            )
+        if self.architecture == "unet" and self.voxel_size % 2:
+            raise ValueError(f"the unet architecture needs an even voxel_size, got {self.voxel_size}")
         if self.voxel_size % self.patch_size:
             raise ValueError(
                 f"voxel_size {self.voxel_size} must be a multiple of patch_size {self.patch_size}"
@@ -212,10 +225,24 @@ _SMALL_MODEL: dict[str, Any] = dict(
 _SMALL_RUN: dict[str, Any] = dict(steps=200, checkpoint_every=50, val_every=50)
 
 CONFIGS: dict[str, TrainConfig] = {
-    # AdamW 1e-3 instead of LAMB 5e-4: several times faster learning per step at this size
-    # (docs/policies.md, "Optimiser").
+    # A 3-D U-Net Q-network, AdamW 1e-3, no SE(3) augmentation, keyframe-balanced draws, the arm as an
+    # input (docs/policies.md, "The networks"). Replaced the Perceiver (``cpu-patch``) on 2026-12-15:
+    # open_drawer test 6/25 against 1/25, in half the training.
     "cpu": TrainConfig(
         name="cpu",
+        model=ModelConfig(architecture="unet", arm_input=True, dropout=0.0, attention_dropout=0.0),
+        batch_size=8,
+        optimizer="adamw",
+        lr=1e-3,
+        steps=20_000,
+        augment=False,
+        balance_keyframes=True,
+    ),
+    # The cpu config until 2026-12-15 (the committed results before results/unet1k): a small
+    # Perceiver over 5^3 patch tokens. AdamW 1e-3 instead of LAMB 5e-4: several times faster
+    # learning per step at this size (docs/policies.md, "Optimiser").
+    "cpu-patch": TrainConfig(
+        name="cpu-patch",
         model=ModelConfig(attention_dropout=0.0, arm_input=True),
         batch_size=8,
         optimizer="adamw",
@@ -234,7 +261,14 @@ CONFIGS: dict[str, TrainConfig] = {
     ),
     "cpu-small": TrainConfig(
         name="cpu-small",
-        model=ModelConfig(**_SMALL_MODEL, token_dim=32, head_hidden=64, arm_input=True),
+        model=ModelConfig(
+            **_SMALL_MODEL,
+            token_dim=32,
+            head_hidden=64,
+            arm_input=True,
+            architecture="unet",
+            unet_channels=(8, 8, 16),
+        ),
         # Balanced like cpu; the augmentation stays on so the training tests cover both paths.
         balance_keyframes=True,
         **_SMALL_RUN,

@@ -202,23 +202,14 @@ class BimanualPerceiver(nn.Module):
         lang: torch.Tensor,
         lang_mask: torch.Tensor,
         arm: torch.Tensor | None = None,
+        at: torch.Tensor | None = None,
     ) -> PolicyOutput:
         """``arm`` (B,) 0 / 1: the physical arm this network moves; required with
-        ``cfg.arm_input``, ignored without."""
+        ``cfg.arm_input``, ignored without. ``at`` is the ``unet``'s (its heads read the features
+        at a voxel); these heads read pooled features, so it is ignored."""
         cfg = self.cfg
         b = voxels.shape[0]
-        if voxels.shape[1:] != (self.in_channels, cfg.voxel_size, cfg.voxel_size, cfg.voxel_size):
-            raise ValueError(
-                f"voxels must have shape (B, {self.in_channels}, {cfg.voxel_size}, {cfg.voxel_size}, "
-                f"{cfg.voxel_size}), got {tuple(voxels.shape)}"
-            )
-        if cfg.arm_input:
-            if arm is None or arm.shape != (b,):
-                got = None if arm is None else tuple(arm.shape)
-                raise ValueError(
-                    f"this network takes the arm it moves (arm_input): arm must be ({b},), got {got}"
-                )
-            low_dim = torch.cat([low_dim, (arm.to(low_dim.dtype) * 2 - 1)[:, None]], dim=1)
+        low_dim = _checked_inputs(cfg, self.in_channels, voxels, low_dim, arm)
         n, p = self.spatial, cfg.patch_size
         if cfg.architecture == "peract":
             d0 = self.preprocess(voxels)
@@ -245,15 +236,140 @@ class BimanualPerceiver(nn.Module):
             q = t[..., :1] + F.log_softmax(t[..., 1:], dim=-1)
             q = q.reshape(b, n, n, n, p, p, p).permute(0, 1, 4, 2, 5, 3, 6).reshape(b, n * p, n * p, n * p)
             pooled = torch.cat([vox_out.amax(1), lat.mean(1)], dim=1)
-        h = self.heads(pooled)
-        r = 3 * cfg.rotation_bins
-        return PolicyOutput(
-            translation=q,
-            rotation=h[:, :r].reshape(b, 3, cfg.rotation_bins),
-            gripper=h[:, r : r + 2],
-            collision=h[:, r + 2 : r + 4],
-            arm=h[:, r + 4 : r + 6],
+        return _output(cfg, q, self.heads(pooled))
+
+
+def _checked_inputs(
+    cfg: ModelConfig, in_channels: int, voxels: torch.Tensor, low_dim: torch.Tensor, arm: torch.Tensor | None
+) -> torch.Tensor:
+    """Checks the voxel grid's shape; returns ``low_dim`` with the arm appended (-1 / +1) when the
+    network takes it (``cfg.arm_input``)."""
+    b = voxels.shape[0]
+    if voxels.shape[1:] != (in_channels, cfg.voxel_size, cfg.voxel_size, cfg.voxel_size):
+        raise ValueError(
+            f"voxels must have shape (B, {in_channels}, {cfg.voxel_size}, {cfg.voxel_size}, "
+            f"{cfg.voxel_size}), got {tuple(voxels.shape)}"
         )
+    if not cfg.arm_input:
+        return low_dim
+    if arm is None or arm.shape != (b,):
+        got = None if arm is None else tuple(arm.shape)
+        raise ValueError(f"this network takes the arm it moves (arm_input): arm must be ({b},), got {got}")
+    return torch.cat([low_dim, (arm.to(low_dim.dtype) * 2 - 1)[:, None]], dim=1)
+
+
+def _output(cfg: ModelConfig, q: torch.Tensor, h: torch.Tensor) -> PolicyOutput:
+    """Splits the heads' logits ``h`` (B, 3 x bins + 6) into the output's parts."""
+    b, r = h.shape[0], 3 * cfg.rotation_bins
+    return PolicyOutput(
+        translation=q,
+        rotation=h[:, :r].reshape(b, 3, cfg.rotation_bins),
+        gripper=h[:, r : r + 2],
+        collision=h[:, r + 2 : r + 4],
+        arm=h[:, r + 4 : r + 6],
+    )
+
+
+def _conv_block(c_in: int, c_out: int, kernel: int = 3, stride: int = 1) -> nn.Sequential:
+    pad = kernel // 2 if stride == 1 or kernel % 2 else 0
+    return nn.Sequential(
+        nn.Conv3d(c_in, c_out, kernel, stride=stride, padding=pad), nn.GroupNorm(4, c_out), nn.LeakyReLU(0.02)
+    )
+
+
+class VoxelUNet(nn.Module):
+    """A 3-D U-Net Q-network (config ``cpu``): translation-equivariant, so one handle seen in ten
+    demos at ten places is one pattern, not ten.
+
+    Why not the Perceiver on a CPU: its tokens carry learned absolute positions and its heads read
+    pooled features, so from 10 demos it learns where the targets were, not what they look like
+    (held-out rotation bins ~5 % exact in ``results/armbal``). Here the translation Q-map comes
+    from convolutions, and the rotation / gripper / collision / arm-id heads read the decoder's
+    features *at the target voxel* (the label's in training, the argmax at inference, as C2F-ARM's
+    Q-attention), beside global features.
+
+    Layout (grid S, channels ``c0, c1, c2`` = ``cfg.unet_channels``): a k2 s2 stem to (S/2)^3, two
+    stride-2 levels, a global context (max-pooled bottleneck + proprio (+ arm) + the mean of the
+    language tokens) added back to the bottleneck, a decoder with skip connections back to
+    (S/2)^3, and per coarse voxel 1 + 8 logits: ``Q(voxel) = coarse + log_softmax(within its 2^3)``
+    (the ``patch`` head's factorisation with 2^3 cells)."""
+
+    #: The heads read the features at a voxel (``forward``'s ``at``).
+    reads_at_voxel = True
+
+    def __init__(self, cfg: ModelConfig, in_channels: int, lang_dim: int):
+        super().__init__()
+        self.cfg, self.in_channels, self.lang_dim = cfg, in_channels, lang_dim
+        c0, c1, c2 = cfg.unet_channels
+        self.proprio_dim = LOW_DIM + (1 if cfg.arm_input else 0)
+        self.stem = _conv_block(in_channels, c0, kernel=2, stride=2)
+        self.enc0 = _conv_block(c0, c0)
+        self.down1, self.enc1 = _conv_block(c0, c1, stride=2), _conv_block(c1, c1)
+        self.down2, self.enc2 = _conv_block(c1, c2, stride=2), _conv_block(c2, c2)
+        self.proprio = nn.Linear(self.proprio_dim, c2)
+        self.lang_proj = nn.Linear(lang_dim, c2)
+        self.context = nn.Sequential(nn.Linear(2 * c2, c2), nn.LeakyReLU(0.02))
+        self.mid = _conv_block(c2, c2)
+        self.reduce1, self.dec1 = nn.Conv3d(c2, c1, 1), _conv_block(2 * c1, c1)
+        self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
+        self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
+        n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
+        self.heads = nn.Sequential(
+            nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),
+            nn.LeakyReLU(0.02),
+            nn.Linear(cfg.head_hidden, cfg.head_hidden),
+            nn.LeakyReLU(0.02),
+            nn.Linear(cfg.head_hidden, n_out),
+        )
+
+    def forward(
+        self,
+        voxels: torch.Tensor,
+        low_dim: torch.Tensor,
+        lang: torch.Tensor,
+        lang_mask: torch.Tensor,
+        arm: torch.Tensor | None = None,
+        at: torch.Tensor | None = None,
+    ) -> PolicyOutput:
+        """``arm`` as :class:`BimanualPerceiver`'s. ``at`` (B, 3) long: the voxel whose features
+        the heads read (training: the label's); None: the Q-map's argmax (inference)."""
+        cfg = self.cfg
+        b, s = voxels.shape[0], cfg.voxel_size
+        low_dim = _checked_inputs(cfg, self.in_channels, voxels, low_dim, arm)
+        m = lang_mask.to(lang.dtype)[..., None]
+        lang_mean = (lang * m).sum(1) / m.sum(1).clamp(min=1.0)
+        cond = self.proprio(low_dim) + self.lang_proj(lang_mean)
+        e0 = self.enc0(self.stem(voxels))
+        e1 = self.enc1(self.down1(e0))
+        e2 = self.enc2(self.down2(e1))
+        glob = torch.cat([e2.amax((2, 3, 4)), cond], dim=1)
+        mid = self.mid(e2 + self.context(glob)[:, :, None, None, None])
+        up1 = F.interpolate(self.reduce1(mid), size=e1.shape[2:], mode="trilinear", align_corners=False)
+        d1 = self.dec1(torch.cat([up1, e1], dim=1))
+        up0 = F.interpolate(self.reduce0(d1), size=e0.shape[2:], mode="trilinear", align_corners=False)
+        d0 = self.dec0(torch.cat([up0, e0], dim=1))
+        t = self.trans_out(d0)  # (B, 9, S/2, S/2, S/2)
+        h = s // 2
+        q = t[:, :1] + F.log_softmax(t[:, 1:], dim=1)
+        q = q.reshape(b, 2, 2, 2, h, h, h).permute(0, 4, 1, 5, 2, 6, 3).reshape(b, s, s, s)
+        if at is None:
+            flat = q.detach().reshape(b, -1).argmax(-1)
+            at = torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1)
+        at = at.long().clamp(0, s - 1)
+        rows = torch.arange(b, device=voxels.device)
+        i0 = at // 2
+        f0 = d0[rows, :, i0[:, 0], i0[:, 1], i0[:, 2]]
+        # The 13^3 cell centred nearest that 25^3 cell (a k3 s2 p1 conv centres cell j on 2j).
+        i1 = ((i0 + 1) // 2).clamp(max=e1.shape[2] - 1)
+        f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
+        return _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)))
+
+
+def build_model(cfg: ModelConfig, in_channels: int, lang_dim: int) -> nn.Module:
+    """The network of one role for ``cfg.architecture``."""
+    if cfg.architecture == "unet":
+        return VoxelUNet(cfg, in_channels, lang_dim)
+    return BimanualPerceiver(cfg, in_channels, lang_dim)
 
 
 def random_batch(

@@ -24,7 +24,6 @@ from bimanual_policies import labels
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES, role_arm, time_feature
 from bimanual_policies.language import encoder_from_state
-from bimanual_policies.model import BimanualPerceiver
 from bimanual_policies.train import build_models
 
 ARMS: tuple[str, ...] = tuple(_native.ARMS)
@@ -51,7 +50,7 @@ class BimanualPolicy:
     def __init__(
         self,
         cfg: TrainConfig,
-        models: dict[str, BimanualPerceiver],
+        models: dict[str, torch.nn.Module],
         language,
         run: Path,
         steps: dict[str, int],

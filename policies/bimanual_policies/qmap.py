@@ -44,7 +44,7 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
         with torch.no_grad():
             for i in range(len(ds)):
                 b = {k: v[None] for k, v in ds[i].items()}
-                out = forward(policy.models[role], b)
+                out = forward(policy.models[role], b, teacher=False)
                 q = out.translation[0]
                 s = q.shape[-1]
                 arg = np.unravel_index(int(q.reshape(-1).argmax()), (s, s, s))

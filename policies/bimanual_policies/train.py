@@ -29,15 +29,15 @@ from bimanual_policies import checkpoint as ckpt
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES, KeyframeDataset, batch_keys, collate, sample_seed
 from bimanual_policies.language import LanguageEncoder, encoder_from_state, make_encoder
-from bimanual_policies.model import BimanualPerceiver, accuracy, policy_loss
+from bimanual_policies.model import accuracy, build_model, policy_loss
 from bimanual_policies.saliency import SaliencySource, make_saliency
 
 logger = logging.getLogger(__name__)
 
 
-def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, BimanualPerceiver]:
+def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, torch.nn.Module]:
     in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
-    return {role: BimanualPerceiver(cfg.model, in_ch, lang_dim) for role in ROLES}
+    return {role: build_model(cfg.model, in_ch, lang_dim) for role in ROLES}
 
 
 def make_optimizer(cfg: TrainConfig, params) -> torch.optim.Optimizer:
@@ -49,8 +49,18 @@ def make_optimizer(cfg: TrainConfig, params) -> torch.optim.Optimizer:
     return torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
 
 
-def forward(model: torch.nn.Module, batch: dict[str, torch.Tensor]):
-    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"], batch["arm"])
+def forward(model: torch.nn.Module, batch: dict[str, torch.Tensor], teacher: bool = True):
+    """The network on a batch. ``teacher``: heads that read the features at a voxel (``unet``)
+    read them at the label's (training and the validation loss); otherwise at the Q-map's argmax,
+    as when acting."""
+    at = batch["translation"] if teacher else None
+    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"], batch["arm"], at)
+
+
+def reads_at_voxel(model: torch.nn.Module) -> bool:
+    """Whether the network's heads read the features at a voxel (``forward``'s ``teacher``)."""
+    inner = getattr(model, "module", model)  # DDP
+    return bool(getattr(inner, "reads_at_voxel", False))
 
 
 @dataclass
@@ -143,7 +153,8 @@ def evaluate(
             b = {k: v.to(device) for k, v in b.items()}
             out = forward(m, b)
             loss, terms = policy_loss(out, b)
-            acc = accuracy(out, b)
+            # The metrics as when acting: heads at the predicted voxel, not the label's.
+            acc = accuracy(forward(m, b, teacher=False) if reads_at_voxel(m) else out, b)
             k = b["voxels"].shape[0]
             for name, v in {
                 "loss": loss.item(),
