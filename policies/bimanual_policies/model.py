@@ -378,12 +378,17 @@ def random_batch(
     """A batch of random inputs and labels of the right shapes (benchmarks, smoke tests)."""
     g = torch.Generator().manual_seed(seed)
     s, n = cfg.voxel_size, cfg.lang_tokens
-    return {
+    inputs = {
         "voxels": torch.rand(batch, channels, s, s, s, generator=g),
         "low_dim": torch.rand(batch, LOW_DIM, generator=g),
         "lang": torch.rand(batch, n, lang_dim, generator=g),
         "lang_mask": torch.ones(batch, n, dtype=torch.bool),
-        "translation_flat": torch.randint(0, s**3, (batch,), generator=g),
+    }
+    flat = torch.randint(0, s**3, (batch,), generator=g)
+    return {
+        **inputs,
+        "translation_flat": flat,
+        "translation": torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1),
         "rotation": torch.randint(0, cfg.rotation_bins, (batch, 3), generator=g),
         "gripper": torch.randint(0, 2, (batch,), generator=g),
         "collision": torch.randint(0, 2, (batch,), generator=g),

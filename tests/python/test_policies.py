@@ -4,6 +4,7 @@ DDP and the policy interface, on demos the tests record themselves."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -20,10 +21,10 @@ from bimanual import _native  # noqa: E402
 from bimanual.demos.dataset import DatasetError, DemoDataset  # noqa: E402
 from bimanual.demos.record import record_dataset  # noqa: E402
 from bimanual_policies import labels  # noqa: E402
-from bimanual_policies.config import CONFIGS, TrainConfig, get_config  # noqa: E402
+from bimanual_policies.config import CONFIGS, ModelConfig, TrainConfig, get_config  # noqa: E402
 from bimanual_policies.data import ROLES, KeyframeDataset, collate, role_arm  # noqa: E402
 from bimanual_policies.language import LearnedWordEncoder, MiniLMEncoder, make_encoder  # noqa: E402
-from bimanual_policies.model import BimanualPerceiver, policy_loss, random_batch  # noqa: E402
+from bimanual_policies.model import BimanualPerceiver, VoxelUNet, build_model, policy_loss, random_batch  # noqa: E402
 from bimanual_policies.policy import BimanualPolicy  # noqa: E402
 from bimanual_policies.saliency import make_saliency  # noqa: E402
 from bimanual_policies.train import build_models, forward, make_optimizer, train  # noqa: E402
@@ -228,13 +229,19 @@ def _batch(path: Path, config: str, n: int):
     return collate([d[(i, None)] for i in range(n)]), d
 
 
-@pytest.mark.parametrize("config", ["cpu-small", "paper-small"])
+# ``patch-small``: cpu-small with the Perceiver of ``cpu-patch``.
+@pytest.mark.parametrize("config", ["cpu-small", "patch-small", "paper-small"])
 def test_one_batch_overfits(demos, config):
-    batch, d = _batch(demos, config, 4)
+    base = "cpu-small" if config == "patch-small" else config
+    batch, d = _batch(demos, base, 4)
     # The paper's decoder (conv upsampling, spatial softmax) needs the larger step to fit in time.
-    cfg = get_config(config).replace(optimizer="adamw", lr=4e-3 if config == "paper-small" else 2e-3)
+    cfg = get_config(base).replace(optimizer="adamw", lr=4e-3 if config == "paper-small" else 2e-3)
+    if config == "patch-small":
+        cfg = cfg.replace(model={"architecture": "patch"})
+    expected = {"cpu-small": "unet", "patch-small": "patch", "paper-small": "peract"}[config]
+    assert cfg.model.architecture == expected
     torch.manual_seed(0)
-    model = BimanualPerceiver(cfg.model, 10, d.language.dim)
+    model = build_model(cfg.model, 10, d.language.dim)
     opt = make_optimizer(cfg, model.parameters())
     first = None
     for _ in range(300):  # stops as soon as the loss is below 2 % of the first
@@ -246,6 +253,53 @@ def test_one_batch_overfits(demos, config):
         loss.backward()
         opt.step()
     assert loss.item() < 0.05 * first and loss.item() < 1.0, (first, loss.item())
+
+
+def test_the_unet_heads_read_the_features_at_the_voxel_they_are_given():
+    cfg = get_config("cpu")
+    assert cfg.model.architecture == "unet" and cfg.model.arm_input
+    small = get_config("cpu-small").model
+    assert small.architecture == "unet"
+    model = build_model(small, 10, 8)
+    assert isinstance(model, VoxelUNet) and model.reads_at_voxel
+    patch = dataclasses.replace(small, architecture="patch")
+    assert not getattr(build_model(patch, 10, 8), "reads_at_voxel", False)
+    torch.manual_seed(0)
+    model.eval()
+    b = random_batch(model.cfg, 10, 8, batch=2)
+    args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"])
+    s = model.cfg.voxel_size
+    with torch.no_grad():
+        free = model(*args)
+        flat = free.translation.reshape(2, -1).argmax(-1)
+        argmax = torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1)
+        there = model(*args, at=argmax)
+        corner = model(*args, at=torch.zeros(2, 3, dtype=torch.long))
+        far = model(*args, at=torch.full((2, 3), s - 1, dtype=torch.long))
+    # Without ``at`` the heads read the features at the Q-map's argmax (as when acting).
+    assert torch.equal(free.rotation, there.rotation) and torch.equal(free.gripper, there.gripper)
+    # The translation Q-map does not depend on ``at``; the heads do.
+    assert torch.equal(corner.translation, far.translation)
+    assert not torch.allclose(corner.rotation, far.rotation)
+    # The Q-map is a distribution within each coarse 2^3 cell plus the coarse logit.
+    assert free.translation.shape == (2, s, s, s)
+    # ``forward`` teacher-forces the label's voxel; with teacher=False it acts.
+    b["translation"] = torch.zeros(2, 3, dtype=torch.long)
+    with torch.no_grad():
+        assert torch.equal(forward(model, b).rotation, corner.rotation)
+        assert torch.equal(forward(model, b, teacher=False).rotation, free.rotation)
+
+
+def test_unet_config_errors_name_the_problem():
+    with pytest.raises(ValueError, match="even voxel_size"):
+        ModelConfig(architecture="unet", voxel_size=25, patch_size=5)
+    with pytest.raises(ValueError, match="unet_channels"):
+        ModelConfig(architecture="unet", unet_channels=(6, 8, 8))
+    with pytest.raises(ValueError, match="architecture"):
+        ModelConfig(architecture="conv")
+    # The channels survive the run folder's JSON (a list there) as a tuple.
+    cfg = get_config("cpu")
+    assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
 
 
 def test_paper_config_runs_forward_and_backward():
@@ -275,7 +329,7 @@ def test_the_cpu_network_takes_the_arm_it_moves():
     assert cfg.model.arm_input and get_config("cpu").model.arm_input
     assert not get_config("paper").model.arm_input  # VoxAct-B's exact inputs
     torch.manual_seed(0)
-    model = BimanualPerceiver(cfg.model, 10, 8).eval()
+    model = build_model(cfg.model, 10, 8).eval()
     b = random_batch(cfg.model, 10, 8, batch=2)
     args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"])
     with torch.no_grad():
@@ -378,7 +432,7 @@ def _ddp_worker(rank: int, world: int, port: int, path: str, out: str) -> None:
     torch.distributed.init_process_group("gloo", rank=rank, world_size=world)
     batch, d = _batch(Path(path), "cpu-small", 4)
     torch.manual_seed(0)
-    model = BimanualPerceiver(get_config("cpu-small").model, 10, d.language.dim)
+    model = build_model(get_config("cpu-small").model, 10, d.language.dim)
     ddp = torch.nn.parallel.DistributedDataParallel(model)
     half = {k: v[2 * rank : 2 * rank + 2] for k, v in batch.items()}
     loss, _ = policy_loss(forward(ddp, half), half)
@@ -399,7 +453,7 @@ def test_ddp_averages_gradients_like_one_process_on_the_combined_batch(demos, tm
     ddp_grads = torch.load(out, weights_only=True)
     batch, d = _batch(demos, "cpu-small", 4)
     torch.manual_seed(0)
-    model = BimanualPerceiver(get_config("cpu-small").model, 10, d.language.dim)
+    model = build_model(get_config("cpu-small").model, 10, d.language.dim)
     loss, _ = policy_loss(forward(model, batch), batch)
     loss.backward()
     for n, p in model.named_parameters():
