@@ -1,9 +1,9 @@
 """Speed of the learning pipeline (a benchmark, not a test).
 
-* ``cpu`` training: samples per second of the real training loop (``bimanual_policies.train``:
-  data loading from the HDF5 demos, SE(3) augmentation, the Rust observation builder, forward,
-  backward, LAMB), both roles, over ``--steps`` steps after a warm-up. Target >= 40 samples/s on
-  the 2-core development machine.
+* ``cpu`` training (``--config cpu-patch``: the Perceiver): samples per second of the real training
+  loop (``bimanual_policies.train``: data loading from the HDF5 demos, the Rust observation
+  builder, forward, backward, the optimiser), both roles, over ``--steps`` steps after a warm-up.
+  Target >= 40 samples/s on the 2-core development machine.
 * the data pipeline alone: augmented samples per second (one process).
 * ``paper``: forward + backward + LAMB step per sample (batch 1, random 11-channel input).
 * inference: one ``BimanualPolicy.predict`` call of ``cpu`` on an env observation (attention
@@ -37,9 +37,9 @@ from bimanual_policies.saliency import make_saliency
 from bimanual_policies.train import build_models, make_optimizer, train
 
 
-def training_rate(data: Path, steps: int, workers: int, language: str) -> float:
+def training_rate(data: Path, steps: int, workers: int, language: str, config: str) -> float:
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = get_config("cpu").replace(
+        cfg = get_config(config).replace(
             steps=steps, log_every=10, val_every=0, checkpoint_every=10**9, language=language
         )
         train(cfg, data, Path(tmp) / "run", workers=workers, progress=False)
@@ -80,8 +80,8 @@ def paper_rate(iters: int) -> float:
     return 1.0 / statistics.median(times)
 
 
-def act_latency(calls: int, language: str) -> float:
-    cfg = get_config("cpu")
+def act_latency(calls: int, language: str, config: str) -> float:
+    cfg = get_config(config)
     env = gym.make("BimanualOpenDrawer-v0", attention_heads=())
     obs, info = env.reset(seed=0)
     enc = make_encoder(language, cfg.model.lang_tokens, [info["instruction"]])
@@ -103,6 +103,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--language", default="minilm")
+    ap.add_argument("--config", default="cpu", help="the config to train and act with (cpu, cpu-patch)")
     ap.add_argument("--paper-iters", type=int, default=3)
     ap.add_argument("--out", default="outputs/bench_policy.json")
     args = ap.parse_args()
@@ -112,17 +113,20 @@ def main() -> None:
             record_dataset(data, "open_drawer", 4, seed=0, progress=False)
         res = {
             "torch_threads": torch.get_num_threads(),
-            "cpu_train_samples_per_s": training_rate(data, args.steps, args.workers, args.language),
+            "config": args.config,
+            "cpu_train_samples_per_s": training_rate(
+                data, args.steps, args.workers, args.language, args.config
+            ),
             "data_samples_per_s": data_rate(data, 100, args.language),
             "paper_train_samples_per_s": paper_rate(args.paper_iters),
-            "cpu_act_ms": act_latency(40, args.language),
+            "cpu_act_ms": act_latency(40, args.language, args.config),
             "workers": args.workers,
         }
     table = [
-        ("cpu training: data + augmentation + fwd/bwd", res["cpu_train_samples_per_s"], "samples/s"),
+        (f"{args.config} training: data + fwd/bwd + step", res["cpu_train_samples_per_s"], "samples/s"),
         ("data pipeline alone (voxelise + augment)", res["data_samples_per_s"], "samples/s"),
         ("paper training, batch 1, fwd + bwd + LAMB", res["paper_train_samples_per_s"], "samples/s"),
-        ("cpu act, one network call (attention excluded)", res["cpu_act_ms"], "ms"),
+        (f"{args.config} act, one network call (attention excluded)", res["cpu_act_ms"], "ms"),
     ]
     for name, value, unit in table:
         print(f"{name:<58} {value:10.3f} {unit}")

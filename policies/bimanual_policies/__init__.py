@@ -1,6 +1,6 @@
 """bimanual-policies: VoxAct-B's acting/stabilizing behaviour-cloning policy for the bimanual
 benchmark (``bimanual``): keyframe datasets rebuilt with the env's observation code, the
-PerceiverIO networks (configs ``cpu`` and ``paper``), training, and the policy interface.
+networks (``cpu``: a 3-D U-Net; ``paper``: PerAct's PerceiverIO), training, and the policy interface.
 
     from bimanual_policies import TrainConfig, get_config, train, BimanualPolicy
 """
