@@ -72,12 +72,6 @@ class ModelConfig:
     arm_input: bool = False
     #: Channels of the ``unet`` levels (25^3, 13^3, 7^3 for a 50^3 grid).
     unet_channels: tuple[int, int, int] = (16, 32, 64)
-    #: Where the ``unet`` adds its global context (proprio, the arm, language, the pooled
-    #: bottleneck): ``bottleneck`` only, or ``levels``: also to the decoder's input at every level,
-    #: so the arm input reaches the full-resolution features directly. With ``bottleneck`` the
-    #: stabilizing network sent the hand to the other arm's spot in 7 of 25 open_drawer test
-    #: episodes (``results/unet1k``).
-    unet_condition: Literal["bottleneck", "levels"] = "bottleneck"
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -88,8 +82,6 @@ class ModelConfig:
             raise ValueError(
                 f"unet_channels must be 3 multiples of 4 (GroupNorm of 4 groups), got {self.unet_channels}"
             )
-        if self.unet_condition not in ("bottleneck", "levels"):
-            raise ValueError(f"unet_condition must be 'bottleneck' or 'levels', got {self.unet_condition!r}")
         if self.architecture == "unet" and self.voxel_size % 2:
             raise ValueError(f"the unet architecture needs an even voxel_size, got {self.voxel_size}")
         if self.voxel_size % self.patch_size:

@@ -290,8 +290,7 @@ class VoxelUNet(nn.Module):
 
     Layout (grid S, channels ``c0, c1, c2`` = ``cfg.unet_channels``): a k2 s2 stem to (S/2)^3, two
     stride-2 levels, a global context (max-pooled bottleneck + proprio (+ arm) + the mean of the
-    language tokens) added back to the bottleneck (and, with ``cfg.unet_condition == "levels"``,
-    to the decoder's input at each level), a decoder with skip connections back to
+    language tokens) added back to the bottleneck, a decoder with skip connections back to
     (S/2)^3, and per coarse voxel 1 + 8 logits: ``Q(voxel) = coarse + log_softmax(within its 2^3)``
     (the ``patch`` head's factorisation with 2^3 cells)."""
 
@@ -313,8 +312,6 @@ class VoxelUNet(nn.Module):
         self.mid = _conv_block(c2, c2)
         self.reduce1, self.dec1 = nn.Conv3d(c2, c1, 1), _conv_block(2 * c1, c1)
         self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
-        if cfg.unet_condition == "levels":
-            self.context1, self.context0 = nn.Linear(2 * c2, c1), nn.Linear(2 * c2, c0)
         self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
         n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
         self.heads = nn.Sequential(
@@ -348,12 +345,8 @@ class VoxelUNet(nn.Module):
         glob = torch.cat([e2.amax((2, 3, 4)), cond], dim=1)
         mid = self.mid(e2 + self.context(glob)[:, :, None, None, None])
         up1 = F.interpolate(self.reduce1(mid), size=e1.shape[2:], mode="trilinear", align_corners=False)
-        if cfg.unet_condition == "levels":
-            up1 = up1 + self.context1(glob)[:, :, None, None, None]
         d1 = self.dec1(torch.cat([up1, e1], dim=1))
         up0 = F.interpolate(self.reduce0(d1), size=e0.shape[2:], mode="trilinear", align_corners=False)
-        if cfg.unet_condition == "levels":
-            up0 = up0 + self.context0(glob)[:, :, None, None, None]
         d0 = self.dec0(torch.cat([up0, e0], dim=1))
         t = self.trans_out(d0)  # (B, 9, S/2, S/2, S/2)
         h = s // 2

@@ -297,37 +297,9 @@ def test_unet_config_errors_name_the_problem():
         ModelConfig(architecture="unet", unet_channels=(6, 8, 8))
     with pytest.raises(ValueError, match="architecture"):
         ModelConfig(architecture="conv")
-    with pytest.raises(ValueError, match="unet_condition"):
-        ModelConfig(architecture="unet", unet_condition="everywhere")
     # The channels survive the run folder's JSON (a list there) as a tuple.
     cfg = get_config("cpu")
     assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
-
-
-def test_the_unet_context_reaches_every_decoder_level_when_asked():
-    small = get_config("cpu-small").model
-    torch.manual_seed(0)
-    nets = {
-        c: build_model(dataclasses.replace(small, unet_condition=c), 10, 8).eval()
-        for c in ("bottleneck", "levels")
-    }
-    b = random_batch(small, 10, 8, batch=1)
-    args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"])
-    arms = torch.zeros(1, dtype=torch.long), torch.ones(1, dtype=torch.long)
-    moved = {}
-    for c, net in nets.items():
-        with torch.no_grad():
-            net.context[0].weight.zero_()  # cut the bottleneck's path of the context
-            left, right = (net(*args, arm) for arm in arms)
-        moved[c] = not torch.allclose(left.translation, right.translation)
-    # Only the decoder's levels still carry the arm to the Q-map.
-    assert moved == {"bottleneck": False, "levels": True}
-    # A run saved before the option (results/unet1k) loads as it was trained: bottleneck only.
-    run = Path(__file__).resolve().parents[2] / "results" / "unet1k" / "open_drawer" / "none"
-    assert "unet_condition" not in json.loads((run / "config.json").read_text())["model"]
-    policy = BimanualPolicy.load(run)
-    assert policy.cfg.model.unet_condition == "bottleneck"
-    assert not hasattr(policy.models["acting"], "context0")
 
 
 def test_paper_config_runs_forward_and_backward():
