@@ -72,6 +72,12 @@ class ModelConfig:
     arm_input: bool = False
     #: Channels of the ``unet`` levels (25^3, 13^3, 7^3 for a 50^3 grid).
     unet_channels: tuple[int, int, int] = (16, 32, 64)
+    #: ``unet`` with ``arm_input``: one more input channel, the grid's y coordinate (-1..1, the
+    #: robot's left is +y) times the arm (-1 left / +1 right), so "this arm's side of the scene" is
+    #: a linear feature of every voxel instead of a product the network has to learn from 5 demos
+    #: per side. Without it the stabilizing network sent the hand to the other arm's rest spot in
+    #: 7 of 25 open_drawer test episodes (``results/unet1k``).
+    unet_arm_channel: bool = False
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):

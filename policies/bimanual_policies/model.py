@@ -302,7 +302,8 @@ class VoxelUNet(nn.Module):
         self.cfg, self.in_channels, self.lang_dim = cfg, in_channels, lang_dim
         c0, c1, c2 = cfg.unet_channels
         self.proprio_dim = LOW_DIM + (1 if cfg.arm_input else 0)
-        self.stem = _conv_block(in_channels, c0, kernel=2, stride=2)
+        self.arm_channel = cfg.arm_input and cfg.unet_arm_channel
+        self.stem = _conv_block(in_channels + int(self.arm_channel), c0, kernel=2, stride=2)
         self.enc0 = _conv_block(c0, c0)
         self.down1, self.enc1 = _conv_block(c0, c1, stride=2), _conv_block(c1, c1)
         self.down2, self.enc2 = _conv_block(c1, c2, stride=2), _conv_block(c2, c2)
@@ -339,6 +340,10 @@ class VoxelUNet(nn.Module):
         m = lang_mask.to(lang.dtype)[..., None]
         lang_mean = (lang * m).sum(1) / m.sum(1).clamp(min=1.0)
         cond = self.proprio(low_dim) + self.lang_proj(lang_mean)
+        if self.arm_channel:
+            y = torch.linspace(-1.0, 1.0, s, device=voxels.device, dtype=voxels.dtype)
+            side = low_dim[:, -1, None, None, None, None] * y[None, None, None, :, None]  # the arm's sign
+            voxels = torch.cat([voxels, side.expand(b, 1, s, s, s)], dim=1)
         e0 = self.enc0(self.stem(voxels))
         e1 = self.enc1(self.down1(e0))
         e2 = self.enc2(self.down2(e1))

@@ -302,6 +302,31 @@ def test_unet_config_errors_name_the_problem():
     assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
 
 
+def test_the_unet_arm_channel_carries_the_arm_to_every_voxel():
+    small = get_config("cpu-small").model
+    b = random_batch(small, 10, 8, batch=1)
+    args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"])
+    arms = torch.zeros(1, dtype=torch.long), torch.ones(1, dtype=torch.long)
+    moved = {}
+    for channel in (False, True):
+        torch.manual_seed(0)
+        net = build_model(dataclasses.replace(small, unet_arm_channel=channel), 10, 8).eval()
+        assert net.stem[0].in_channels == 10 + channel
+        with torch.no_grad():
+            net.proprio.weight.zero_()  # cut the arm's path through the global context
+            left, right = (net(*args, arm) for arm in arms)
+        moved[channel] = not torch.allclose(left.translation, right.translation)
+    assert moved == {False: False, True: True}
+    # Without the arm input there is no arm to give the channel.
+    net = build_model(dataclasses.replace(small, unet_arm_channel=True, arm_input=False), 10, 8)
+    assert net.stem[0].in_channels == 10
+    # A run saved before the option (results/unet1k) loads as it was trained.
+    run = Path(__file__).resolve().parents[2] / "results" / "unet1k" / "open_drawer" / "none"
+    assert "unet_arm_channel" not in json.loads((run / "config.json").read_text())["model"]
+    policy = BimanualPolicy.load(run)
+    assert not policy.cfg.model.unet_arm_channel and policy.models["acting"].stem[0].in_channels == 10
+
+
 def test_paper_config_runs_forward_and_backward():
     cfg = get_config("paper")
     assert (cfg.model.num_latents, cfg.model.latent_dim, cfg.model.depth, cfg.model.patch_size) == (
