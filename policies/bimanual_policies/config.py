@@ -326,6 +326,12 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="the network takes the arm it moves as an input (default: the config's; cpu: on, paper: off)",
     )
     p.add_argument(
+        "--unet-arm-channel",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="unet with the arm input: one more input channel, the grid's y times the arm's sign (off)",
+    )
+    p.add_argument(
         "--balance-keyframes",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -335,8 +341,8 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes`` and ``--[no-]arm-input`` (as ``model={...}``, which
-    :meth:`TrainConfig.replace` applies to the model config)."""
+    ``--[no-]balance-keyframes``, ``--[no-]arm-input`` and ``--[no-]unet-arm-channel`` (the last two
+    as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
         changes["augment"] = args.augment
@@ -348,6 +354,11 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["augment_yaw_max_deg"] = args.augment_yaw
     if "augment" not in changes and ({"augment_translation", "augment_yaw_max_deg"} & set(changes)):
         changes["augment"] = True  # sizing the augmentation asks for it (cpu has it off)
+    model = {}
     if args.arm_input is not None:
-        changes["model"] = {"arm_input": args.arm_input}
+        model["arm_input"] = args.arm_input
+    if args.unet_arm_channel is not None:
+        model["unet_arm_channel"] = args.unet_arm_channel
+    if model:
+        changes["model"] = model
     return changes

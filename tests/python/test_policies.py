@@ -727,5 +727,8 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     assert config_from_args(p.parse_args([*base, "--balance-keyframes"])).balance_keyframes
     assert not config_from_args(p.parse_args([*base, "--no-arm-input"])).model.arm_input
     assert config_from_args(p.parse_args([*base, "--config", "paper", "--arm-input"])).model.arm_input
+    assert not default.model.unet_arm_channel
+    both = config_from_args(p.parse_args([*base, "--unet-arm-channel", "--no-arm-input"])).model
+    assert both.unet_arm_channel and not both.arm_input
     with pytest.raises(ValueError, match="augment"):
         get_config("cpu").replace(augment_translation=-0.1)
