@@ -76,7 +76,7 @@ class ModelConfig:
     #: robot's left is +y) times the arm (-1 left / +1 right), so "this arm's side of the scene" is
     #: a linear feature of every voxel instead of a product the network has to learn from 5 demos
     #: per side. Without it the stabilizing network sent the hand to the other arm's rest spot in
-    #: 7 of 25 open_drawer test episodes (``results/unet1k``).
+    #: 7 of 25 open_drawer test episodes (``results/unet/open_drawer``).
     unet_arm_channel: bool = False
 
     def __post_init__(self) -> None:
@@ -244,7 +244,7 @@ CONFIGS: dict[str, TrainConfig] = {
         augment=False,
         balance_keyframes=True,
     ),
-    # The cpu config until 2026-12-15 (the committed results before results/unet1k): a small
+    # The cpu config until 2026-12-15 (the committed results before results/unet): a small
     # Perceiver over 5^3 patch tokens. AdamW 1e-3 instead of LAMB 5e-4: several times faster
     # learning per step at this size (docs/policies.md, "Optimiser").
     "cpu-patch": TrainConfig(

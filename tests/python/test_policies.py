@@ -320,8 +320,8 @@ def test_the_unet_arm_channel_carries_the_arm_to_every_voxel():
     # Without the arm input there is no arm to give the channel.
     net = build_model(dataclasses.replace(small, unet_arm_channel=True, arm_input=False), 10, 8)
     assert net.stem[0].in_channels == 10
-    # A run saved before the option (results/unet1k) loads as it was trained.
-    run = Path(__file__).resolve().parents[2] / "results" / "unet1k" / "open_drawer" / "none"
+    # A run saved before the option (results/unet/open_drawer) loads as it was trained.
+    run = Path(__file__).resolve().parents[2] / "results" / "unet" / "open_drawer" / "none"
     assert "unet_arm_channel" not in json.loads((run / "config.json").read_text())["model"]
     policy = BimanualPolicy.load(run)
     assert not policy.cfg.model.unet_arm_channel and policy.models["acting"].stem[0].in_channels == 10
