@@ -1,9 +1,10 @@
 """Speed of the learning pipeline (a benchmark, not a test).
 
-* ``cpu`` training (``--config cpu-patch``: the Perceiver): samples per second of the real training
-  loop (``bimanual_policies.train``: data loading from the HDF5 demos, the Rust observation
-  builder, forward, backward, the optimiser), both roles, over ``--steps`` steps after a warm-up.
-  Target >= 40 samples/s on the 2-core development machine.
+* training of ``--config`` (default ``cpu``, the U-Net; ``cpu-patch`` the Perceiver): samples per
+  second of the real training loop (``bimanual_policies.train``: data loading from the HDF5
+  demos, the Rust observation builder, forward, backward, the optimiser), both roles, over
+  ``--steps`` steps after a warm-up. Target >= 40 samples/s on the 2-core development machine
+  (set for the Perceiver; the U-Net trains at ~25 and needs half the steps).
 * the data pipeline alone: augmented samples per second (one process).
 * ``paper``: forward + backward + LAMB step per sample (batch 1, random 11-channel input).
 * inference: one ``BimanualPolicy.predict`` call of ``cpu`` on an env observation (attention
@@ -28,7 +29,7 @@ import torch
 import bimanual  # noqa: F401
 from bimanual.demos.dataset import DemoDataset
 from bimanual.demos.record import record_dataset
-from bimanual_policies.config import get_config
+from bimanual_policies.config import CONFIGS, get_config
 from bimanual_policies.data import KeyframeDataset
 from bimanual_policies.language import make_encoder
 from bimanual_policies.model import BimanualPerceiver, policy_loss, random_batch
@@ -103,7 +104,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--language", default="minilm")
-    ap.add_argument("--config", default="cpu", help="the config to train and act with (cpu, cpu-patch)")
+    ap.add_argument("--config", default="cpu", choices=sorted(CONFIGS), help="config to train and act with")
     ap.add_argument("--paper-iters", type=int, default=3)
     ap.add_argument("--out", default="outputs/bench_policy.json")
     args = ap.parse_args()

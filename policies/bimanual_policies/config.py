@@ -88,9 +88,14 @@ class ModelConfig:
             raise ValueError(
                 f"unet_channels must be 3 multiples of 4 (GroupNorm of 4 groups), got {self.unet_channels}"
             )
+        if self.unet_arm_channel and not (self.architecture == "unet" and self.arm_input):
+            raise ValueError(
+                "unet_arm_channel needs the unet architecture and arm_input (it is the arm's sign times y), "
+                f"got architecture {self.architecture!r}, arm_input {self.arm_input}"
+            )
         if self.architecture == "unet" and self.voxel_size % 2:
             raise ValueError(f"the unet architecture needs an even voxel_size, got {self.voxel_size}")
-        if self.voxel_size % self.patch_size:
+        if self.architecture != "unet" and self.voxel_size % self.patch_size:
             raise ValueError(
                 f"voxel_size {self.voxel_size} must be a multiple of patch_size {self.patch_size}"
             )

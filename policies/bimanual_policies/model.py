@@ -302,7 +302,7 @@ class VoxelUNet(nn.Module):
         self.cfg, self.in_channels, self.lang_dim = cfg, in_channels, lang_dim
         c0, c1, c2 = cfg.unet_channels
         self.proprio_dim = LOW_DIM + (1 if cfg.arm_input else 0)
-        self.arm_channel = cfg.arm_input and cfg.unet_arm_channel
+        self.arm_channel = cfg.unet_arm_channel  # the config checks it has arm_input
         self.stem = _conv_block(in_channels + int(self.arm_channel), c0, kernel=2, stride=2)
         self.enc0 = _conv_block(c0, c0)
         self.down1, self.enc1 = _conv_block(c0, c1, stride=2), _conv_block(c1, c1)

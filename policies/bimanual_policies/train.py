@@ -321,7 +321,7 @@ def train(
             agg[f"train/{role}/loss"] = agg.get(f"train/{role}/loss", 0.0) + loss.item()
             for t, v in terms.items():
                 agg[f"train/{role}/{t}"] = agg.get(f"train/{role}/{t}", 0.0) + v.item()
-            for t, v in accuracy(out, b).items():
+            for t, v in accuracy(out, b).items():  # teacher-forced heads (unet), unlike validation's
                 agg[f"train/{role}/{t}"] = agg.get(f"train/{role}/{t}", 0.0) + v
         total.backward()
         if cfg.grad_clip:
@@ -329,11 +329,13 @@ def train(
         optim.step()
         n_agg += 1
         seen += cfg.batch_size * len(ROLES) * env.world
-        if step % cfg.log_every == 0 or step == cfg.steps:
+        at_val = bool(cfg.val_every) and (step % cfg.val_every == 0 or step == cfg.steps)
+        validate = val is not None and at_val
+        if validate or step % cfg.log_every == 0 or step == cfg.steps:  # a validation step is a log row
             dt = time.perf_counter() - t0
             metrics = {k: v / n_agg for k, v in agg.items()}
             metrics["samples_per_s"] = seen / max(dt, 1e-9)
-            if val is not None and cfg.val_every and (step % cfg.val_every == 0 or step == cfg.steps):
+            if validate:
                 metrics.update(evaluate(models, val, env.device))
             if main:
                 row = {"step": step, "time_s": round(dt, 2), **{k: round(v, 6) for k, v in metrics.items()}}

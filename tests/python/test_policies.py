@@ -290,6 +290,32 @@ def test_the_unet_heads_read_the_features_at_the_voxel_they_are_given():
         assert torch.equal(forward(model, b, teacher=False).rotation, free.rotation)
 
 
+def test_the_unet_q_map_puts_each_cells_softmax_on_its_2x2x2_voxels():
+    small = get_config("cpu-small").model
+    torch.manual_seed(0)
+    net = build_model(small, 10, 8).eval()
+    seen = {}
+    net.trans_out.register_forward_hook(lambda m, i, o: seen.update(t=o))
+    b = random_batch(small, 10, 8, batch=1)
+    with torch.no_grad():
+        q = net(b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"]).translation[0]
+    t = seen["t"][0]
+    within = torch.log_softmax(t[1:], dim=0)
+    h = small.voxel_size // 2
+    expected = torch.empty_like(q)
+    for x in range(h):
+        for y in range(h):
+            for z in range(h):
+                for dx in range(2):
+                    for dy in range(2):
+                        for dz in range(2):
+                            cell = within[dx * 4 + dy * 2 + dz, x, y, z]
+                            expected[2 * x + dx, 2 * y + dy, 2 * z + dz] = t[0, x, y, z] + cell
+    # Voxel (ix, iy, iz) of the grid (the label's flat index (ix*S + iy)*S + iz) is in cell (ix//2, ..):
+    # the one the k2 s2 stem read it into.
+    assert torch.allclose(q, expected, atol=1e-6)
+
+
 def test_unet_config_errors_name_the_problem():
     with pytest.raises(ValueError, match="even voxel_size"):
         ModelConfig(architecture="unet", voxel_size=25, patch_size=5)
@@ -317,9 +343,11 @@ def test_the_unet_arm_channel_carries_the_arm_to_every_voxel():
             left, right = (net(*args, arm) for arm in arms)
         moved[channel] = not torch.allclose(left.translation, right.translation)
     assert moved == {False: False, True: True}
-    # Without the arm input there is no arm to give the channel.
-    net = build_model(dataclasses.replace(small, unet_arm_channel=True, arm_input=False), 10, 8)
-    assert net.stem[0].in_channels == 10
+    # Without the arm input there is no arm to give the channel; nor a channel without the unet.
+    with pytest.raises(ValueError, match="unet_arm_channel needs"):
+        dataclasses.replace(small, unet_arm_channel=True, arm_input=False)
+    with pytest.raises(ValueError, match="unet_arm_channel needs"):
+        dataclasses.replace(small, unet_arm_channel=True, architecture="patch")
     # A run saved before the option (results/unet/open_drawer) loads as it was trained.
     run = Path(__file__).resolve().parents[2] / "results" / "unet" / "open_drawer" / "none"
     assert "unet_arm_channel" not in json.loads((run / "config.json").read_text())["model"]
@@ -421,6 +449,14 @@ def test_resume_continues_exactly(demos, tmp_path):
     assert not [p for p in full.rglob("*") if p.suffix in (".pt", ".pth", ".pkl", ".bin")]
     assert json.loads((full / "config.json").read_text())["name"] == "cpu-small"
     assert (full / "loss.png").is_file() and list((full / "tb").iterdir())
+
+
+def test_validation_runs_at_every_val_step_not_only_log_steps(demos, tmp_path):
+    run = tmp_path / "run"
+    train(_small(4).replace(log_every=3, val_every=2), demos, run, val_data=demos, progress=False)
+    rows = {r["step"]: r for r in _rows(run)}
+    assert sorted(rows) == ["2", "3", "4"]  # step 2 validates, so it is a row of its own
+    assert rows["2"]["val/acting/loss"] and rows["4"]["val/acting/loss"] and not rows["3"]["val/acting/loss"]
 
 
 def test_policy_acts_in_the_env(demos, tmp_path):
@@ -728,7 +764,8 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     assert not config_from_args(p.parse_args([*base, "--no-arm-input"])).model.arm_input
     assert config_from_args(p.parse_args([*base, "--config", "paper", "--arm-input"])).model.arm_input
     assert not default.model.unet_arm_channel
-    both = config_from_args(p.parse_args([*base, "--unet-arm-channel", "--no-arm-input"])).model
-    assert both.unet_arm_channel and not both.arm_input
+    assert config_from_args(p.parse_args([*base, "--unet-arm-channel"])).model.unet_arm_channel
+    with pytest.raises(ValueError, match="unet_arm_channel needs"):
+        config_from_args(p.parse_args([*base, "--unet-arm-channel", "--no-arm-input"]))
     with pytest.raises(ValueError, match="augment"):
         get_config("cpu").replace(augment_translation=-0.1)
