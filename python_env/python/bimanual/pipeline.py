@@ -137,7 +137,8 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
     rows = list(csv.DictReader((run / "log.csv").open()))
     first, last = rows[0], rows[-1]
     lines += [
-        f"`cpu` config, {cfg.train_steps} steps of batch {tcfg.batch_size} per role on {cfg.train_demos} "
+        f"`cpu` config (architecture `{tcfg.model.architecture}`), {cfg.train_steps} steps of batch "
+        f"{tcfg.batch_size} per role on {cfg.train_demos} "
         f"{cfg.train_task} demos, no saliency channel, language `{tcfg.language}`, seed {cfg.seed}, "
         f"SE(3) augmentation {'on' if tcfg.augment else 'off'}, keyframe-balanced sampling "
         f"{'on' if tcfg.balance_keyframes else 'off'}, arm input {'on' if tcfg.model.arm_input else 'off'}; "
