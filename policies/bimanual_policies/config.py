@@ -235,32 +235,28 @@ _SMALL_MODEL: dict[str, Any] = dict(
 )
 _SMALL_RUN: dict[str, Any] = dict(steps=200, checkpoint_every=50, val_every=50)
 
+# A 3-D U-Net Q-network, AdamW 1e-3, no SE(3) augmentation, keyframe-balanced draws, the arm as an
+# input (docs/policies.md, "The networks"). Replaced the Perceiver (``cpu-patch``) on 2026-12-15:
+# open_drawer test 6/25 against 1/25, in half the training.
+_CPU = TrainConfig(
+    name="cpu",
+    model=ModelConfig(architecture="unet", arm_input=True, dropout=0.0, attention_dropout=0.0),
+    batch_size=8,
+    optimizer="adamw",
+    lr=1e-3,
+    steps=20_000,
+    augment=False,
+    balance_keyframes=True,
+)
+
 CONFIGS: dict[str, TrainConfig] = {
-    # A 3-D U-Net Q-network, AdamW 1e-3, no SE(3) augmentation, keyframe-balanced draws, the arm as an
-    # input (docs/policies.md, "The networks"). Replaced the Perceiver (``cpu-patch``) on 2026-12-15:
-    # open_drawer test 6/25 against 1/25, in half the training.
-    "cpu": TrainConfig(
-        name="cpu",
-        model=ModelConfig(architecture="unet", arm_input=True, dropout=0.0, attention_dropout=0.0),
-        batch_size=8,
-        optimizer="adamw",
-        lr=1e-3,
-        steps=20_000,
-        augment=False,
-        balance_keyframes=True,
-    ),
+    "cpu": _CPU,
     # The cpu config until 2026-12-15 (the committed results before results/unet): a small
-    # Perceiver over 5^3 patch tokens. AdamW 1e-3 instead of LAMB 5e-4: several times faster
-    # learning per step at this size (docs/policies.md, "Optimiser").
-    "cpu-patch": TrainConfig(
-        name="cpu-patch",
-        model=ModelConfig(attention_dropout=0.0, arm_input=True),
-        batch_size=8,
-        optimizer="adamw",
-        lr=1e-3,
-        steps=20_000,
-        augment=False,
-        balance_keyframes=True,
+    # Perceiver over 5^3 patch tokens (feed-forward dropout 0.1), otherwise as cpu. AdamW 1e-3
+    # instead of LAMB 5e-4: several times faster learning per step at this size (docs/policies.md,
+    # "Optimiser").
+    "cpu-patch": dataclasses.replace(
+        _CPU, name="cpu-patch", model=ModelConfig(attention_dropout=0.0, arm_input=True)
     ),
     "paper": TrainConfig(
         name="paper",
