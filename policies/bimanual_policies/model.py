@@ -239,6 +239,12 @@ class BimanualPerceiver(nn.Module):
         return _output(cfg, q, self.heads(pooled))
 
 
+def unflat_voxels(flat: torch.Tensor, size: int) -> torch.Tensor:
+    """(B,) row-major flat indices -> (B, 3) voxel indices ``(ix, iy, iz)``: the batched form of
+    :func:`bimanual_policies.labels.unflat_voxel` (the voxel grid's own layout)."""
+    return torch.stack([flat // (size * size), (flat // size) % size, flat % size], dim=-1)
+
+
 def _checked_inputs(
     cfg: ModelConfig, in_channels: int, voxels: torch.Tensor, low_dim: torch.Tensor, arm: torch.Tensor | None
 ) -> torch.Tensor:
@@ -359,7 +365,7 @@ class VoxelUNet(nn.Module):
         q = q.reshape(b, 2, 2, 2, h, h, h).permute(0, 4, 1, 5, 2, 6, 3).reshape(b, s, s, s)
         if at is None:
             flat = q.detach().reshape(b, -1).argmax(-1)
-            at = torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1)
+            at = unflat_voxels(flat, s)
         at = at.long().clamp(0, s - 1)
         rows = torch.arange(b, device=voxels.device)
         i0 = at // 2
@@ -393,7 +399,7 @@ def random_batch(
     return {
         **inputs,
         "translation_flat": flat,
-        "translation": torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1),
+        "translation": unflat_voxels(flat, s),
         "rotation": torch.randint(0, cfg.rotation_bins, (batch, 3), generator=g),
         "gripper": torch.randint(0, 2, (batch,), generator=g),
         "collision": torch.randint(0, 2, (batch,), generator=g),
@@ -422,7 +428,7 @@ def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, flo
     all exact, gripper / collision correct."""
     b, s = out.translation.shape[0], out.translation.shape[-1]
     flat = out.translation.reshape(b, -1).argmax(-1)
-    idx = torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1)
+    idx = unflat_voxels(flat, s)
     err = (idx - batch["translation"]).abs().amax(-1)
     return {
         "trans_exact": (err == 0).float().mean().item(),

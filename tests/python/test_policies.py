@@ -24,7 +24,14 @@ from bimanual_policies import labels  # noqa: E402
 from bimanual_policies.config import CONFIGS, ModelConfig, TrainConfig, get_config  # noqa: E402
 from bimanual_policies.data import ROLES, KeyframeDataset, collate, role_arm  # noqa: E402
 from bimanual_policies.language import LearnedWordEncoder, MiniLMEncoder, make_encoder  # noqa: E402
-from bimanual_policies.model import BimanualPerceiver, VoxelUNet, build_model, policy_loss, random_batch  # noqa: E402
+from bimanual_policies.model import (  # noqa: E402
+    BimanualPerceiver,
+    VoxelUNet,
+    build_model,
+    policy_loss,
+    random_batch,
+    unflat_voxels,
+)
 from bimanual_policies.policy import BimanualPolicy  # noqa: E402
 from bimanual_policies.saliency import make_saliency  # noqa: E402
 from bimanual_policies.train import build_models, forward, make_optimizer, train  # noqa: E402
@@ -272,7 +279,7 @@ def test_the_unet_heads_read_the_features_at_the_voxel_they_are_given():
     with torch.no_grad():
         free = model(*args)
         flat = free.translation.reshape(2, -1).argmax(-1)
-        argmax = torch.stack([flat // (s * s), (flat // s) % s, flat % s], dim=-1)
+        argmax = unflat_voxels(flat, s)
         there = model(*args, at=argmax)
         corner = model(*args, at=torch.zeros(2, 3, dtype=torch.long))
         far = model(*args, at=torch.full((2, 3), s - 1, dtype=torch.long))
