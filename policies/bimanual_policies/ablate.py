@@ -123,9 +123,11 @@ def settings_from(heads: list[int], dinov2: str | None, oracle: bool) -> list[Se
 
 
 def _same_config(run: Path, cfg: TrainConfig) -> bool:
+    """Whether ``run`` was trained with every field of ``cfg`` (the name is only a label: a run
+    of a config since renamed, ``cpu-unet`` -> ``cpu``, is the same training)."""
     if not (run / "config.json").is_file():
         return False
-    as_json = lambda c: json.loads(json.dumps(c.to_dict()))  # noqa: E731  (tuples -> lists)
+    as_json = lambda c: {**json.loads(json.dumps(c.to_dict())), "name": None}  # noqa: E731  (tuples -> lists)
     return as_json(TrainConfig.load(run / "config.json")) == as_json(cfg)
 
 
@@ -257,8 +259,13 @@ def _finished(
     run: Path, exported: Path, task: str, cfg: TrainConfig, val_episodes: int, test_episodes: int
 ) -> dict[str, Any] | None:
     """The test summary of a setting already selected, exported and tested with these
-    settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else None."""
-    sel_path, summ_path = run / "selection.json", exported / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
+    settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else None. The
+    exported folder alone is enough (it keeps its own ``selection.json``): a clone that has
+    ``results/`` but not the training runs reuses the finished settings instead of retraining."""
+    summ_path = exported / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
+    sel_path = run / "selection.json"
+    if not sel_path.is_file():
+        sel_path = exported / "selection.json"
     if not (sel_path.is_file() and summ_path.is_file() and _same_config(exported, cfg)):
         return None
     sel, summ = json.loads(sel_path.read_text()), json.loads(summ_path.read_text())
@@ -290,11 +297,11 @@ def run_setting(
 
     cfg = setting.config(base)
     run = work / task / setting.name
-    train_setting(cfg, data, val_data, run, workers=1, progress=progress)
     done = _finished(run, out / task / setting.name, task, cfg, val_episodes, test_episodes)
     if done is not None:
-        logger.info("%s: selected and tested before, not repeated", run)
+        logger.info("%s: trained, selected and tested before, not repeated", out / task / setting.name)
         return done
+    train_setting(cfg, data, val_data, run, workers=1, progress=progress)
     select_checkpoints(run, task, episodes=val_episodes, workers=workers, progress=progress)
     exported = export_run(run, out / task / setting.name)
     summ = evaluate(

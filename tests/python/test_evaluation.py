@@ -4,6 +4,7 @@ channel, checkpoint selection, export and the ablation table."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
@@ -269,3 +270,10 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     starts = [r["translation_error_voxels"] for r in rows if r["frame"] == 0]
     assert stats["acting"]["start_frame_samples"] == len(starts) > 0
     assert stats["acting"]["start_frame_translation_error_median_voxels"] == float(np.median(starts))
+    # The exported results alone are enough to skip a finished setting: without the training
+    # runs (a fresh clone with results/), a rerun neither retrains nor re-tests.
+    summary = tmp_path / "results" / TASK / "none" / f"eval_{TASK}_seed88" / "summary.json"
+    tested = summary.read_text()
+    shutil.rmtree(tmp_path / "runs/ablate")
+    assert main(argv) == 0
+    assert not (tmp_path / "runs/ablate").exists() and summary.read_text() == tested
