@@ -277,3 +277,11 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     shutil.rmtree(tmp_path / "runs/ablate")
     assert main(argv) == 0
     assert not (tmp_path / "runs/ablate").exists() and summary.read_text() == tested
+
+
+def test_a_finished_setting_is_matched_on_the_config_fields_not_the_name(tmp_path):
+    cfg = get_config("cpu").replace(steps=10)
+    (tmp_path / "config.json").write_text(json.dumps({**cfg.to_dict(), "name": "renamed"}))
+    assert ablate._same_config(tmp_path, cfg)  # a run of the same config under an older name
+    assert not ablate._same_config(tmp_path, cfg.replace(steps=11))
+    assert not ablate._same_config(tmp_path / "missing", cfg)
