@@ -256,16 +256,15 @@ def export_run(run: Path, out: Path) -> Path:
 
 
 def _finished(
-    run: Path, exported: Path, task: str, cfg: TrainConfig, val_episodes: int, test_episodes: int
+    exported: Path, task: str, cfg: TrainConfig, val_episodes: int, test_episodes: int
 ) -> dict[str, Any] | None:
     """The test summary of a setting already selected, exported and tested with these
-    settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else None. The
-    exported folder alone is enough (it keeps its own ``selection.json``): a clone that has
-    ``results/`` but not the training runs reuses the finished settings instead of retraining."""
+    settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else None. Read from
+    the exported folder alone (the export copies the run's ``selection.json`` beside what was
+    tested): a clone that has ``results/`` but not the training runs reuses the finished settings
+    instead of retraining."""
+    sel_path = exported / "selection.json"
     summ_path = exported / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
-    sel_path = run / "selection.json"
-    if not sel_path.is_file():
-        sel_path = exported / "selection.json"
     if not (sel_path.is_file() and summ_path.is_file() and _same_config(exported, cfg)):
         return None
     sel, summ = json.loads(sel_path.read_text()), json.loads(summ_path.read_text())
@@ -297,7 +296,7 @@ def run_setting(
 
     cfg = setting.config(base)
     run = work / task / setting.name
-    done = _finished(run, out / task / setting.name, task, cfg, val_episodes, test_episodes)
+    done = _finished(out / task / setting.name, task, cfg, val_episodes, test_episodes)
     if done is not None:
         logger.info("%s: trained, selected and tested before, not repeated", out / task / setting.name)
         return done
