@@ -9,7 +9,9 @@
   Deviation from PerAct: angles are rounded to the *nearest* bin centre
   (``round((a + 180) / 5) mod 72``, decoded as ``bin * 5 - 180``) instead of floored, so a
   decoded angle is within 2.5 degrees of the label (PerAct's floor has a -2.5 degree bias and
-  up to 5 degrees of error) and the experts' canonical angles decode exactly.
+  up to 5 degrees of error) and the experts' canonical angles decode exactly. A second
+  deviation: within half a bin of gimbal lock (pitch +-90 degrees), where the split between
+  the first and third angle is undefined, the third is 0 (see ``quaternion_to_bins``).
 * Gripper open, ignore_collisions, arm id: two classes each.
 """
 
@@ -85,10 +87,34 @@ def euler_to_quaternion(euler_deg: np.ndarray) -> np.ndarray:
     return matrix_to_quaternion(rz @ ry @ rx)
 
 
+#: The pitch classes of gimbal lock (b = -90 and +90 degrees) and the class of c = 0.
+LOCK_PITCH_BINS: tuple[int, int] = (
+    int(round(90.0 / ROTATION_RESOLUTION_DEG)),
+    int(round(270.0 / ROTATION_RESOLUTION_DEG)),
+)
+ZERO_BIN: int = int(round(180.0 / ROTATION_RESOLUTION_DEG))
+
+
 def quaternion_to_bins(q: np.ndarray) -> np.ndarray:
-    """(3,) int64 rotation classes in ``[0, 72)``."""
+    """(3,) int64 rotation classes in ``[0, 72)``.
+
+    A pose whose pitch falls in the +-90 degree class (within half a bin of gimbal lock) gets
+    the canonical split ``(a + c or a - c, +-90, 0)``. There only that sum (or difference) is
+    defined, and for a pose a hair off the lock the Euler decomposition splits it between a and
+    c by the float noise of the recorded pose. The experts' side grasps lie exactly there (the
+    open_jar body grasp, the hand-over), so the same grasp got labels like (7, 54, 2) and
+    (47, 54, 42): no network can learn that. The canonical split decodes to within the pose's
+    distance from the lock plus rounding (under 4 degrees). Everywhere else the classes are
+    the plain rounded angles, as before."""
     e = quaternion_to_euler(q)
-    return (np.round((e + 180.0) / ROTATION_RESOLUTION_DEG).astype(np.int64)) % ROTATION_BINS
+    bins = (np.round((e + 180.0) / ROTATION_RESOLUTION_DEG).astype(np.int64)) % ROTATION_BINS
+    if int(bins[1]) in LOCK_PITCH_BINS:
+        m = quaternion_to_matrix(q)
+        # With b = -90, R = Ry(-90) Rx(a + c); with b = +90, R = Ry(90) Rx(a - c): this angle.
+        a = np.degrees(np.arctan2(-m[1, 2], m[1, 1]))
+        bins[0] = int(np.round((a + 180.0) / ROTATION_RESOLUTION_DEG)) % ROTATION_BINS
+        bins[2] = ZERO_BIN
+    return bins
 
 
 def bins_to_quaternion(bins: np.ndarray) -> np.ndarray:

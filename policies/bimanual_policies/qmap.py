@@ -72,6 +72,11 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
                         "label_voxel": [int(v) for v in label],
                         "argmax_voxel": [int(v) for v in arg],
                         "translation_error_voxels": err[-1],
+                        "rotation_error_deg": round(float(rot_deg[-1]), 2),
+                        "label_rotation_bins": [int(v) for v in b["rotation"][0].numpy()],
+                        "predicted_rotation_bins": [int(v) for v in pred_bins],
+                        "gripper_correct": grip[-1],
+                        "collision_correct": coll[-1],
                         "q_max": float(prob.max()),
                     }
                 )

@@ -74,6 +74,43 @@ def test_rotation_bins_round_trip():
         labels.normalise_quaternion(np.zeros(4))
 
 
+def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = axis / np.linalg.norm(axis)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx
+
+
+def test_side_grasps_at_gimbal_lock_get_one_label():
+    """A horizontal approach with the hand's x axis vertical (the open_jar body grasp, the
+    hand-over) is at the Euler angles' gimbal lock: recorded poses a hair apart must still get
+    the same classes, or the network is trained on noise."""
+    rng = np.random.default_rng(7)
+    for yaw_deg in (-130.0, -61.0, 12.0, 97.0):
+        for x_sign in (1.0, -1.0):
+            yaw = np.radians(yaw_deg)
+            z = np.array([np.cos(yaw), np.sin(yaw), 0.0])  # approach, horizontal
+            x = np.array([0.0, 0.0, x_sign])  # vertical
+            exact = np.column_stack([x, np.cross(z, x), z])
+            assert np.allclose(exact.T @ exact, np.eye(3)) and np.isclose(np.linalg.det(exact), 1.0)
+            seen = set()
+            for _ in range(50):  # ~0.05 degree of noise, as FK of a settled arm gives
+                noise = _rotation_about(rng.normal(size=3), np.radians(0.05))
+                q = labels.matrix_to_quaternion(noise @ exact)
+                bins = labels.quaternion_to_bins(q)
+                seen.add(tuple(int(b) for b in bins))
+                assert int(bins[1]) in labels.LOCK_PITCH_BINS and int(bins[2]) == labels.ZERO_BIN
+                assert labels.rotation_angle_between(q, labels.bins_to_quaternion(bins)) < 3.6
+            assert len(seen) == 1, f"yaw {yaw_deg}, x {x_sign}: {sorted(seen)}"
+    # within half a bin of the lock, any split of a and c: one canonical class, decoded close
+    for _ in range(500):
+        a, c = rng.uniform(-180, 180, 2)
+        b = rng.choice([-1.0, 1.0]) * (90.0 - rng.uniform(0.0, 2.4))
+        q = labels.euler_to_quaternion(np.array([a, b, c]))
+        bins = labels.quaternion_to_bins(q)
+        assert int(bins[2]) == labels.ZERO_BIN
+        assert labels.rotation_angle_between(q, labels.bins_to_quaternion(bins)) < 5.0
+
+
 def test_voxel_index_is_the_voxelisers_rule():
     rng = np.random.default_rng(2)
     bounds = np.array([[0.1, -0.3, 0.0], [0.7, 0.3, 0.6]], np.float32)
