@@ -130,6 +130,20 @@ def rotation_angle_between(q1: np.ndarray, q2: np.ndarray) -> float:
     return float(np.degrees(2.0 * np.arccos(min(1.0, d))))
 
 
+def gripper_flipped(q: np.ndarray) -> np.ndarray:
+    """``q`` turned 180 degrees about the hand's own z axis (its approach axis): the same grasp
+    with the two fingers swapped, for a parallel gripper (whether the arm can reach both is
+    another matter; the label keeps the one the expert chose)."""
+    x, y, z, w = normalise_quaternion(q)
+    # q * (0, 0, 1, 0)
+    return normalise_quaternion(np.array([y, -x, w, -z]))
+
+
+def grasp_angle_between(q1: np.ndarray, q2: np.ndarray) -> float:
+    """``rotation_angle_between`` up to the gripper's 180-degree symmetry about its approach axis."""
+    return min(rotation_angle_between(q1, q2), rotation_angle_between(q1, gripper_flipped(q2)))
+
+
 def voxel_index(position: np.ndarray, bounds: np.ndarray, size: int) -> np.ndarray | None:
     """The voxel ``(ix, iy, iz)`` holding ``position`` in the grid over ``bounds`` (2, 3),
     by the Rust voxeliser's rule, or ``None`` if it lies outside (``min <= p < max``)."""

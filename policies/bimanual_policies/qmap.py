@@ -40,7 +40,7 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
     shown: dict[str, list] = {}
     for role in ROLES:
         ds = KeyframeDataset(data, role, cfg, language, sal, augment=False)
-        err, rot, rot_deg, grip, coll, items, per_sample = [], [], [], [], [], [], []
+        err, rot, rot_deg, grasp_deg, grip, coll, items, per_sample = [], [], [], [], [], [], [], []
         with torch.no_grad():
             for i in range(len(ds)):
                 b = {k: v[None] for k, v in ds[i].items()}
@@ -52,12 +52,10 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
                 err.append(float(np.abs(np.asarray(arg) - label).max()))
                 pred_bins = out.rotation[0].argmax(-1).numpy()
                 rot.append(bool((pred_bins == b["rotation"][0].numpy()).all()))
-                rot_deg.append(
-                    labels.rotation_angle_between(
-                        labels.bins_to_quaternion(pred_bins),
-                        labels.bins_to_quaternion(b["rotation"][0].numpy()),
-                    )
-                )
+                pred_q = labels.bins_to_quaternion(pred_bins)
+                label_q = labels.bins_to_quaternion(b["rotation"][0].numpy())
+                rot_deg.append(labels.rotation_angle_between(pred_q, label_q))
+                grasp_deg.append(labels.grasp_angle_between(pred_q, label_q))
                 grip.append(bool(out.gripper[0].argmax() == b["gripper"][0]))
                 coll.append(bool(out.collision[0].argmax() == b["collision"][0]))
                 prob = torch.softmax(q.reshape(-1), 0).reshape(q.shape).numpy()
@@ -73,6 +71,7 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
                         "argmax_voxel": [int(v) for v in arg],
                         "translation_error_voxels": err[-1],
                         "rotation_error_deg": round(float(rot_deg[-1]), 2),
+                        "rotation_error_up_to_flip_deg": round(float(grasp_deg[-1]), 2),
                         "label_rotation_bins": [int(v) for v in b["rotation"][0].numpy()],
                         "predicted_rotation_bins": [int(v) for v in pred_bins],
                         "gripper_correct": grip[-1],
@@ -91,6 +90,10 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
             "rotation_all_bins": float(np.mean(rot)),
             "rotation_error_median_deg": float(np.median(rot_deg)),
             "rotation_within_10_deg": float((np.asarray(rot_deg) <= 10).mean()),
+            # the same, counting the gripper turned 180 deg about its approach axis (fingers
+            # swapped) as the same grasp: the experts pick one of the two by reachability
+            "rotation_up_to_flip_error_median_deg": float(np.median(grasp_deg)),
+            "rotation_up_to_flip_within_10_deg": float((np.asarray(grasp_deg) <= 10).mean()),
             "gripper": float(np.mean(grip)),
             "collision": float(np.mean(coll)),
             "start_frame_samples": len(first),
@@ -157,7 +160,9 @@ def qmap_command(args: argparse.Namespace) -> int:
             f"{s['translation_error_median_voxels']:.1f} voxels, within 3 voxels "
             f"{100 * s['translation_within_3_voxels']:.0f} %, rotation error median "
             f"{s['rotation_error_median_deg']:.0f} deg "
-            f"(within 10 deg {100 * s['rotation_within_10_deg']:.0f} %), "
+            f"(within 10 deg {100 * s['rotation_within_10_deg']:.0f} %; up to the fingers' flip "
+            f"{s['rotation_up_to_flip_error_median_deg']:.0f} deg, "
+            f"{100 * s['rotation_up_to_flip_within_10_deg']:.0f} %), "
             f"gripper {100 * s['gripper']:.0f} %, collision {100 * s['collision']:.0f} %"
         )
         if s["start_frame_samples"]:

@@ -111,6 +111,18 @@ def test_side_grasps_at_gimbal_lock_get_one_label():
         assert labels.rotation_angle_between(q, labels.bins_to_quaternion(bins)) < 5.0
 
 
+def test_gripper_flip_keeps_the_approach_axis():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = labels.normalise_quaternion(rng.normal(size=4))
+        r, f = labels.quaternion_to_matrix(q), labels.quaternion_to_matrix(labels.gripper_flipped(q))
+        assert np.allclose(f[:, 2], r[:, 2]) and np.allclose(f[:, :2], -r[:, :2])
+        assert abs(labels.rotation_angle_between(q, labels.gripper_flipped(q)) - 180.0) < 1e-6
+        assert labels.grasp_angle_between(q, labels.gripper_flipped(q)) < 1e-4  # arccos near 1
+        other = labels.normalise_quaternion(rng.normal(size=4))
+        assert labels.grasp_angle_between(q, other) <= labels.rotation_angle_between(q, other) + 1e-9
+
+
 def test_voxel_index_is_the_voxelisers_rule():
     rng = np.random.default_rng(2)
     bounds = np.array([[0.1, -0.3, 0.0], [0.7, 0.3, 0.6]], np.float32)
