@@ -136,6 +136,14 @@ class TrainConfig:
     #: weight, instead of every start frame (PerAct / VoxAct-B: uniform over start frames, so a
     #: label after a long approach is drawn ~15x as often as a gripper change in place).
     balance_keyframes: bool = False
+    #: The resting arm also gets a keyframe at each of the other arm's keyframes while it rests
+    #: (label: its own pose, a hold), and the policy holds exactly when its prediction is the
+    #: arm's own voxel, rotation bins and gripper. A deviation: PerAct's heuristic makes every
+    #: rest a keyframe each few frames, and this project's default (``require_motion``) none, so
+    #: under the alternating protocol a waiting arm goes for its next real target at its first
+    #: call (hand_over_item: the receiving hand to the hand-over pose before the item is picked).
+    #: One hold per move of the other arm is what the protocol's alternation asks of it.
+    hold_keyframes: bool = False
     #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
     #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).
     language: str = "minilm"
@@ -338,17 +346,26 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         default=None,
         help="draw every keyframe transition equally often, not every start frame (default: the config's)",
     )
+    p.add_argument(
+        "--hold-keyframes",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a resting arm gets a hold keyframe at each of the other arm's keyframes (default: off)",
+    )
 
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes``, ``--[no-]arm-input`` and ``--[no-]unet-arm-channel`` (the last two
+    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--[no-]arm-input`` and
+    ``--[no-]unet-arm-channel`` (the last two
     as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
         changes["augment"] = args.augment
     if args.balance_keyframes is not None:
         changes["balance_keyframes"] = args.balance_keyframes
+    if getattr(args, "hold_keyframes", None) is not None:
+        changes["hold_keyframes"] = args.hold_keyframes
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
     if args.augment_yaw is not None:

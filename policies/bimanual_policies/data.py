@@ -64,6 +64,32 @@ def low_dim_at(gripper_open: np.ndarray, fingers: np.ndarray, i: int) -> np.ndar
     return low_dim_vector(gripper_open, fingers, time_feature(i))
 
 
+#: A hold keyframe needs the resting arm still (PerAct's stop speed) over this many frames before it.
+HOLD_STILL_FRAMES: int = 4
+
+
+def with_holds(own: list[int], other: list[int], frames: dict, arm: int) -> list[int]:
+    """``own`` keyframes of arm ``arm`` with the holds the alternating protocol asks for: where the
+    other arm makes two keyframes in a row (k_prev, then k) while this one rests, this arm's call
+    between them stays put, recorded as a hold at k (label: its pose at k). Then the n-th entry
+    is the outcome of the arm's n-th call, as the time feature (the count of entries up to a
+    frame) assumes. "Rests": every joint still over the ``HOLD_STILL_FRAMES`` frames before k
+    and the gripper unchanged up to k. Only before the arm's own last keyframe."""
+    from bimanual.demos.keyframes import STOP_VELOCITY
+
+    grip, vel = frames["gripper_open"][:, arm], frames["joint_velocities"][:, arm]
+    mine = set(own)
+    events = sorted(mine | set(other))
+    holds = []
+    for n, k in enumerate(events):
+        if k in mine or k >= own[-1] or n == 0 or events[n - 1] in mine:
+            continue  # own move, after the last, first of all, or right after an own move
+        lo = k - HOLD_STILL_FRAMES  # the frames before k: the arm may start its own move at k
+        if lo >= 0 and np.all(np.abs(vel[lo:k]) <= STOP_VELOCITY) and np.all(grip[lo : k + 1] == grip[k]):
+            holds.append(int(k))
+    return sorted(mine | set(holds))
+
+
 @dataclass(frozen=True)
 class Sample:
     demo: int
@@ -183,6 +209,9 @@ class KeyframeDataset(torch.utils.data.Dataset):
         if not kfs:
             self.skipped.append(f"{where}: the {arm} arm has no keyframes")
             return data
+        if self.cfg.hold_keyframes:
+            other = ARMS[1 - ARMS.index(arm)]
+            kfs = with_holds(kfs, [int(k) for k in demo.keyframes[other]], demo.frames, ARMS.index(arm))
         every = self.cfg.demo_augmentation_every
         starts = sorted({0, *kfs[:-1], *range(0, kfs[-1], every)} if every > 0 else {0, *kfs[:-1]})
         for f in starts:

@@ -156,6 +156,20 @@ class BimanualPolicy:
             q_map=q.cpu().numpy(),
         )
 
+    def _is_hold(self, p: Prediction, info: dict[str, Any], low: np.ndarray) -> bool:
+        """Whether ``p`` is its arm's own pose as the labels encode it (same voxel, rotation bins and
+        gripper): a hold keyframe (``TrainConfig.hold_keyframes``), kept exactly rather than moved
+        to the voxel's centre."""
+        here = np.asarray(info["ee_pose"][p.arm], dtype=np.float64)
+        bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
+        idx = labels.voxel_index(here[:3], bounds, self.cfg.model.voxel_size)
+        return (
+            idx is not None
+            and np.array_equal(idx, p.voxel)
+            and np.array_equal(labels.quaternion_to_bins(here[3:7]), labels.quaternion_to_bins(p.quaternion))
+            and bool(low[_LOW_DIM.index(f"{p.arm}_gripper_open")] > 0.5) == p.gripper_open
+        )
+
     def act(self, obs: dict[str, np.ndarray], info: dict[str, Any], role: str | None = None) -> np.ndarray:
         """The env action (``ACTION_DIM``,) float32: the role's arm to the predicted keyframe, the other arm
         held at its current pose and gripper state."""
@@ -167,7 +181,7 @@ class BimanualPolicy:
         low = np.asarray(obs["low_dim"])
         for a, arm in enumerate(ARMS):
             part = action[a * _ARM_ACTION : (a + 1) * _ARM_ACTION]
-            if arm == p.arm:
+            if arm == p.arm and not (self.cfg.hold_keyframes and self._is_hold(p, info, low)):
                 part[:3], part[3:7] = p.position, p.quaternion
                 part[7], part[8] = float(p.gripper_open), float(p.ignore_collisions)
             else:

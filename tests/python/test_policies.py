@@ -533,6 +533,30 @@ def test_policy_acts_in_the_env(demos, tmp_path):
         obs, _, terminated, truncated, info = env.step(a)
         if terminated or truncated:
             break
+    # A prediction of the arm's own voxel, rotation bins and gripper is a hold (with the option):
+    # the arm keeps its pose exactly instead of moving to the voxel's centre.
+    from bimanual_policies.policy import Prediction
+
+    arm = role_arm("acting", info["acting_arm"])
+    here = np.asarray(info["ee_pose"][arm], dtype=np.float64)
+    s = policy.cfg.model.voxel_size
+    idx = labels.voxel_index(here[:3], np.asarray(info["voxel_bounds"]), s)
+    grip = bool(obs["low_dim"][list(_native.LOW_DIM_FIELDS).index(f"{arm}_gripper_open")] > 0.5)
+    q = labels.bins_to_quaternion(labels.quaternion_to_bins(here[3:7]))
+    centre = labels.voxel_centre(idx, np.asarray(info["voxel_bounds"]), s)
+    hold = Prediction("acting", arm, idx, centre, q, grip, False, arm, np.zeros((s, s, s)))
+    low = np.asarray(obs["low_dim"])
+    assert policy._is_hold(hold, info, low)
+    assert not policy._is_hold(dataclasses.replace(hold, voxel=idx + 1), info, low)
+    assert not policy._is_hold(dataclasses.replace(hold, gripper_open=not grip), info, low)
+    a_arm = ("left", "right").index(arm)
+    policy.predict = lambda *args, **kw: hold  # type: ignore[method-assign]
+    step = {**info, "episode_step": 1}  # the acting call
+    assert not np.allclose(policy.act(obs, step)[9 * a_arm : 9 * a_arm + 3], here[:3], atol=1e-6)
+    policy.cfg = policy.cfg.replace(hold_keyframes=True)
+    assert np.allclose(policy.act(obs, step)[9 * a_arm : 9 * a_arm + 7], here)
+    del policy.predict
+    policy.cfg = policy.cfg.replace(hold_keyframes=False)
     env.close()
     assert policy.cfg.model.arm_input
     with pytest.raises(ValueError, match="acting_arm"):
@@ -825,3 +849,57 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
         config_from_args(p.parse_args([*base, "--unet-arm-channel", "--no-arm-input"]))
     with pytest.raises(ValueError, match="augment"):
         get_config("cpu").replace(augment_translation=-0.1)
+
+
+# -- hold keyframes ------------------------------------------------------------------------------
+
+
+def _frames(n: int, moving: list[tuple[int, int]]) -> dict:
+    vel = np.zeros((n, 2, 7))
+    for lo, hi in moving:
+        vel[lo:hi, 0] = 1.0  # arm 0 moves in [lo, hi)
+    return {"joint_velocities": vel, "gripper_open": np.ones((n, 2), bool)}
+
+
+def test_holds_are_the_calls_a_resting_arm_makes_between_two_moves_of_the_other():
+    from bimanual_policies.data import with_holds
+
+    # other: 5, 15, 20, 25, 40; own: 10, 30 (moving 6..10 and 26..30)
+    frames = _frames(50, [(6, 10), (26, 30)])
+    out = with_holds([10, 30], [5, 15, 20, 25, 40], frames, 0)
+    # 5: first of all (no call before it); 15: right after an own move (the call at 10's state is
+    # the one that sees 15); 20 and 25: the other moved twice in a row, so a hold; 40: after the last
+    assert out == [10, 20, 25, 30]
+    # an arm that is moving before the other's keyframe gets no hold there
+    assert with_holds([10, 30], [5, 15, 20, 25, 40], _frames(50, [(6, 10), (17, 30)]), 0) == [10, 30]
+    # a gripper change up to the keyframe: no hold either
+    frames = _frames(50, [(6, 10), (26, 30)])
+    frames["gripper_open"][18:, 0] = False
+    assert with_holds([10, 30], [5, 15, 20, 25, 40], frames, 0) == [10, 25, 30]
+
+
+def test_hold_keyframes_add_stay_labels_and_keep_the_call_count(demos):
+    plain, held = dataset(demos, "acting"), dataset(demos, "acting", hold_keyframes=True)
+    assert len(held) >= len(plain)
+    with DemoDataset(demos) as ds:
+        demo = ds[0]
+    arm = role_arm("acting", demo.acting_arm)
+    a = ("left", "right").index(arm)
+    own = set(int(k) for k in demo.keyframes[arm])
+    holds = {s.keyframe for s in held.samples if s.demo == 0} - own
+    assert holds, "the acting arm rests while the stabilizing one works: it must get holds"
+    other = set(int(k) for k in demo.keyframes[("left", "right")[1 - a]])
+    assert holds <= other
+    merged = sorted(own | holds)
+    for s in (s for s in held.samples if s.demo == 0):
+        assert s.keyframe == min(k for k in merged if k > s.frame)
+        assert s.keyframe_number == sum(1 for k in merged if k <= s.frame)  # its call count
+        if s.keyframe in holds:  # a hold's label is where the arm already is
+            lab = held.label(s)
+            prev = max([k for k in merged if k < s.keyframe], default=0)
+            assert np.linalg.norm(lab["position"] - demo.frames["tcp_pose"][prev, a, :3]) < 0.01
+    cfg = get_config("cpu").replace(hold_keyframes=True)
+    assert TrainConfig.from_dict(cfg.to_dict()).hold_keyframes
+    old = cfg.to_dict()
+    del old["hold_keyframes"]  # a run from before the option: loaded as what it did
+    assert not TrainConfig.from_dict(old).hold_keyframes
