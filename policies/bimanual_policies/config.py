@@ -136,13 +136,13 @@ class TrainConfig:
     #: weight, instead of every start frame (PerAct / VoxAct-B: uniform over start frames, so a
     #: label after a long approach is drawn ~15x as often as a gripper change in place).
     balance_keyframes: bool = False
-    #: The resting arm also gets a keyframe at each of the other arm's keyframes while it rests
-    #: (label: its own pose, a hold), and the policy holds exactly when its prediction is the
-    #: arm's own voxel, rotation bins and gripper. A deviation: PerAct's heuristic makes every
-    #: rest a keyframe each few frames, and this project's default (``require_motion``) none, so
-    #: under the alternating protocol a waiting arm goes for its next real target at its first
-    #: call (hand_over_item: the receiving hand to the hand-over pose before the item is picked).
-    #: One hold per move of the other arm is what the protocol's alternation asks of it.
+    #: Hold keyframes (``data.with_holds``): where the other arm makes two keyframes in a row while
+    #: this one rests, this arm's call between them is a hold (label: its own pose), and the
+    #: policy keeps its pose exactly when it predicts its own voxel, rotation bins and gripper. A
+    #: deviation: PerAct's heuristic makes every rest a keyframe each few frames, the recorder's
+    #: (``require_motion``) none, so under the alternating protocol a waiting arm goes for its
+    #: next real target at its first call (hand_over_item: the receiving hand to the hand-over
+    #: pose before the item is picked). One hold per call is what the alternation asks.
     hold_keyframes: bool = False
     #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
     #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).

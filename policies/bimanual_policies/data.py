@@ -3,7 +3,8 @@
 For each demo and role (``acting`` / ``stabilizing``), the role's physical arm is the demo's
 acting or stabilizing arm. Start observations are frame 0, every keyframe of that arm but its
 last, and every ``demo_augmentation_every``-th frame before its last keyframe (VoxAct-B's demo
-augmentation); the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
+augmentation; with ``hold_keyframes`` the arm's keyframes include its holds, ``with_holds``);
+the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
 the episode's crop), rotation (3 x 72 Euler bins), gripper open, ignore_collisions (of the env
 step that produced the keyframe), and the physical arm. A label outside the crop is reported
 (``KeyframeDataset.skipped``) and the sample left out, never clipped.
