@@ -364,7 +364,7 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["augment"] = args.augment
     if args.balance_keyframes is not None:
         changes["balance_keyframes"] = args.balance_keyframes
-    if getattr(args, "hold_keyframes", None) is not None:
+    if args.hold_keyframes is not None:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation

@@ -35,6 +35,7 @@ import torch
 
 from bimanual import _native
 from bimanual.demos.dataset import ARMS, DatasetError, DemoDataset
+from bimanual.demos.keyframes import STOP_VELOCITY
 from bimanual.envs import CAMERAS, MAX_EPISODE_STEPS, low_dim_vector
 from bimanual_policies import labels
 from bimanual_policies.config import TrainConfig
@@ -76,7 +77,6 @@ def with_holds(own: list[int], other: list[int], frames: dict, arm: int) -> list
     is the outcome of the arm's n-th call, as the time feature (the count of entries up to a
     frame) assumes. "Rests": every joint still over the ``HOLD_STILL_FRAMES`` frames before k
     and the gripper unchanged up to k. Only before the arm's own last keyframe."""
-    from bimanual.demos.keyframes import STOP_VELOCITY
 
     grip, vel = frames["gripper_open"][:, arm], frames["joint_velocities"][:, arm]
     mine = set(own)
