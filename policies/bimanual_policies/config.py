@@ -78,6 +78,12 @@ class ModelConfig:
     #: per side. Without it the stabilizing network sent the hand to the other arm's rest spot in
     #: 7 of 25 open_drawer test episodes (``results/unet/open_drawer``).
     unet_arm_channel: bool = False
+    #: ``unet``: one more translation class beside the S^3 voxels, "stay": the arm keeps its pose
+    #: (a hold keyframe, ``TrainConfig.hold_keyframes``). A hold as the arm's own voxel needs that
+    #: voxel in the crop, and the waiting hands of hand_over_item and open_jar rest at home, above
+    #: theirs (their holds were left out). The logit comes from the global context (the max-pooled
+    #: bottleneck, proprio, language); the rotation / gripper / collision losses skip stay samples.
+    stay_class: bool = False
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -93,6 +99,8 @@ class ModelConfig:
                 "unet_arm_channel needs the unet architecture and arm_input (it is the arm's sign times y), "
                 f"got architecture {self.architecture!r}, arm_input {self.arm_input}"
             )
+        if self.stay_class and self.architecture != "unet":
+            raise ValueError(f"stay_class needs the unet architecture, got {self.architecture!r}")
         if self.architecture == "unet" and self.voxel_size % 2:
             raise ValueError(f"the unet architecture needs an even voxel_size, got {self.voxel_size}")
         if self.architecture != "unet" and self.voxel_size % self.patch_size:
@@ -172,6 +180,8 @@ class TrainConfig:
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
             raise ValueError("saliency 'dinov2' needs attention_heads (e.g. (0,))")
+        if self.model.stay_class and not self.hold_keyframes:
+            raise ValueError("model.stay_class labels the hold keyframes: it needs hold_keyframes=True")
         if self.saliency == "none" and heads:
             raise ValueError(f"attention_heads {heads} given with saliency 'none'; use saliency 'dinov2'")
 
@@ -352,12 +362,18 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         default=None,
         help="a resting arm gets a hold keyframe at each of the other arm's keyframes (default: off)",
     )
+    p.add_argument(
+        "--stay-class",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="unet: hold keyframes are a 'stay' class beside the voxels (implies --hold-keyframes; off)",
+    )
 
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--[no-]arm-input`` and
-    ``--[no-]unet-arm-channel`` (the last two
+    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--[no-]arm-input``,
+    ``--[no-]unet-arm-channel`` and ``--[no-]stay-class`` (the last three
     as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
@@ -377,6 +393,10 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         model["arm_input"] = args.arm_input
     if args.unet_arm_channel is not None:
         model["unet_arm_channel"] = args.unet_arm_channel
+    if args.stay_class is not None:
+        model["stay_class"] = args.stay_class
+        if args.stay_class and args.hold_keyframes is None:
+            changes["hold_keyframes"] = True  # the stay class labels the holds
     if model:
         changes["model"] = model
     return changes

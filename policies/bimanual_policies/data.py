@@ -99,6 +99,8 @@ class Sample:
     keyframe: int  # label frame
     arm: str
     keyframe_number: int  # i: role keyframes before ``frame``
+    #: The label is a hold in the stay class (``ModelConfig.stay_class``): no voxel, no pose.
+    stay: bool = False
 
 
 @dataclass
@@ -210,9 +212,13 @@ class KeyframeDataset(torch.utils.data.Dataset):
         if not kfs:
             self.skipped.append(f"{where}: the {arm} arm has no keyframes")
             return data
+        holds: set[int] = set()
         if self.cfg.hold_keyframes:
             other = ARMS[1 - ARMS.index(arm)]
+            own = set(kfs)
             kfs = with_holds(kfs, [int(k) for k in demo.keyframes[other]], demo.frames, ARMS.index(arm))
+            if self.cfg.model.stay_class:
+                holds = set(kfs) - own
         every = self.cfg.demo_augmentation_every
         starts = sorted({0, *kfs[:-1], *range(0, kfs[-1], every)} if every > 0 else {0, *kfs[:-1]})
         for f in starts:
@@ -223,6 +229,9 @@ class KeyframeDataset(torch.utils.data.Dataset):
                     f"{where}: frame {f} has no camera images "
                     "(the recorder captures frame 0, every 10th and every keyframe)"
                 )
+            if k in holds:  # a stay: no voxel, so the crop does not matter
+                self.samples.append(Sample(d, f, rows[f], k, arm, i, stay=True))
+                continue
             a = ARMS.index(arm)
             pos = demo.frames["tcp_pose"][k, a, :3]
             if labels.voxel_index(pos, bounds, self.size) is None:
@@ -268,8 +277,9 @@ class KeyframeDataset(torch.utils.data.Dataset):
         }
 
     def _transform(
-        self, demo: _DemoData, position: np.ndarray, rng: np.random.Generator
+        self, demo: _DemoData, position: np.ndarray | None, rng: np.random.Generator
     ) -> np.ndarray | None:
+        """A rigid transform that keeps ``position`` (the label) in the grid (None: any)."""
         cfg = self.cfg
         extent = demo.bounds[1].astype(np.float64) - demo.bounds[0]
         centre = demo.bounds.mean(0).astype(np.float64)
@@ -281,6 +291,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
             m = np.eye(4)
             m[:3, :3] = r
             m[:3, 3] = centre - r @ centre + t
+            if position is None:
+                return m
             if labels.voxel_index(m[:3, :3] @ position + m[:3, 3], demo.bounds, self.size) is not None:
                 return m
         return None
@@ -290,7 +302,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
         if not self.augment or seed is None:
             return None
         s = self.samples[index]
-        return self._transform(self.demos[s.demo], self.label(s)["position"], np.random.default_rng(seed))
+        position = None if s.stay else self.label(s)["position"]
+        return self._transform(self.demos[s.demo], position, np.random.default_rng(seed))
 
     def __getitem__(self, key: int | tuple[int, int | None]) -> dict[str, torch.Tensor]:
         index, seed = key if isinstance(key, tuple) else (key, None)
@@ -299,13 +312,18 @@ class KeyframeDataset(torch.utils.data.Dataset):
         lab = self.label(s)
         transform = None
         if self.augment and seed is not None:
-            transform = self._transform(demo, lab["position"], np.random.default_rng(seed))
+            position = None if s.stay else lab["position"]
+            transform = self._transform(demo, position, np.random.default_rng(seed))
         position, quat = lab["position"], lab["quaternion"]
         if transform is not None:
             position = transform[:3, :3] @ position + transform[:3, 3]
             quat = labels.matrix_to_quaternion(transform[:3, :3] @ labels.quaternion_to_matrix(quat))
-        vox_idx = labels.voxel_index(position, demo.bounds, self.size)
-        assert vox_idx is not None  # checked at load (no transform) or by _transform
+        if s.stay:  # class S^3; the voxel only feeds the masked heads (teacher forcing)
+            vox_idx, flat = np.zeros(3, np.int64), self.size**3
+        else:
+            vox_idx = labels.voxel_index(position, demo.bounds, self.size)
+            assert vox_idx is not None  # checked at load (no transform) or by _transform
+            flat = labels.flat_voxel(vox_idx, self.size)
         if self._builder is None:
             self._builder = _native.ObservationBuilder()
         m = s.image
@@ -325,13 +343,15 @@ class KeyframeDataset(torch.utils.data.Dataset):
             a_frames["gripper_open"][s.frame], a_frames["finger_positions"][s.frame], s.keyframe_number
         )
         lang, mask = self._lang[demo.instruction]
+        extra = {"stay": torch.tensor(s.stay)} if self.cfg.model.stay_class else {}
         return {
+            **extra,
             "voxels": torch.from_numpy(voxels),
             "low_dim": torch.from_numpy(low),
             "lang": torch.from_numpy(lang),
             "lang_mask": torch.from_numpy(mask),
             "translation": torch.from_numpy(vox_idx),
-            "translation_flat": torch.tensor(labels.flat_voxel(vox_idx, self.size)),
+            "translation_flat": torch.tensor(flat),
             "rotation": torch.from_numpy(labels.quaternion_to_bins(quat)),
             "gripper": torch.tensor(lab["gripper"]),
             "collision": torch.tensor(lab["collision"]),

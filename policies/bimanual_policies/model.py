@@ -45,6 +45,8 @@ class PolicyOutput:
     gripper: torch.Tensor  # (B, 2)
     collision: torch.Tensor  # (B, 2)
     arm: torch.Tensor  # (B, 2)
+    #: (B,) logit of the "stay" class beside the Q-map's voxels (``ModelConfig.stay_class``), or None.
+    stay: torch.Tensor | None = None
 
 
 class GEGLU(nn.Module):
@@ -264,7 +266,9 @@ def _checked_inputs(
     return torch.cat([low_dim, (arm.to(low_dim.dtype) * 2 - 1)[:, None]], dim=1)
 
 
-def _output(cfg: ModelConfig, q: torch.Tensor, h: torch.Tensor) -> PolicyOutput:
+def _output(
+    cfg: ModelConfig, q: torch.Tensor, h: torch.Tensor, stay: torch.Tensor | None = None
+) -> PolicyOutput:
     """Splits the heads' logits ``h`` (B, 3 x bins + 6) into the output's parts."""
     b, r = h.shape[0], 3 * cfg.rotation_bins
     return PolicyOutput(
@@ -273,7 +277,23 @@ def _output(cfg: ModelConfig, q: torch.Tensor, h: torch.Tensor) -> PolicyOutput:
         gripper=h[:, r : r + 2],
         collision=h[:, r + 2 : r + 4],
         arm=h[:, r + 4 : r + 6],
+        stay=stay,
     )
+
+
+def translation_logits(out: PolicyOutput) -> torch.Tensor:
+    """(B, S^3 [+ 1]) the translation classes: the Q-map's voxels (row-major), then "stay" when the
+    network has it (class ``S^3``)."""
+    q = out.translation.reshape(out.translation.shape[0], -1)
+    return q if out.stay is None else torch.cat([q, out.stay[:, None]], dim=1)
+
+
+def predicts_stay(out: PolicyOutput) -> torch.Tensor:
+    """(B,) bool: the "stay" class beats every voxel (always False without it)."""
+    b = out.translation.shape[0]
+    if out.stay is None:
+        return torch.zeros(b, dtype=torch.bool, device=out.translation.device)
+    return out.stay > out.translation.reshape(b, -1).amax(-1)
 
 
 def _conv_block(c_in: int, c_out: int, kernel: int = 3, stride: int = 1) -> nn.Sequential:
@@ -320,6 +340,7 @@ class VoxelUNet(nn.Module):
         self.reduce1, self.dec1 = nn.Conv3d(c2, c1, 1), _conv_block(2 * c1, c1)
         self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
         self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
+        self.stay_out = nn.Linear(2 * c2, 1) if cfg.stay_class else None
         n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
         self.heads = nn.Sequential(
             nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),
@@ -373,7 +394,8 @@ class VoxelUNet(nn.Module):
         # The 13^3 cell centred nearest that 25^3 cell (a k3 s2 p1 conv centres cell j on 2j).
         i1 = ((i0 + 1) // 2).clamp(max=e1.shape[2] - 1)
         f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
-        return _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)))
+        stay = None if self.stay_out is None else self.stay_out(glob)[:, 0]
+        return _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), stay)
 
 
 def build_model(cfg: ModelConfig, in_channels: int, lang_dim: int) -> nn.Module:
@@ -396,10 +418,16 @@ def random_batch(
         "lang_mask": torch.ones(batch, n, dtype=torch.bool),
     }
     flat = torch.randint(0, s**3, (batch,), generator=g)
+    extra = {}
+    if cfg.stay_class:  # a quarter of the samples stay (class S^3)
+        stay = torch.rand(batch, generator=g) < 0.25
+        flat = torch.where(stay, s**3, flat)
+        extra["stay"] = stay
     return {
         **inputs,
+        **extra,
         "translation_flat": flat,
-        "translation": unflat_voxels(flat, s),
+        "translation": unflat_voxels(flat.clamp(max=s**3 - 1), s),
         "rotation": torch.randint(0, cfg.rotation_bins, (batch, 3), generator=g),
         "gripper": torch.randint(0, 2, (batch,), generator=g),
         "collision": torch.randint(0, 2, (batch,), generator=g),
@@ -410,13 +438,33 @@ def random_batch(
 def policy_loss(
     out: PolicyOutput, batch: dict[str, torch.Tensor]
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-    """Cross-entropy on every head, weight 1, summed (PerAct / VoxAct-B); means over the batch."""
+    """Cross-entropy on every head, weight 1, summed (PerAct / VoxAct-B); means over the batch. With
+    the stay class (``batch["stay"]``), translation is one (S^3 + 1)-way choice and the rotation,
+    gripper and collision terms are means over the samples that move (a stay has no target pose)."""
     b = out.translation.shape[0]
+    if "stay" not in batch:
+        terms = {
+            "translation": F.cross_entropy(out.translation.reshape(b, -1), batch["translation_flat"]),
+            "rotation": F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1)) * 3,
+            "gripper": F.cross_entropy(out.gripper, batch["gripper"]),
+            "collision": F.cross_entropy(out.collision, batch["collision"]),
+            "arm": F.cross_entropy(out.arm, batch["arm"]),
+        }
+        return sum(terms.values()), terms  # type: ignore[return-value]
+    if out.stay is None:
+        raise ValueError("the batch has stay labels, the network no stay class (ModelConfig.stay_class)")
+    moves = (~batch["stay"].bool()).to(out.rotation.dtype)
+    n = moves.sum().clamp(min=1.0)
+
+    def moving(ce: torch.Tensor) -> torch.Tensor:
+        return (ce * moves).sum() / n
+
+    rot = F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1), reduction="none")
     terms = {
-        "translation": F.cross_entropy(out.translation.reshape(b, -1), batch["translation_flat"]),
-        "rotation": F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1)) * 3,
-        "gripper": F.cross_entropy(out.gripper, batch["gripper"]),
-        "collision": F.cross_entropy(out.collision, batch["collision"]),
+        "translation": F.cross_entropy(translation_logits(out), batch["translation_flat"]),
+        "rotation": moving(rot.reshape(b, 3).sum(1)),
+        "gripper": moving(F.cross_entropy(out.gripper, batch["gripper"], reduction="none")),
+        "collision": moving(F.cross_entropy(out.collision, batch["collision"], reduction="none")),
         "arm": F.cross_entropy(out.arm, batch["arm"]),
     }
     return sum(terms.values()), terms  # type: ignore[return-value]
@@ -425,16 +473,35 @@ def policy_loss(
 @torch.no_grad()
 def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, float]:
     """Training-time metrics: translation argmax within 0 / 3 voxels (L-inf), rotation bins
-    all exact, gripper / collision correct."""
+    all exact, gripper / collision correct. With the stay class: ``stay_acc`` (stay predicted
+    exactly when labelled), a stay mixed up with a move counts as S voxels off, and the rotation,
+    gripper and collision metrics are over the samples that move."""
     b, s = out.translation.shape[0], out.translation.shape[-1]
     flat = out.translation.reshape(b, -1).argmax(-1)
     idx = unflat_voxels(flat, s)
     err = (idx - batch["translation"]).abs().amax(-1)
+    rot_ok = (out.rotation.argmax(-1) == batch["rotation"]).all(-1).float()
+    grip_ok = (out.gripper.argmax(-1) == batch["gripper"]).float()
+    coll_ok = (out.collision.argmax(-1) == batch["collision"]).float()
+    if "stay" not in batch:
+        return {
+            "trans_exact": (err == 0).float().mean().item(),
+            "trans_within3": (err <= 3).float().mean().item(),
+            "trans_err_vox": err.float().mean().item(),
+            "rot_exact": rot_ok.mean().item(),
+            "gripper_acc": grip_ok.mean().item(),
+            "collision_acc": coll_ok.mean().item(),
+        }
+    stay, pred = batch["stay"].bool(), predicts_stay(out)
+    err = torch.where(stay & pred, 0, torch.where(stay | pred, s, err))
+    moves = (~stay).float()
+    n = moves.sum().clamp(min=1.0)
     return {
         "trans_exact": (err == 0).float().mean().item(),
         "trans_within3": (err <= 3).float().mean().item(),
         "trans_err_vox": err.float().mean().item(),
-        "rot_exact": (out.rotation.argmax(-1) == batch["rotation"]).all(-1).float().mean().item(),
-        "gripper_acc": (out.gripper.argmax(-1) == batch["gripper"]).float().mean().item(),
-        "collision_acc": (out.collision.argmax(-1) == batch["collision"]).float().mean().item(),
+        "rot_exact": ((rot_ok * moves).sum() / n).item(),
+        "gripper_acc": ((grip_ok * moves).sum() / n).item(),
+        "collision_acc": ((coll_ok * moves).sum() / n).item(),
+        "stay_acc": (pred == stay).float().mean().item(),
     }

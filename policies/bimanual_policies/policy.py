@@ -24,6 +24,7 @@ from bimanual_policies import labels
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES, role_arm, time_feature
 from bimanual_policies.language import encoder_from_state
+from bimanual_policies.model import predicts_stay
 from bimanual_policies.train import build_models
 
 ARMS: tuple[str, ...] = tuple(_native.ARMS)
@@ -42,6 +43,8 @@ class Prediction:
     ignore_collisions: bool
     arm_id: str
     q_map: np.ndarray  # (S, S, S) translation logits
+    #: The "stay" class won (``ModelConfig.stay_class``): the arm keeps its pose; the rest is unused.
+    stay: bool = False
 
 
 class BimanualPolicy:
@@ -154,6 +157,7 @@ class BimanualPolicy:
             ignore_collisions=bool(out.collision[0].argmax()),
             arm_id=arm_id,
             q_map=q.cpu().numpy(),
+            stay=bool(predicts_stay(out)[0]),
         )
 
     def _is_hold(self, p: Prediction, info: dict[str, Any], low: np.ndarray) -> bool:
@@ -172,7 +176,9 @@ class BimanualPolicy:
 
     def act(self, obs: dict[str, np.ndarray], info: dict[str, Any], role: str | None = None) -> np.ndarray:
         """The env action (``ACTION_DIM``,) float32: the role's arm to the predicted keyframe, the other arm
-        held at its current pose and gripper state."""
+        held at its current pose and gripper state, collisions ignored (a hold corrects in place, as the
+        experts'); both held when the role's network predicts a
+        hold (the stay class, or its own pose with ``hold_keyframes``)."""
         step = int(info.get("episode_step", 0))
         if role is None:
             role = "stabilizing" if step % 2 == 0 else "acting"
@@ -181,11 +187,17 @@ class BimanualPolicy:
         low = np.asarray(obs["low_dim"])
         for a, arm in enumerate(ARMS):
             part = action[a * _ARM_ACTION : (a + 1) * _ARM_ACTION]
-            if arm == p.arm and not (self.cfg.hold_keyframes and self._is_hold(p, info, low)):
+            holds = p.stay or (self.cfg.hold_keyframes and self._is_hold(p, info, low))
+            if arm == p.arm and not holds:
                 part[:3], part[3:7] = p.position, p.quaternion
                 part[7], part[8] = float(p.gripper_open), float(p.ignore_collisions)
             else:
                 part[:7] = np.asarray(info["ee_pose"][arm], dtype=np.float32)
                 part[7] = low[_LOW_DIM.index(f"{arm}_gripper_open")]  # its gripper stays as it is
-                part[8] = 0.0
+                # A hold ignores collisions, as the experts' holds (env_core tasks/common.rs,
+                # `Waypoint::action`): when the other arm's move has nudged it past the "already
+                # there" tolerance it only corrects in place, and a collision-checked plan would
+                # refuse a goal where a hand touches what it holds. Checked, such a hold ended 7 to 10
+                # of the U-Net's failed test episodes per task ("goal configuration collides").
+                part[8] = 1.0
         return action

@@ -23,6 +23,7 @@ import torch
 
 from bimanual_policies import labels
 from bimanual_policies.data import ROLES, KeyframeDataset
+from bimanual_policies.model import predicts_stay
 from bimanual_policies.policy import BimanualPolicy
 from bimanual_policies.saliency import make_saliency
 from bimanual_policies.train import forward
@@ -41,6 +42,7 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
     for role in ROLES:
         ds = KeyframeDataset(data, role, cfg, language, sal, augment=False)
         err, rot, rot_deg, grasp_deg, grip, coll, items, per_sample = [], [], [], [], [], [], [], []
+        stays: list[tuple[bool, bool]] = []  # (label, predicted) with the stay class
         with torch.no_grad():
             for i in range(len(ds)):
                 b = {k: v[None] for k, v in ds[i].items()}
@@ -48,8 +50,23 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
                 q = out.translation[0]
                 s = q.shape[-1]
                 arg = np.unravel_index(int(q.reshape(-1).argmax()), (s, s, s))
+                smp = ds.samples[i]
+                pred_stay = bool(predicts_stay(out)[0])
+                row = {
+                    "seed": ds.demos[smp.demo].seed,
+                    "acting_arm": ds.demos[smp.demo].acting_arm,
+                    "frame": smp.frame,
+                    "keyframe_number": smp.keyframe_number,
+                }
+                if "stay" in b:
+                    stays.append((smp.stay, pred_stay))
+                    row.update(stay_label=smp.stay, stay_predicted=pred_stay)
+                if smp.stay:  # a hold: no voxel or pose to compare; only whether it stays
+                    err.append(0.0 if pred_stay else float(s))
+                    per_sample.append({**row, "translation_error_voxels": err[-1]})
+                    continue
                 label = b["translation"][0].numpy()
-                err.append(float(np.abs(np.asarray(arg) - label).max()))
+                err.append(float(s) if pred_stay else float(np.abs(np.asarray(arg) - label).max()))
                 pred_bins = out.rotation[0].argmax(-1).numpy()
                 rot.append(bool((pred_bins == b["rotation"][0].numpy()).all()))
                 pred_q = labels.bins_to_quaternion(pred_bins)
@@ -60,13 +77,9 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
                 coll.append(bool(out.collision[0].argmax() == b["collision"][0]))
                 prob = torch.softmax(q.reshape(-1), 0).reshape(q.shape).numpy()
                 items.append((b["voxels"][0, -1].numpy() > 0, prob, label, np.asarray(arg)))
-                smp = ds.samples[i]
                 per_sample.append(
                     {
-                        "seed": ds.demos[smp.demo].seed,
-                        "acting_arm": ds.demos[smp.demo].acting_arm,
-                        "frame": smp.frame,
-                        "keyframe_number": smp.keyframe_number,
+                        **row,
                         "label_voxel": [int(v) for v in label],
                         "argmax_voxel": [int(v) for v in arg],
                         "translation_error_voxels": err[-1],
@@ -101,6 +114,14 @@ def held_out_accuracy(policy: BimanualPolicy, data: str | Path) -> tuple[dict[st
             "start_frame_translation_within_3_voxels": float((first <= 3).mean()) if len(first) else None,
             "per_sample": per_sample,
         }
+        if stays:  # the stay class: how often it is predicted exactly where the labels have it
+            st = np.asarray(stays)
+            stats[role].update(
+                stay_samples=int(st[:, 0].sum()),
+                stay_accuracy=float((st[:, 0] == st[:, 1]).mean()),
+                stay_recall=float(st[st[:, 0], 1].mean()) if st[:, 0].any() else None,
+                stay_false_alarms=int((~st[:, 0] & st[:, 1]).sum()),
+            )
         shown[role] = items
     return stats, shown
 
@@ -170,6 +191,12 @@ def qmap_command(args: argparse.Namespace) -> int:
                 f"  {role} at the start frame (the episode's first call): {s['start_frame_samples']} "
                 f"samples, translation error median {s['start_frame_translation_error_median_voxels']:.1f} "
                 f"voxels, within 3 voxels {100 * s['start_frame_translation_within_3_voxels']:.0f} %"
+            )
+        if "stay_samples" in s:
+            recall = "-" if s["stay_recall"] is None else f"{100 * s['stay_recall']:.0f} %"
+            print(
+                f"  {role} stay class: {s['stay_samples']} hold samples, predicted at {recall} of them, "
+                f"{s['stay_false_alarms']} false stays; right at {100 * s['stay_accuracy']:.0f} % of samples"
             )
     print(f"figure {out}")
     return 0

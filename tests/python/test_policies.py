@@ -527,6 +527,9 @@ def test_policy_acts_in_the_env(demos, tmp_path):
         role = "stabilizing" if info["episode_step"] % 2 == 0 else "acting"
         held = ("left", "right").index("right" if role_arm(role, info["acting_arm"]) == "left" else "left")
         assert np.allclose(a[9 * held : 9 * held + 7], info["ee_pose"][("left", "right")[held]])
+        # and ignores collisions, as the experts' holds: a checked hold that a push has moved off
+        # its pose is refused as "goal configuration collides" when the hand touches what it holds
+        assert a[9 * held + 8] == 1.0
         lo, hi = info["voxel_bounds"]
         moving = 1 - held
         assert np.all(a[9 * moving : 9 * moving + 3] >= lo) and np.all(a[9 * moving : 9 * moving + 3] <= hi)
@@ -903,3 +906,115 @@ def test_hold_keyframes_add_stay_labels_and_keep_the_call_count(demos):
     old = cfg.to_dict()
     del old["hold_keyframes"]  # a run from before the option: loaded as what it did
     assert not TrainConfig.from_dict(old).hold_keyframes
+
+
+# -- the stay class ------------------------------------------------------------------------------
+
+
+def _stay(**kw) -> dict:
+    return {"hold_keyframes": True, "model": {"stay_class": True}, **kw}
+
+
+def test_stay_class_labels_every_hold_as_class_s3_wherever_the_arm_rests(demos):
+    held = dataset(demos, "acting", hold_keyframes=True)
+    stay = dataset(demos, "acting", **_stay(augment=True))
+    size = stay.size
+    as_pose = {(s.demo, s.frame, s.keyframe) for s in held.samples}
+    holds = {(s.demo, s.frame, s.keyframe) for s in stay.samples if s.stay}
+    assert holds, "the acting arm rests while the stabilizing one works: it must get stay labels"
+    with DemoDataset(demos) as ds:
+        own = {d: {int(k) for k in x.keyframes[role_arm("acting", x.acting_arm)]} for d, x in enumerate(ds)}
+    assert all(k not in own[d] for d, _, k in holds)  # only holds stay; every own keyframe moves
+    # the same samples as holds-as-poses, plus the holds whose pose lies outside the crop
+    assert as_pose <= {(s.demo, s.frame, s.keyframe) for s in stay.samples}
+    assert len(stay) - len(held) == len(held.skipped) - len(stay.skipped)
+    for i, s in enumerate(stay.samples):
+        for seed in (None, 7):  # augmented too: a stay has no label voxel to keep in the grid
+            item = stay[(i, seed)]
+            assert bool(item["stay"]) == s.stay
+            if s.stay:
+                assert int(item["translation_flat"]) == size**3
+            else:
+                assert int(item["translation_flat"]) == labels.flat_voxel(item["translation"].numpy(), size)
+    assert "stay" not in held[0]  # without the class the batch (and the loss) are as before
+
+
+def test_stay_class_config_checks_and_switch():
+    import argparse
+
+    from bimanual_policies.cli import add_train_arguments, config_from_args
+
+    with pytest.raises(ValueError, match="stay_class needs the unet"):
+        ModelConfig(architecture="patch", stay_class=True)
+    with pytest.raises(ValueError, match="needs hold_keyframes"):
+        get_config("cpu").replace(model={"stay_class": True})
+    cfg = get_config("cpu").replace(**_stay())
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    old = cfg.to_dict()
+    del old["model"]["stay_class"]  # a run from before the option: loaded as what it did
+    assert not TrainConfig.from_dict(old).model.stay_class
+    p = argparse.ArgumentParser()
+    add_train_arguments(p)
+    base = ["--data", "d.h5", "--out", "r"]
+    on = config_from_args(p.parse_args([*base, "--stay-class"]))
+    assert on.model.stay_class and on.hold_keyframes  # the class labels the holds: it turns them on
+    with pytest.raises(ValueError, match="needs hold_keyframes"):
+        config_from_args(p.parse_args([*base, "--stay-class", "--no-hold-keyframes"]))
+
+
+def test_stay_class_loss_and_metrics():
+    from bimanual_policies.model import accuracy, predicts_stay
+
+    cfg = get_config("cpu-small").replace(**_stay()).model
+    net = VoxelUNet(cfg, 10, 16)
+    b = random_batch(cfg, 10, 16, batch=8, seed=3)
+    b["stay"][:2], b["stay"][2:] = True, False
+    b["translation_flat"] = torch.where(b["stay"], cfg.voxel_size**3, b["translation_flat"].clamp(max=100))
+    out = net(b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"], b["translation"])
+    assert out.stay is not None and out.stay.shape == (8,)
+    loss, terms = policy_loss(out, b)
+    # the rotation / gripper / collision labels of a stay are not used
+    other = {**b, "rotation": b["rotation"].clone(), "gripper": 1 - b["gripper"]}
+    other["rotation"][:2] = (other["rotation"][:2] + 5) % cfg.rotation_bins
+    other["gripper"][2:] = b["gripper"][2:]
+    assert torch.equal(policy_loss(out, other)[0], loss)
+    # translation: one (S^3 + 1)-way choice, the stay logit its last class
+    q = torch.cat([out.translation.reshape(8, -1), out.stay[:, None]], 1)
+    assert torch.allclose(terms["translation"], torch.nn.functional.cross_entropy(q, b["translation_flat"]))
+    loss.backward()
+    assert net.stay_out.weight.grad.abs().sum() > 0
+    # predicted stay exactly where the stay logit beats every voxel
+    forced = dataclasses.replace(out, stay=torch.where(b["stay"], 1e6, -1e6))
+    assert torch.equal(predicts_stay(forced), b["stay"])
+    acc = accuracy(forced, b)
+    assert acc["stay_acc"] == 1.0
+    flipped = accuracy(dataclasses.replace(out, stay=torch.full((8,), 1e6)), b)
+    assert flipped["stay_acc"] == 0.25 and flipped["trans_err_vox"] >= 0.75 * cfg.voxel_size
+    with pytest.raises(ValueError, match="no stay class"):
+        policy_loss(dataclasses.replace(out, stay=None), b)
+
+
+def test_stay_class_trains_and_a_predicted_stay_holds_both_arms(demos, tmp_path):
+    from bimanual_policies.policy import Prediction
+    from bimanual_policies.qmap import held_out_accuracy
+
+    run = tmp_path / "stay"
+    train(_small(2, **_stay()), demos, run, progress=False)
+    assert "train/acting/stay_acc" in _rows(run)[-1]
+    policy = BimanualPolicy.load(run)
+    assert policy.cfg.model.stay_class
+    stats, _ = held_out_accuracy(policy, demos)
+    assert stats["acting"]["stay_samples"] > 0 and 0.0 <= stats["acting"]["stay_accuracy"] <= 1.0
+    env = gym.make("BimanualOpenDrawer-v0", attention_heads=(), voxel_size=20)
+    obs, info = env.reset(seed=3)
+    p = policy.predict(obs, info, "acting", 0)
+    s = policy.cfg.model.voxel_size
+    here = {arm: np.asarray(info["ee_pose"][arm], dtype=np.float32) for arm in ("left", "right")}
+    stay = dataclasses.replace(p, stay=True, voxel=np.zeros(3, np.int64), position=np.zeros(3))
+    policy.predict = lambda *args, **kw: stay  # type: ignore[method-assign]
+    a = policy.act(obs, {**info, "episode_step": 1})
+    for i, arm in enumerate(("left", "right")):
+        assert np.array_equal(a[9 * i : 9 * i + 7], here[arm])  # both arms where they are
+        assert a[9 * i + 8] == 1.0
+    assert isinstance(stay, Prediction) and s == 20
+    env.close()
