@@ -12,7 +12,8 @@
 #
 # Budget on a 2-core machine, per setting: ~11 min of training (1,000 steps of the U-Net `cpu`
 # config, both roles) and ~10 min of evaluation (8 checkpoint pairs x 10 validation episodes, 25
-# test episodes) on a Xeon with AMX; ~45 min per setting on a 2-core AMD EPYC with AVX2 only.
+# test episodes) on a Xeon with AMX; ~27-35 min per setting on a 2-core AMD EPYC with AVX2 only
+# (~17 min of training, ~10-15 of evaluation; a random-init DINOv2 setting's evaluation is slower).
 # Everything is resumable: a finished setting is reused, also from $OUT alone (a clone with results/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
