@@ -310,10 +310,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
         s = self.samples[index]
         demo = self.demos[s.demo]
         lab = self.label(s)
-        transform = None
-        if self.augment and seed is not None:
-            position = None if s.stay else lab["position"]
-            transform = self._transform(demo, position, np.random.default_rng(seed))
+        transform = self.augmentation(index, seed)
         position, quat = lab["position"], lab["quaternion"]
         if transform is not None:
             position = transform[:3, :3] @ position + transform[:3, 3]

@@ -185,9 +185,9 @@ class BimanualPolicy:
         p = self.predict(obs, info, role, step // 2)
         action = np.zeros(len(ARMS) * _ARM_ACTION, np.float32)
         low = np.asarray(obs["low_dim"])
+        holds = p.stay or (self.cfg.hold_keyframes and self._is_hold(p, info, low))
         for a, arm in enumerate(ARMS):
             part = action[a * _ARM_ACTION : (a + 1) * _ARM_ACTION]
-            holds = p.stay or (self.cfg.hold_keyframes and self._is_hold(p, info, low))
             if arm == p.arm and not holds:
                 part[:3], part[3:7] = p.position, p.quaternion
                 part[7], part[8] = float(p.gripper_open), float(p.ignore_collisions)
