@@ -152,6 +152,12 @@ class TrainConfig:
     #: next real target at its first call (hand_over_item: the receiving hand to the hand-over
     #: pose before the item is picked). One hold per call is what the alternation asks.
     hold_keyframes: bool = False
+    #: A keyframe outside the crop has no voxel to label. ``skip`` (as before): its samples are left
+    #: out, yet it still counts as one of the arm's calls, so the time feature of every later call
+    #: counts a call the network never learns. ``drop``: it is not a call; the frames before it are
+    #: labelled with the arm's next keyframe in the crop, and calls are counted without it. (Only
+    #: open_jar has such keyframes: each arm's first move, to a rest pose above the crop.)
+    outside_crop: Literal["skip", "drop"] = "skip"
     #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
     #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).
     language: str = "minilm"
@@ -176,6 +182,8 @@ class TrainConfig:
             )
         if self.saliency not in ("none", "dinov2", "oracle"):
             raise ValueError(f"saliency must be 'none', 'dinov2' or 'oracle', got {self.saliency!r}")
+        if self.outside_crop not in ("skip", "drop"):
+            raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
         heads = tuple(int(h) for h in self.attention_heads)
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
@@ -368,11 +376,17 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         default=None,
         help="unet: hold keyframes are a 'stay' class beside the voxels (implies --hold-keyframes; off)",
     )
+    p.add_argument(
+        "--outside-crop",
+        choices=("skip", "drop"),
+        default=None,
+        help="a keyframe outside the crop: skip its samples but count the call (default), or drop the call",
+    )
 
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--[no-]arm-input``,
+    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--[no-]arm-input``,
     ``--[no-]unet-arm-channel`` and ``--[no-]stay-class`` (the last three
     as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
@@ -382,6 +396,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["balance_keyframes"] = args.balance_keyframes
     if args.hold_keyframes is not None:
         changes["hold_keyframes"] = args.hold_keyframes
+    if getattr(args, "outside_crop", None) is not None:
+        changes["outside_crop"] = args.outside_crop
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
     if args.augment_yaw is not None:

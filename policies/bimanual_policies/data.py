@@ -3,7 +3,8 @@
 For each demo and role (``acting`` / ``stabilizing``), the role's physical arm is the demo's
 acting or stabilizing arm. Start observations are frame 0, every keyframe of that arm but its
 last, and every ``demo_augmentation_every``-th frame before its last keyframe (VoxAct-B's demo
-augmentation; with ``hold_keyframes`` the arm's keyframes include its holds, ``with_holds``);
+augmentation; with ``hold_keyframes`` the arm's keyframes include its holds, ``with_holds``;
+with ``outside_crop="drop"`` they leave out those outside the crop);
 the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
 the episode's crop), rotation (3 x 72 Euler bins), gripper open, ignore_collisions (of the env
 step that produced the keyframe), and the physical arm. A label outside the crop is reported
@@ -141,6 +142,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
         self.size = cfg.model.voxel_size
         self.samples: list[Sample] = []
         self.skipped: list[str] = []
+        #: Keyframes that are not calls (``TrainConfig.outside_crop == "drop"``), one line per demo.
+        self.dropped: list[str] = []
         self.demos: list[_DemoData] = []
         with DemoDataset(self.path) as ds:
             if len(ds) == 0:
@@ -153,6 +156,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
             )
         for msg in self.skipped:
             logger.warning("skipped %s", msg)
+        for msg in self.dropped:
+            logger.info("not a call: %s", msg)
         # Language features once per instruction (the encoder itself stays out of worker processes).
         self._lang = {ins: language.encode(ins) for ins in self.instructions()}
         self._builder: _native.ObservationBuilder | None = None
@@ -219,6 +224,21 @@ class KeyframeDataset(torch.utils.data.Dataset):
             kfs = with_holds(kfs, [int(k) for k in demo.keyframes[other]], demo.frames, ARMS.index(arm))
             if self.cfg.model.stay_class:
                 holds = set(kfs) - own
+        a = ARMS.index(arm)
+        if self.cfg.outside_crop == "drop":
+            inside = [
+                k
+                for k in kfs
+                if k in holds
+                or labels.voxel_index(demo.frames["tcp_pose"][k, a, :3], bounds, self.size) is not None
+            ]
+            if len(inside) < len(kfs):
+                out = sorted(set(kfs) - set(inside))
+                self.dropped.append(f"{where}: {arm} keyframes {out} (outside the crop)")
+            kfs = inside
+            if not kfs:
+                self.skipped.append(f"{where}: the {arm} arm has no keyframes in the crop")
+                return data
         every = self.cfg.demo_augmentation_every
         starts = sorted({0, *kfs[:-1], *range(0, kfs[-1], every)} if every > 0 else {0, *kfs[:-1]})
         for f in starts:
@@ -232,7 +252,6 @@ class KeyframeDataset(torch.utils.data.Dataset):
             if k in holds:  # a stay: no voxel, so the crop does not matter
                 self.samples.append(Sample(d, f, rows[f], k, arm, i, stay=True))
                 continue
-            a = ARMS.index(arm)
             pos = demo.frames["tcp_pose"][k, a, :3]
             if labels.voxel_index(pos, bounds, self.size) is None:
                 self.skipped.append(

@@ -1,4 +1,5 @@
-"""Tests of the PerAct keyframe heuristic (bimanual.demos.keyframes) on synthetic trajectories."""
+"""Tests of the keyframe rules (bimanual.demos.keyframes): PerAct's heuristic and the env-step rule, on
+synthetic trajectories."""
 
 from __future__ import annotations
 
@@ -7,11 +8,14 @@ import pytest
 
 from bimanual.demos.keyframes import (
     ACTING_STOP_BUFFER,
+    KEYFRAME_RULES,
     STABILIZING_STOP_BUFFER,
     bimanual_keyframes,
+    demo_keyframes,
     discover_keyframes,
     observation_frames,
     step_end_frames,
+    step_keyframes,
     stop_buffers,
 )
 
@@ -180,3 +184,59 @@ def test_long_rests_give_one_stop_by_default() -> None:
     peract = discover_keyframes(vel, grip, stop_buffer=4, require_motion=False)
     assert default.tolist() == [20, 90, 99]
     assert len(peract) > 10
+
+
+# -- the env-step rule ---------------------------------------------------------------------------
+
+
+def _step_episode() -> tuple[np.ndarray, np.ndarray, dict, np.ndarray]:
+    """Six env steps; step 2 is too short to record a frame."""
+    kfi = np.array([-1, 0, 0, 0, 1, 1, 3, 3, 3, 4, 4, 5, 5, 5])
+    targets = {  # per step: (left target, left outcome), (right target, right outcome)
+        0: ((1.0, "reached"), (5.0, "already_there")),  # left moves; right is where it is sent
+        1: ((1.0, "not_reached"), (6.0, "reached")),  # left repeats (presses): a hold; right moves
+        2: ((1.0, "already_there"), (6.0, "already_there")),  # no frames
+        3: ((1.1, "already_there"), (6.0, "reached")),  # left: a new target it is at; right re-reaches
+        4: ((1.1, "already_there"), (6.0, "already_there")),  # left's gripper closes
+        5: ((2.0, "reached"), (6.0, "already_there")),  # left moves (to the last frame)
+    }
+    actions = np.zeros((6, 18), np.float32)
+    outcomes: dict[str, list[str]] = {"left": [], "right": []}
+    for k, ((lt, lo), (rt, ro)) in targets.items():
+        actions[k, 0], actions[k, 9] = lt, rt
+        actions[k, 8] = actions[k, 17] = k % 2  # ignore_collisions changes are not moves
+        outcomes["left"].append(lo)
+        outcomes["right"].append(ro)
+    grip = np.ones((14, 2), bool)
+    grip[10:, 0] = False
+    return kfi, actions, outcomes, grip
+
+
+def test_step_rule_takes_the_end_of_every_step_an_arm_moves_in() -> None:
+    kfi, actions, outcomes, grip = _step_episode()
+    assert step_end_frames(kfi, 6).tolist() == [3, 5, -1, 8, 10, 13]
+    out = step_keyframes(kfi, actions, outcomes, grip)
+    assert out["left"].dtype == np.int32
+    # left: its move (3), the gripper change (10), its last move (13); the pressed repeat and the
+    # new target it is already at are holds
+    assert out["left"].tolist() == [3, 10, 13]
+    # right: the move of step 1 and the last frame; re-reaching the same target is a hold
+    assert out["right"].tolist() == [5, 13]
+    frames = {"keyframe_index": kfi, "gripper_open": grip}
+    reports = {f"{arm}/outcome": np.array(v) for arm, v in outcomes.items()}
+    assert {
+        k: v.tolist() for k, v in demo_keyframes("step-end", frames, actions, reports, "left").items()
+    } == {k: v.tolist() for k, v in out.items()}
+    assert set(KEYFRAME_RULES) == {"peract", "step-end"}
+
+
+def test_step_rule_bad_input_is_named() -> None:
+    kfi, actions, outcomes, grip = _step_episode()
+    with pytest.raises(ValueError, match="keyframe rule"):
+        demo_keyframes("stops", {}, actions, {}, "left")
+    with pytest.raises(ValueError, match="gripper_open"):
+        step_keyframes(kfi, actions, outcomes, grip[:-1])
+    with pytest.raises(ValueError, match="outcomes"):
+        step_keyframes(kfi, actions, {**outcomes, "left": outcomes["left"][:-1]}, grip)
+    with pytest.raises(ValueError, match="actions"):
+        step_keyframes(kfi, actions[:, :17], outcomes, grip)

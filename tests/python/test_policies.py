@@ -852,6 +852,10 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
         config_from_args(p.parse_args([*base, "--unet-arm-channel", "--no-arm-input"]))
     with pytest.raises(ValueError, match="augment"):
         get_config("cpu").replace(augment_translation=-0.1)
+    assert default.outside_crop == "skip"
+    assert config_from_args(p.parse_args([*base, "--outside-crop", "drop"])).outside_crop == "drop"
+    drop = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--outside-crop", "drop"])
+    assert training_switch_changes(drop) == {"outside_crop": "drop"}
 
 
 # -- hold keyframes ------------------------------------------------------------------------------
@@ -1018,3 +1022,39 @@ def test_stay_class_trains_and_a_predicted_stay_holds_both_arms(demos, tmp_path)
         assert a[9 * i + 8] == 1.0
     assert isinstance(stay, Prediction) and s == 20
     env.close()
+
+
+# -- keyframes outside the crop ------------------------------------------------------------------
+
+
+def test_a_keyframe_outside_the_crop_is_skipped_or_dropped_as_a_call(tmp_path):
+    # open_jar: each arm's first move goes to a rest pose above the crop
+    path = tmp_path / "jar_steps.h5"
+    record_dataset(path, "open_jar", 1, seed=3, progress=False, keyframe_rule="step-end")
+    with DemoDataset(path) as ds:
+        demo = ds[0]
+    for role in ROLES:
+        skip, drop = dataset(path, role), dataset(path, role, outside_crop="drop")
+        arm = role_arm(role, demo.acting_arm)
+        a = ("left", "right").index(arm)
+        kfs = [int(k) for k in demo.keyframes[arm]]
+        inside = [
+            k
+            for k in kfs
+            if labels.voxel_index(demo.frames["tcp_pose"][k, a, :3], skip.demos[0].bounds, 50) is not None
+        ]
+        assert 0 < len(inside) < len(kfs), (role, kfs, inside)  # the test needs one outside
+        assert any("outside the crop" in m for m in skip.skipped) and not drop.skipped
+        assert any("outside the crop" in m for m in drop.dropped) and not skip.dropped
+        # skip: the call still counts, so no sample has the count of a call before it
+        first = min(s.keyframe_number for s in skip.samples)
+        assert first == sum(1 for k in kfs if k < inside[0] and k not in inside)
+        # drop: the start frame's label is the first keyframe in the crop, and calls count without it
+        start = next(s for s in drop.samples if s.frame == 0)
+        assert start.keyframe == inside[0] and start.keyframe_number == 0
+        for s in drop.samples:
+            assert s.keyframe == min(k for k in inside if k > s.frame)
+            assert s.keyframe_number == sum(1 for k in inside if k <= s.frame)
+        assert len(drop) >= len(skip)
+    with pytest.raises(ValueError, match="outside_crop"):
+        get_config("cpu").replace(outside_crop="clip")

@@ -21,6 +21,7 @@ import argparse
 import sys
 from dataclasses import asdict
 
+from bimanual.demos.keyframes import KEYFRAME_RULES
 from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
 
 #: The commands that the learning package (``bimanual_policies``) provides.
@@ -47,6 +48,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-images", action="store_true", help="store no camera images")
     p.add_argument(
         "--shard", default=None, help="I/N: record shard I of N of the dataset (seeds seed+I, seed+I+N, ...)"
+    )
+    p.add_argument(
+        "--keyframes",
+        choices=KEYFRAME_RULES,
+        default="peract",
+        help="keyframe rule: PerAct's stop heuristic, or the last frame of each env step an arm moves in",
     )
     p = sub.add_parser("merge", help="join the shards of a dataset recorded with --shard I/N")
     p.add_argument("out", help="the merged dataset (a new file)")

@@ -1,6 +1,6 @@
 """Demonstration datasets: recording expert episodes, PerAct keyframes, HDF5 files, replay.
 
-* :mod:`bimanual.demos.keyframes` - the PerAct keyframe heuristic, per arm (no h5py).
+* :mod:`bimanual.demos.keyframes` - keyframes per arm: the PerAct heuristic or env-step ends (no h5py).
 * :mod:`bimanual.demos.dataset` - the HDF5 format: :class:`Demo`, :class:`DatasetWriter`
   (atomic, appendable, a commit costs what it adds), :class:`DemoDataset` (validating reader),
   :func:`compact_dataset`, :class:`DatasetError`.
@@ -19,11 +19,14 @@ from typing import Any
 
 from bimanual.demos.keyframes import (
     ACTING_STOP_BUFFER,
+    KEYFRAME_RULES,
     STABILIZING_STOP_BUFFER,
     STOP_VELOCITY,
     bimanual_keyframes,
+    demo_keyframes,
     discover_keyframes,
     observation_frames,
+    step_keyframes,
 )
 
 _LAZY: dict[str, str] = {
@@ -42,11 +45,14 @@ _LAZY: dict[str, str] = {
 
 __all__ = [
     "ACTING_STOP_BUFFER",
+    "KEYFRAME_RULES",
     "STABILIZING_STOP_BUFFER",
     "STOP_VELOCITY",
     "bimanual_keyframes",
+    "demo_keyframes",
     "discover_keyframes",
     "observation_frames",
+    "step_keyframes",
     *_LAZY,
 ]
 

@@ -12,7 +12,7 @@ Layout (see ``docs/datasets.md`` for the full table)::
         frames/<field>      (T, ...) per control frame, both arms (left first)
         actions             (K, 18) float32, the keyframe actions sent to the env
         reports/...         (K,) per-step reports (outcomes as strings)
-        keyframes/{left,right}  (n,) int32 frame indices (PerAct heuristic)
+        keyframes/{left,right}  (n,) int32 frame indices (the dataset's keyframe_rule)
         obs/<camera>/{frame_index,rgb,depth,segmentation}   optional camera frames
 
 :class:`DatasetWriter` commits atomically at a cost independent of the dataset's size: each
@@ -91,6 +91,10 @@ REPORT_FIELDS: dict[str, np.dtype | str] = {
     "physics_steps": np.dtype(np.int64),
     "success": np.dtype(bool),
 }
+
+#: Dataset attributes added after the first files were written, with the value those files had:
+#: every file without ``keyframe_rule`` was recorded with the PerAct rule.
+LEGACY_DATA_ATTRS: dict[str, Any] = {"keyframe_rule": "peract"}
 
 #: Camera datasets: name -> (dtype or marker, shape after the leading M).
 OBS_FIELDS: dict[str, tuple[np.dtype | str, tuple[int | None, ...]]] = {
@@ -689,8 +693,10 @@ class DemoDataset:
 
     @property
     def attrs(self) -> dict[str, Any]:
-        """The ``data`` group's attributes (dataset-level metadata), as of the newest commit."""
-        return _decode_attrs(self._raw_data_attrs())
+        """The ``data`` group's attributes (dataset-level metadata), as of the newest commit;
+        an attribute that files of older versions lack has its value of then
+        (:data:`LEGACY_DATA_ATTRS`)."""
+        return {**LEGACY_DATA_ATTRS, **_decode_attrs(self._raw_data_attrs())}
 
     def _raw_data_attrs(self) -> dict[str, Any]:
         if not self._parts:

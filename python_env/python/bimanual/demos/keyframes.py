@@ -1,6 +1,10 @@
-"""Keyframe discovery on recorded demonstrations (the PerAct heuristic, per arm as in VoxAct-B).
+"""Keyframe discovery on recorded demonstrations, per arm: two rules (``KEYFRAME_RULES``).
 
-A frame ``i > 0`` of an arm's trajectory is a keyframe when
+``"peract"`` (the default, :func:`bimanual_keyframes`): the PerAct heuristic as VoxAct-B uses it.
+``"step-end"`` (:func:`step_keyframes`): the last frame of every env step in which the arm moves;
+see that function for why our demos allow it.
+
+The PerAct rule: a frame ``i > 0`` of an arm's trajectory is a keyframe when
 
 * its gripper open state differs from frame ``i - 1``, or
 * it is the last frame, or
@@ -45,6 +49,10 @@ ACTING_STOP_BUFFER: int = 4
 STABILIZING_STOP_BUFFER: int = 12
 #: Every n-th frame is also an observation frame ("demo augmentation" start states).
 OBSERVATION_EVERY: int = 10
+#: The keyframe rules a dataset can be recorded with (the file's ``keyframe_rule`` attribute).
+KEYFRAME_RULES: tuple[str, ...] = ("peract", "step-end")
+#: The env's outcome of an arm that was already at its target (no motion planned).
+ALREADY_THERE: str = "already_there"
 
 
 def discover_keyframes(
@@ -183,3 +191,83 @@ def step_end_frames(keyframe_index: ArrayLike, num_steps: int) -> np.ndarray:
         if hits.size:
             out[k] = hits[-1]
     return out
+
+
+def step_keyframes(
+    keyframe_index: ArrayLike,
+    actions: ArrayLike,
+    outcomes: dict[str, ArrayLike],
+    gripper_open: ArrayLike,
+) -> dict[str, np.ndarray]:
+    """Keyframes of both arms by the env-step rule: the last frame of every env step in which
+    the arm moves, and the last frame.
+
+    Why: PerAct's heuristic finds keyframes in a continuous demo by the arm stopping. Our demos
+    are made of env steps, one expert waypoint each, and the env ends a move within its
+    tolerance while a joint may still turn faster than the 0.1 rad/s stop speed; where one
+    arm makes two moves back to back, the heuristic then misses the first (17 of 99 expert
+    moves in 10 open_drawer demos), and a stop inside the stop buffer is missed too. The step
+    boundaries are the expert's own keyframes, so the n-th keyframe of an arm is the outcome
+    of its n-th move, as the policy's time feature assumes.
+
+    An arm moves in step ``k`` when its gripper state at the step's end differs from the one
+    before the step, or when its target (position, orientation, gripper of ``actions``)
+    differs from the one of step ``k - 1`` (any target at step 0) and the env did not find it
+    already there (``outcomes``). Repeating a target is a hold, also where the env reports it
+    not reached (a hand pressing on what it holds).
+
+    Args:
+        keyframe_index: ``(T,)`` the env step that produced each frame (-1: the reset frame).
+        actions: ``(K, 18)`` the env actions (left arm first, ``_native.ARM_ACTION_DIM`` each).
+        outcomes: ``{"left": (K,), "right": (K,)}`` the env's per-arm outcome of each step.
+        gripper_open: ``(T, 2)`` gripper open state at each frame, left arm first.
+
+    Returns:
+        ``{"left": (n_l,) int32, "right": (n_r,) int32}``, strictly increasing, in ``[1, T-1]``.
+    """
+    kfi = np.asarray(keyframe_index, dtype=np.int64).reshape(-1)
+    act = np.asarray(actions, dtype=np.float64)
+    grip = np.asarray(gripper_open).astype(bool)
+    n, steps = kfi.shape[0], act.shape[0] if act.ndim == 2 else -1
+    if act.ndim != 2 or act.shape[1] % 2 != 0:
+        raise ValueError(f"actions must have shape (K, 2 * arm action), got {act.shape}")
+    if grip.shape != (n, 2):
+        raise ValueError(f"gripper_open must have shape ({n}, 2) to match keyframe_index, got {grip.shape}")
+    per_arm = act.shape[1] // 2
+    ends = step_end_frames(kfi, steps)
+    out: dict[str, np.ndarray] = {}
+    for a, arm in enumerate(ARMS):
+        outcome = np.asarray(outcomes[arm]).reshape(-1)
+        if outcome.shape != (steps,):
+            raise ValueError(f"outcomes[{arm!r}] must have shape ({steps},), got {outcome.shape}")
+        target = act[:, a * per_arm : a * per_arm + per_arm - 1]  # without ignore_collisions
+        frames: set[int] = {n - 1} if n > 1 else set()
+        before = 0  # the last frame before step k
+        for k in range(steps):
+            end = int(ends[k])
+            if end < 0:
+                continue  # a step too short to record a frame
+            new_target = k == 0 or not np.array_equal(target[k], target[k - 1])
+            moved = (new_target and str(outcome[k]) != ALREADY_THERE) or grip[end, a] != grip[before, a]
+            if moved and end >= 1:
+                frames.add(end)
+            before = end
+        out[arm] = np.asarray(sorted(frames), dtype=np.int32)
+    return out
+
+
+def demo_keyframes(
+    rule: str,
+    frames: dict[str, np.ndarray],
+    actions: ArrayLike,
+    reports: dict[str, np.ndarray],
+    acting_arm: str,
+) -> dict[str, np.ndarray]:
+    """Keyframes of a recorded episode by ``rule`` (one of ``KEYFRAME_RULES``), from the
+    recorder's frames, the actions and the per-step reports (``"left/outcome"``, ...)."""
+    if rule == "peract":
+        return bimanual_keyframes(frames["joint_velocities"], frames["gripper_open"], acting_arm)
+    if rule == "step-end":
+        outcomes = {arm: reports[f"{arm}/outcome"] for arm in ARMS}
+        return step_keyframes(frames["keyframe_index"], actions, outcomes, frames["gripper_open"])
+    raise ValueError(f"keyframe rule must be one of {KEYFRAME_RULES}, got {rule!r}")

@@ -13,7 +13,7 @@ from typing import Any
 from bimanual.demos.dataset import DatasetError, DatasetWriter, DemoDataset
 
 #: File attributes every shard must share.
-AGREE = ("task", "env_id", "env_kwargs", "start_seed", "record_every")
+AGREE = ("task", "env_id", "env_kwargs", "start_seed", "record_every", "keyframe_rule")
 
 
 def _seed_list(v: Any) -> list[int]:

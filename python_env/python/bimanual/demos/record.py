@@ -33,7 +33,7 @@ from bimanual.demos.dataset import (
     DatasetWriter,
     Demo,
 )
-from bimanual.demos.keyframes import bimanual_keyframes, observation_frames, stop_buffers
+from bimanual.demos.keyframes import KEYFRAME_RULES, demo_keyframes, observation_frames, stop_buffers
 from bimanual.envs import CAMERAS as CAMERA_NAMES
 from bimanual.envs import MAX_EPISODE_STEPS, TASKS
 
@@ -280,17 +280,21 @@ def record_episode(
     acting_arm: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     images: bool = True,
+    keyframe_rule: str = "peract",
 ) -> Demo:
     """Runs one episode and returns it as a :class:`Demo` (successful or not).
 
     ``acting_arm`` None keeps the env's default (derived from the seed); an explicit arm
     is stored (``acting_arm_option``) so that replay resets the same way. With ``images``
     the three cameras are stored at frame 0, every 10th frame and every keyframe.
+    ``keyframe_rule``: one of ``keyframes.KEYFRAME_RULES`` (stored as the demo's ``keyframe_rule``).
     """
+    if keyframe_rule not in KEYFRAME_RULES:
+        raise ValueError(f"keyframe_rule must be one of {KEYFRAME_RULES}, got {keyframe_rule!r}")
     run = run_episode(env, seed, policy, record_every=record_every, acting_arm=acting_arm)
     sim = env.unwrapped.sim
     acting = str(sim.acting_arm)
-    kf = bimanual_keyframes(run.frames["joint_velocities"], run.frames["gripper_open"], acting)
+    kf = demo_keyframes(keyframe_rule, run.frames, run.actions, run.reports, acting)
     obs: dict[str, dict[str, np.ndarray]] = {}
     if images and run.success:
         # Which frames need images is known only afterwards (keyframes); the simulator is
@@ -333,6 +337,7 @@ def record_episode(
             "failure_reason": run.failure_reason,
             "terminated": run.terminated,
             "truncated": run.truncated,
+            "keyframe_rule": keyframe_rule,
             "stop_buffers": stop_buffers(acting),
             "physics_dt": float(_native.PHYSICS_DT),
         },
@@ -391,6 +396,7 @@ def record_dataset(
     episode_fn: EpisodeFn | None = None,
     images: bool = True,
     shard: tuple[int, int] | None = None,
+    keyframe_rule: str = "peract",
 ) -> RecordSummary:
     """Records ``episodes`` successful demos of ``task`` into ``out`` (HDF5).
 
@@ -408,6 +414,9 @@ def record_dataset(
     recorded, continuing from the seed after the last one tried. The file is committed
     atomically every ``commit_every`` demos and at the end.
 
+    ``keyframe_rule`` (``keyframes.KEYFRAME_RULES``) is the file's ``keyframe_rule``; a file
+    recorded with another rule is not resumed (an error says so).
+
     ``episode_fn(seed) -> Demo`` replaces the env + ``policy`` recording (for tests).
     """
     from tqdm import tqdm
@@ -419,6 +428,8 @@ def record_dataset(
         raise ValueError("max_consecutive_failures must be >= 1")
     if commit_every < 1:
         raise ValueError("commit_every must be >= 1")
+    if keyframe_rule not in KEYFRAME_RULES:
+        raise ValueError(f"keyframe_rule must be one of {KEYFRAME_RULES}, got {keyframe_rule!r}")
     index, count = shard if shard is not None else (0, 1)
     if not (isinstance(index, int) and isinstance(count, int) and count >= 1 and 0 <= index < count):
         raise ValueError(f"shard must be (i, n) with 0 <= i < n, got {shard!r}")
@@ -433,7 +444,13 @@ def record_dataset(
         def episode_fn(s: int) -> Demo:
             assert env is not None
             return record_episode(
-                env, s, policy=policy, record_every=record_every, env_kwargs=kwargs, images=images
+                env,
+                s,
+                policy=policy,
+                record_every=record_every,
+                env_kwargs=kwargs,
+                images=images,
+                keyframe_rule=keyframe_rule,
             )
 
     attrs = {
@@ -442,6 +459,7 @@ def record_dataset(
         "env_kwargs": kwargs,
         "start_seed": int(seed),
         "record_every": int(record_every),
+        "keyframe_rule": keyframe_rule,
         **({"shard": f"{index}/{count}"} if shard is not None else {}),
         "next_seed": int(seed) + index,
         "failed_attempts": 0,
@@ -451,7 +469,7 @@ def record_dataset(
     writer = DatasetWriter(
         out,
         attrs=attrs,
-        match=("task", "env_id", "env_kwargs", "start_seed", "record_every")
+        match=("task", "env_id", "env_kwargs", "start_seed", "record_every", "keyframe_rule")
         + (("shard",) if shard is not None else ()),
     )
     failed_seeds: list[int] = []
@@ -560,6 +578,7 @@ def demos_command(args: Any) -> int:
             progress=not args.no_progress,
             images=not getattr(args, "no_images", False),
             shard=parse_shard(args.shard) if getattr(args, "shard", None) else None,
+            keyframe_rule=getattr(args, "keyframes", "peract"),
         )
     except (DemoRecordingError, DatasetError, ValueError) as e:
         print(f"error: {e}")
