@@ -148,6 +148,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
         with DemoDataset(self.path) as ds:
             if len(ds) == 0:
                 raise DatasetError(f"{self.path}: the file holds no demos")
+            #: How the file's keyframes were found (``bimanual.demos.keyframes.KEYFRAME_RULES``).
+            self.keyframe_rule = str(ds.attrs["keyframe_rule"])
             for d, demo in enumerate(ds):
                 self.demos.append(self._load_demo(ds, d, demo, saliency))
         if not self.samples:

@@ -285,8 +285,10 @@ def train(
             "saliency": saliency.describe(),
             "language": language.name,
             "world_size": env.world,
+            "keyframe_rule": next(iter(datasets.values())).keyframe_rule,
             "samples": {r: len(ds) for r, ds in datasets.items()},
             "skipped": {r: ds.skipped for r, ds in datasets.items()},
+            "dropped": {r: ds.dropped for r, ds in datasets.items()},  # outside_crop="drop"
             "parameters": {r: sum(p.numel() for p in m.parameters()) for r, m in models.items()},
         }
         (run / "run.json").write_text(json.dumps(info, indent=2) + "\n")

@@ -730,6 +730,7 @@ def test_torchrun_trains_with_two_cpu_processes(demos, tmp_path):
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     info = json.loads((run / "run.json").read_text())
     assert info["world_size"] == 2
+    assert info["keyframe_rule"] == "peract" and info["dropped"] == {"acting": [], "stabilizing": []}
     rows = _rows(run)
     assert [r["step"] for r in rows] == ["1", "2"]
     # Each step saw both ranks' batches.
@@ -1056,5 +1057,6 @@ def test_a_keyframe_outside_the_crop_is_skipped_or_dropped_as_a_call(tmp_path):
             assert s.keyframe == min(k for k in inside if k > s.frame)
             assert s.keyframe_number == sum(1 for k in inside if k <= s.frame)
         assert len(drop) >= len(skip)
+        assert skip.keyframe_rule == drop.keyframe_rule == "step-end"
     with pytest.raises(ValueError, match="outside_crop"):
         get_config("cpu").replace(outside_crop="clip")
