@@ -396,7 +396,7 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["balance_keyframes"] = args.balance_keyframes
     if args.hold_keyframes is not None:
         changes["hold_keyframes"] = args.hold_keyframes
-    if getattr(args, "outside_crop", None) is not None:
+    if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
