@@ -21,6 +21,7 @@ stage "ruff (lint and format)"
 "$PY" -m ruff check python_env/python policies tests benchmarks
 "$PY" -m ruff format --check python_env/python policies tests benchmarks
 stage "pytest (tests/python/test_stub.py checks _native.pyi against the built extension)"
-# One worker per core (pytest-xdist): the Python tests are independent processes' work.
-"$PY" -m pytest -q -n auto tests/python
+# One worker per core (pytest-xdist): the Python tests are independent processes' work. The
+# slowest tests are listed at the end, so the suite's time can be followed from CI's log.
+"$PY" -m pytest -q -n auto --durations=15 tests/python
 stage "done"

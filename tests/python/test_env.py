@@ -63,7 +63,11 @@ def test_make_with_module_prefix_needs_no_import():
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_check_env_passes(env_id):
-    env = gym.make(env_id, dinov2="random-init")
+    # The spaces do not depend on DINOv2's input size; its forward passes (16 observations of 3
+    # cameras) were nearly all of check_env's time, so only open_jar checks the default 224 px.
+    size = {} if env_id == "BimanualOpenJar-v0" else {"attention_input_size": 112}
+    env = gym.make(env_id, dinov2="random-init", **size)
+    assert env.unwrapped.observation_space == gym.make(env_id, dinov2="random-init").observation_space
     check_env(env.unwrapped)
     env.close()
 
