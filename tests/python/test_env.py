@@ -67,9 +67,10 @@ def test_check_env_passes(env_id):
     # cameras) were nearly all of check_env's time, so only open_jar checks the default 224 px.
     size = {} if env_id == "BimanualOpenJar-v0" else {"attention_input_size": 112}
     env = gym.make(env_id, dinov2="random-init", **size)
-    default = gym.make(env_id, dinov2="random-init")
-    assert env.unwrapped.observation_space == default.unwrapped.observation_space
-    default.close()
+    if size:
+        default = gym.make(env_id, dinov2="random-init")
+        assert env.unwrapped.observation_space == default.unwrapped.observation_space
+        default.close()
     check_env(env.unwrapped)
     env.close()
 
