@@ -1,5 +1,6 @@
 //! The env's observation without attention, stage by stage, in one task's scene after
-//! reset: render the three cameras, back-project, voxelise into 50^3 (median of many).
+//! reset: render the three cameras, back-project, voxelise into 50^3 (median of many);
+//! once with fresh buffers per stage, once through the env's `Observer`, which reuses them.
 //!
 //! `cargo run --release -p env_core --example observation_profile [-- TASK [REPEATS]]`
 
@@ -25,7 +26,8 @@ fn main() -> env_core::Result<()> {
         sim.voxel_spec(true, 50)?
     };
     let mut out = vec![0f32; 10 * 50 * 50 * 50];
-    let (mut render, mut project, mut voxelise, mut total) = (vec![], vec![], vec![], vec![]);
+    let (mut render, mut project, mut observe, mut voxelise, mut total) =
+        (vec![], vec![], vec![], vec![], vec![]);
     for _ in 0..repeats {
         let cams = camera::scene_cameras(&sim.scene, &sim.observer.cameras)?;
         let t0 = Instant::now();
@@ -36,20 +38,26 @@ fn main() -> env_core::Result<()> {
         render.push((t1 - t0).as_secs_f64());
         project.push((t2 - t1).as_secs_f64());
         drop(clouds);
+        // The env's path: the observer renders and back-projects into the last
+        // render's buffers, then voxelises into a reused grid.
+        sim.observer.invalidate();
         let t3 = Instant::now();
         sim.observer.render(&sim.scene)?;
-        sim.observer.voxelize_into(&spec, &[], 0, &mut out)?;
         let t4 = Instant::now();
         sim.observer.voxelize_into(&spec, &[], 0, &mut out)?;
-        voxelise.push(t4.elapsed().as_secs_f64());
-        total.push((t4 - t3).as_secs_f64());
+        let t5 = Instant::now();
+        observe.push((t4 - t3).as_secs_f64());
+        voxelise.push((t5 - t4).as_secs_f64());
+        total.push((t5 - t3).as_secs_f64());
     }
     let ms = |v: Vec<f64>| median(v) * 1e3;
     println!(
-        "{}: render {:.2} ms, back-project {:.2} ms, voxelise {:.2} ms; render + back-project + voxelise {:.2} ms",
+        "{}: fresh buffers: render {:.2} ms, back-project {:.2} ms; the env's observer (buffers \
+         reused): render + back-project {:.2} ms, voxelise {:.2} ms; observation {:.2} ms",
         task.name(),
         ms(render),
         ms(project),
+        ms(observe),
         ms(voxelise),
         ms(total)
     );

@@ -83,6 +83,8 @@ pub const DIFFUSE: f32 = 0.65;
 
 /// Side of the square pixel tiles the colliders are binned into.
 const TILE: usize = 8;
+/// Least number of image rows one parallel render task casts.
+const ROWS_PER_TASK: usize = 16;
 /// Near plane (m): boxes crossing it are clipped there before projection, so
 /// surfaces closer than this to the camera plane may be missed.
 const NEAR: f32 = 1e-3;
@@ -308,16 +310,25 @@ impl CameraImage {
     /// Back-projects every pixel with depth > 0 to the world frame (in f64,
     /// rounded to f32 at the end), in pixel order.
     pub fn point_cloud(&self) -> PointCloud {
+        let mut cloud = PointCloud::default();
+        self.point_cloud_into(&mut cloud);
+        cloud
+    }
+
+    /// [`CameraImage::point_cloud`] into `cloud`, reusing its buffers: what the env does
+    /// every step (fresh buffers cost a page fault per 4 KB written, a third of the work).
+    pub fn point_cloud_into(&self, cloud: &mut PointCloud) {
         let pose = &self.camera.world_from_camera;
         let r = pose.rotation.to_rotation_matrix().into_inner();
-        back_project(
+        back_project_into(
             &self.camera.intrinsics,
             &r,
             &pose.translation.vector,
             &self.rgb,
             &self.depth,
             &self.segmentation,
-        )
+            cloud,
+        );
     }
 }
 
@@ -335,36 +346,68 @@ pub fn back_project(
     depth: &[f32],
     segmentation: &[u16],
 ) -> PointCloud {
+    let mut cloud = PointCloud::default();
+    back_project_into(k, r, t, rgb, depth, segmentation, &mut cloud);
+    cloud
+}
+
+/// `b / 255` for every byte `b`, exactly as computed (a table lookup instead of a division
+/// per channel in the back-projection's inner loop).
+static UNIT_COLOUR: [f32; 256] = {
+    let mut t = [0.0f32; 256];
+    let mut b = 0;
+    while b < 256 {
+        t[b] = b as f32 / 255.0;
+        b += 1;
+    }
+    t
+};
+
+/// [`back_project`] into `cloud` (its previous contents are replaced, its buffers reused).
+pub fn back_project_into(
+    k: &Intrinsics,
+    r: &Matrix3<f64>,
+    t: &Vector3<f64>,
+    rgb: &[u8],
+    depth: &[f32],
+    segmentation: &[u16],
+    cloud: &mut PointCloud,
+) {
     // World point of pixel (u, v) at depth z: t + z (R (x_u, y_v, 1)), split
     // into a per-column and a per-row term.
-    let columns: Vec<Vector3<f64>> = (0..k.width)
-        .map(|u| r.column(0) * ((u as f64 - k.cx) / k.fx))
+    let columns: Vec<[f64; 3]> = (0..k.width)
+        .map(|u| (r.column(0) * ((u as f64 - k.cx) / k.fx)).into())
         .collect();
     let n = depth.iter().filter(|&&d| d > 0.0).count();
-    let mut cloud = PointCloud {
-        points: Vec::with_capacity(n),
-        rgb: Vec::with_capacity(n),
-        segment: Vec::with_capacity(n),
-        pixel: Vec::with_capacity(n),
-    };
+    cloud.points.resize(n, [0.0; 3]);
+    cloud.rgb.resize(n, [0.0; 3]);
+    cloud.segment.resize(n, 0);
+    cloud.pixel.resize(n, 0);
+    // Indexed writes into pre-sized outputs, not four `push`es per point: the loop keeps
+    // its one counter in a register. The arithmetic is the same as it always was
+    // (`t + (column + row) * d` per axis, in f64), so stored images rebuild the env's
+    // points bit for bit.
+    let (points, colours) = (&mut cloud.points[..], &mut cloud.rgb[..]);
+    let (segments, pixels) = (&mut cloud.segment[..], &mut cloud.pixel[..]);
+    let t = [t.x, t.y, t.z];
+    let mut j = 0;
     for (v, row) in depth.chunks_exact(k.width).enumerate() {
-        let row_term = r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2);
-        for (u, &d) in row.iter().enumerate() {
-            if d <= 0.0 {
+        let row_term: [f64; 3] = (r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2)).into();
+        for (u, (&d, col)) in row.iter().zip(&columns).enumerate() {
+            if d <= 0.0 || j >= n {
                 continue;
             }
             let i = v * k.width + u;
-            let p = t + (columns[u] + row_term) * d as f64;
-            cloud.points.push([p.x as f32, p.y as f32, p.z as f32]);
+            let d = d as f64;
+            let p: [f64; 3] = std::array::from_fn(|a| t[a] + (col[a] + row_term[a]) * d);
+            points[j] = p.map(|x| x as f32);
             let c = &rgb[3 * i..3 * i + 3];
-            cloud.rgb.push([c[0], c[1], c[2]].map(|b| b as f32 / 255.0));
-            cloud
-                .segment
-                .push(segmentation.get(i).copied().unwrap_or(0));
-            cloud.pixel.push(i as u32);
+            colours[j] = [c[0], c[1], c[2]].map(|b| UNIT_COLOUR[b as usize]);
+            segments[j] = segmentation.get(i).copied().unwrap_or(0);
+            pixels[j] = i as u32;
+            j += 1;
         }
     }
-    cloud
 }
 
 /// How a shape is ray cast. The Panda and the boxes are cuboids, capsules and
@@ -681,23 +724,40 @@ fn cast_cylinder(half_height: f32, radius: f32, ray: &Ray) -> Option<(f32, Vecto
 /// Renders every camera from one snapshot of the scene (rayon over the rows of
 /// all cameras). Errors on a camera with invalid intrinsics or pose.
 pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
+    let mut images = Vec::new();
+    render_into(scene, cameras, &mut images)?;
+    Ok(images)
+}
+
+/// [`render`] into `images` (replaced, one per camera), reusing their buffers: what the
+/// env does every step (fresh buffers cost a page fault per 4 KB written).
+pub fn render_into(scene: &Scene, cameras: &[Camera], images: &mut Vec<CameraImage>) -> Result<()> {
     for c in cameras {
         c.validate()?;
     }
     let primitives = visible_primitives(scene);
     let light = Vector::from_array(LIGHT_DIRECTION).normalize();
-    let mut images: Vec<CameraImage> = cameras
-        .iter()
-        .map(|c| {
-            let n = c.intrinsics.width * c.intrinsics.height;
-            CameraImage {
+    images.truncate(cameras.len());
+    for (i, c) in cameras.iter().enumerate() {
+        let n = c.intrinsics.width * c.intrinsics.height;
+        if i == images.len() {
+            images.push(CameraImage {
                 camera: c.clone(),
-                rgb: vec![0; 3 * n],
-                depth: vec![0.0; n],
-                segmentation: vec![0; n],
-            }
-        })
-        .collect();
+                rgb: Vec::new(),
+                depth: Vec::new(),
+                segmentation: Vec::new(),
+            });
+        }
+        // Background pixels are not written below: they are 0 in every image.
+        let img = &mut images[i];
+        img.camera = c.clone();
+        img.rgb.clear();
+        img.rgb.resize(3 * n, 0);
+        img.depth.clear();
+        img.depth.resize(n, 0.0);
+        img.segmentation.clear();
+        img.segmentation.resize(n, 0);
+    }
     images.par_iter_mut().for_each(|img| {
         let view = View::new(&img.camera, &primitives);
         let k = img.camera.intrinsics;
@@ -706,6 +766,9 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
             .zip(img.depth.par_chunks_mut(k.width))
             .zip(img.segmentation.par_chunks_mut(k.width))
             .enumerate()
+            // Tasks of a few rows, not one: a rayon task costs about a microsecond, as much
+            // as casting a row of 128 pixels.
+            .with_min_len(ROWS_PER_TASK)
             .for_each(|(v, ((rgb, depth), seg))| {
                 let dy = ((v as f64 - k.cy) / k.fy) as f32;
                 let tile_row = &view.tiles[(v / TILE) * view.tiles_x..];
@@ -745,7 +808,7 @@ pub fn render(scene: &Scene, cameras: &[Camera]) -> Result<Vec<CameraImage>> {
                 }
             });
     });
-    Ok(images)
+    Ok(())
 }
 
 #[cfg(test)]

@@ -14,6 +14,7 @@
 //! With `crop = false` the fixed workspace cube below is used instead.
 
 use nalgebra::{Isometry3, Point3};
+use rayon::prelude::*;
 
 use crate::camera::{self, CameraConfig, CameraImage, PointCloud};
 use crate::error::{Result, SimError};
@@ -91,6 +92,9 @@ pub struct Observer {
     pub cameras: CameraConfig,
     images: Vec<CameraImage>,
     clouds: Vec<PointCloud>,
+    /// The buffers of the images and clouds an `invalidate` retired, for the next render.
+    spare_images: Vec<CameraImage>,
+    spare_clouds: Vec<PointCloud>,
     crop_centre: Option<[f32; 3]>,
     voxelizer: CloudVoxelizer,
 }
@@ -107,6 +111,8 @@ impl Observer {
             cameras,
             images: Vec::new(),
             clouds: Vec::new(),
+            spare_images: Vec::new(),
+            spare_clouds: Vec::new(),
             crop_centre: None,
             voxelizer: CloudVoxelizer::default(),
         }
@@ -115,24 +121,51 @@ impl Observer {
     /// Forgets the last render (call whenever the scene moves): a stale image can never
     /// reach the voxeliser. The episode's crop stays.
     pub fn invalidate(&mut self) {
-        self.images.clear();
-        self.clouds.clear();
+        self.retire_render();
     }
 
     /// Forgets the episode's crop (call at reset).
     pub fn reset(&mut self) {
         self.crop_centre = None;
-        self.images.clear();
-        self.clouds.clear();
+        self.retire_render();
     }
 
     /// Renders the three cameras at the scene's current state and caches the
     /// images and their world-frame point clouds.
     pub fn render(&mut self, scene: &Scene) -> Result<&[CameraImage]> {
         let cams = camera::scene_cameras(scene, &self.cameras)?;
-        self.images = camera::render(scene, &cams)?;
-        self.clouds = self.images.iter().map(CameraImage::point_cloud).collect();
+        // Into the last render's buffers (kept by `invalidate` as spares).
+        let mut images = if self.images.is_empty() {
+            std::mem::take(&mut self.spare_images)
+        } else {
+            std::mem::take(&mut self.images)
+        };
+        camera::render_into(scene, &cams, &mut images)?;
+        self.images = images;
+        // One cloud per camera, in parallel, into the last render's buffers.
+        let mut clouds = if self.clouds.is_empty() {
+            std::mem::take(&mut self.spare_clouds)
+        } else {
+            std::mem::take(&mut self.clouds)
+        };
+        clouds.resize_with(self.images.len(), PointCloud::default);
+        self.images
+            .par_iter()
+            .zip(clouds.par_iter_mut())
+            .for_each(|(image, cloud)| image.point_cloud_into(cloud));
+        self.clouds = clouds;
         Ok(&self.images)
+    }
+
+    /// Empties `images` and `clouds` (nothing stale can be read or voxelised) but keeps
+    /// their buffers for the next render.
+    fn retire_render(&mut self) {
+        if !self.images.is_empty() {
+            self.spare_images = std::mem::take(&mut self.images);
+        }
+        if !self.clouds.is_empty() {
+            self.spare_clouds = std::mem::take(&mut self.clouds);
+        }
     }
 
     pub fn images(&self) -> &[CameraImage] {

@@ -456,3 +456,40 @@ fn every_tasks_working_region_stays_in_the_front_view() {
         );
     }
 }
+
+/// The env renders and back-projects into the buffers of its last render: what comes out
+/// must not depend on what was in them. A render of one scene into the buffers of another
+/// (with more points, a different camera count and size) equals a fresh render, image for
+/// image and point for point.
+#[test]
+fn rendering_into_reused_buffers_equals_a_fresh_render() {
+    let (scene, _) = scene_with_box();
+    let empty = Scene::new(&HOME_Q, &HOME_Q).unwrap();
+    let cfg = CameraConfig::default();
+    let cams = scene_cameras(&scene, &cfg).unwrap();
+    let mut images = Vec::new();
+    // Previous contents: one camera more, each at the scene's image size looking straight
+    // down at the table, so every pixel was hit (the scene's cameras see background too).
+    let down = Camera::look_at(
+        "down",
+        cams[0].intrinsics,
+        [0.4, 0.0, 0.5],
+        [0.4, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+    )
+    .unwrap();
+    let previous = vec![down; cams.len() + 1];
+    env_core::camera::render_into(&scene, &previous, &mut images).unwrap();
+    assert!(images.iter().all(|i| i.depth.iter().all(|&d| d > 0.0)));
+    let mut clouds: Vec<_> = images.iter().map(CameraImage::point_cloud).collect();
+    for s in [&empty, &scene] {
+        env_core::camera::render_into(s, &cams, &mut images).unwrap();
+        let fresh = render(s, &cams).unwrap();
+        assert_eq!(images.len(), fresh.len());
+        for (i, (got, want)) in images.iter().zip(&fresh).enumerate() {
+            assert_eq!(got, want, "camera {i}");
+            got.point_cloud_into(&mut clouds[i]);
+            assert_eq!(clouds[i], want.point_cloud(), "camera {i}'s points");
+        }
+    }
+}

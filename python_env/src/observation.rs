@@ -5,7 +5,7 @@
 //! Training rebuilds observations from a dataset with it; the pure `voxelize`
 //! function is the voxeliser alone (points + features + bounds -> grid).
 
-use env_core::camera::{back_project, Intrinsics, PointCloud};
+use env_core::camera::{back_project_into, Intrinsics, PointCloud};
 use env_core::observation::CloudVoxelizer;
 use env_core::voxel::{self, VoxelGridSpec, BASE_CHANNELS};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -15,6 +15,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use rayon::prelude::*;
 
 fn err(msg: impl Into<String>) -> PyErr {
     PyValueError::new_err(msg.into())
@@ -64,6 +65,8 @@ fn matrix4(a: &[f64]) -> [[f64; 4]; 4] {
 #[derive(Default)]
 pub struct PyObservationBuilder {
     inner: CloudVoxelizer,
+    /// The last call's point clouds: their buffers are reused.
+    clouds: Vec<PointCloud>,
 }
 
 #[pymethods]
@@ -186,25 +189,25 @@ impl PyObservationBuilder {
             let slice = view
                 .as_slice_mut()
                 .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-            let inner = &mut self.inner;
+            let (inner, clouds) = (&mut self.inner, &mut self.clouds);
             let pixels = h * w;
             py.detach(|| {
-                let clouds: Vec<PointCloud> = cams
-                    .iter()
-                    .enumerate()
-                    .map(|(c, (intr, r, t))| {
+                clouds.resize_with(n, PointCloud::default);
+                clouds.par_iter_mut().zip(&cams).enumerate().for_each(
+                    |(c, (cloud, (intr, r, t)))| {
                         let px = c * pixels;
-                        back_project(
+                        back_project_into(
                             intr,
                             r,
                             t,
                             &rgb_s[3 * px..3 * (px + pixels)],
                             &depth_s[px..px + pixels],
                             &[],
+                            cloud,
                         )
-                    })
-                    .collect();
-                inner.voxelize(&clouds, pixels, maps, k, &spec, transform.as_ref(), slice)
+                    },
+                );
+                inner.voxelize(clouds, pixels, maps, k, &spec, transform.as_ref(), slice)
             })
             .map_err(|e| err(e.to_string()))?;
         }
