@@ -19,7 +19,9 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::Vector;
-use rapier3d::prelude::{RevoluteJointBuilder, RigidBodyHandle};
+use rapier3d::prelude::{
+    Group, InteractionGroups, InteractionTestMode, RevoluteJointBuilder, RigidBodyHandle,
+};
 
 use super::common::{
     approaches, at, horizontal_pinch, noise_phase, sample_color, sample_noise, sample_position,
@@ -54,6 +56,18 @@ const LID_DISC: f64 = LID_HEIGHT - (NECK_TOP - LID_BOTTOM);
 /// with 1 mm it stays within 1.5 mm of its seat in all 100.
 const SKIRT_CLEARANCE: f64 = 0.001;
 const SKIRT_SEGMENTS: usize = 8;
+/// Collision groups of the jar's body (the prism below the neck) and of the lid's skirt:
+/// each filters the other out (see `add_jar`).
+const JAR_BODY_GROUPS: InteractionGroups = InteractionGroups::new(
+    Group::GROUP_3,
+    Group::ALL.difference(Group::GROUP_4),
+    InteractionTestMode::And,
+);
+const SKIRT_GROUPS: InteractionGroups = InteractionGroups::new(
+    Group::GROUP_4,
+    Group::ALL.difference(Group::GROUP_3),
+    InteractionTestMode::And,
+);
 /// The body is a 16-sided prism, 7.2 cm across its flats: the stabilizing
 /// hand closes on two opposite faces. (A cylinder touches each flat finger
 /// pad along one vertical line, and under the 70 N squeeze the solver lets
@@ -185,6 +199,27 @@ impl OpenJar {
             LID_COLOR,
             true,
         );
+        // The lid's skirt hangs 7 mm above the body's shoulder: within Rapier's 2 cm
+        // prediction distance, so the body and the eight skirt boxes made eight contact
+        // pairs, recomputed every step, that could only act if the lid sank below its
+        // seat on the neck, which the disc on the neck's top prevents. They ignore each
+        // other (the skirt still meets the neck, the disc the whole jar, both everything
+        // else).
+        let set_groups =
+            |scene: &mut Scene, body: RigidBodyHandle, parts: std::ops::Range<usize>, groups| {
+                let object = scene
+                    .objects
+                    .iter()
+                    .find(|o| o.body == body)
+                    .expect("just added");
+                for c in object.colliders[parts].to_vec() {
+                    if let Some(collider) = scene.world.colliders.get_mut(c) {
+                        collider.set_collision_groups(groups);
+                    }
+                }
+            };
+        set_groups(scene, jar, 0..1, JAR_BODY_GROUPS);
+        set_groups(scene, lid, 1..1 + SKIRT_SEGMENTS, SKIRT_GROUPS);
         let joint = threaded.then(|| {
             let thread = RevoluteJointBuilder::new(Vector::Z)
                 .local_anchor1(Vector::new(0.0, 0.0, seat as f32))
