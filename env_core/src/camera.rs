@@ -37,7 +37,7 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 use rapier3d::math::{Pose, Vector};
 use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query::Ray;
-use rapier3d::parry::shape::Shape;
+use rapier3d::parry::shape::{ConvexPolyhedron, Shape};
 use rayon::prelude::*;
 
 use crate::arm::Side;
@@ -415,10 +415,21 @@ pub fn back_project_into(
 /// generic line against boxes and runs GJK on cylinders, which was most of a
 /// render's time and is centimetres off at grazing angles. Everything else
 /// goes through parry.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 enum Kind {
-    Cuboid { half_extents: Vector },
-    Cylinder { half_height: f32, radius: f32 },
+    Cuboid {
+        half_extents: Vector,
+    },
+    Cylinder {
+        half_height: f32,
+        radius: f32,
+    },
+    /// A convex polyhedron as its face planes `(outward normal, offset)`: a point `p` is
+    /// inside iff `normal . p <= offset` for every face. (Parry's GJK cast took ~5,000
+    /// instructions per ray on the jar's 16-sided body, 10 % of an observation's work.)
+    Convex {
+        planes: Vec<(Vector, f32)>,
+    },
     Parry,
 }
 
@@ -433,10 +444,26 @@ impl Kind {
                 half_height: c.half_height,
                 radius: c.radius,
             }
+        } else if let Some(c) = shape.as_convex_polyhedron() {
+            Kind::Convex {
+                planes: convex_planes(c),
+            }
         } else {
             Kind::Parry
         }
     }
+}
+
+/// The face planes of a convex polyhedron (its faces' normals, offset through a vertex).
+fn convex_planes(c: &ConvexPolyhedron) -> Vec<(Vector, f32)> {
+    let (points, adjacent) = (c.points(), c.vertices_adj_to_face());
+    c.faces()
+        .iter()
+        .map(|f| {
+            let v = points[adjacent[f.first_vertex_or_edge as usize] as usize];
+            (f.normal, f.normal.dot(v))
+        })
+        .collect()
 }
 
 /// A visible collider, snapshotted once per render.
@@ -452,12 +479,13 @@ impl Primitive<'_> {
     /// The first hit (time of impact < `max_toi`, normal in the collider's frame,
     /// facing the ray) of a ray in the collider's frame.
     fn cast_local(&self, ray: &Ray, max_toi: f32) -> Option<(f32, Vector)> {
-        let hit = match self.kind {
-            Kind::Cuboid { half_extents } => cast_cuboid(half_extents, ray),
-            Kind::Cylinder {
+        let hit = match &self.kind {
+            &Kind::Cuboid { half_extents } => cast_cuboid(half_extents, ray),
+            &Kind::Cylinder {
                 half_height,
                 radius,
             } => cast_cylinder(half_height, radius, ray),
+            Kind::Convex { planes } => cast_convex(planes, ray),
             Kind::Parry => self
                 .shape
                 .cast_local_ray_and_get_normal(ray, max_toi, false)
@@ -631,6 +659,41 @@ impl View {
             tiles_x,
             tiles,
         }
+    }
+}
+
+/// First boundary point of a ray with a convex polyhedron given by its face planes
+/// (Cyrus-Beck clipping: the ray's interval inside every half-space): time of impact and the
+/// outward normal of the face entered; from inside, the exit point and its face's normal. As
+/// parry's non-solid casts, without GJK's iterations.
+fn cast_convex(planes: &[(Vector, f32)], ray: &Ray) -> Option<(f32, Vector)> {
+    let (mut near, mut far) = (f32::NEG_INFINITY, f32::INFINITY);
+    let (mut near_normal, mut far_normal) = (Vector::ZERO, Vector::ZERO);
+    for &(n, offset) in planes {
+        let along = n.dot(ray.dir);
+        let gap = offset - n.dot(ray.origin); // >= 0: the origin is on the inner side
+        if along == 0.0 {
+            if gap < 0.0 {
+                return None; // parallel to the face, outside it
+            }
+            continue;
+        }
+        let t = gap / along;
+        if along < 0.0 {
+            if t > near {
+                (near, near_normal) = (t, n);
+            }
+        } else if t < far {
+            (far, far_normal) = (t, n);
+        }
+    }
+    if near.partial_cmp(&far).is_none_or(|o| o.is_gt()) || far < 0.0 {
+        return None;
+    }
+    if near >= 0.0 {
+        Some((near, near_normal))
+    } else {
+        Some((far, far_normal))
     }
 }
 
@@ -898,6 +961,67 @@ mod tests {
         }
         assert!(cylinder_hits > 5000, "{cylinder_hits}");
         assert!(hits > 5000, "{hits}");
+    }
+
+    /// The convex cast against the geometry itself (the jar's 16-sided prism, turned): a
+    /// ray from outside never passes through the inside before its hit, and hits a face with
+    /// that face's normal; a ray from inside leaves through the boundary. Where parry's GJK
+    /// cast finds the hit too, most (80 %) agree with it to 0.1 mm.
+    #[test]
+    fn convex_casts_are_exact() {
+        let corners: Vec<Vector> = (0..16)
+            .flat_map(|i| {
+                let a = std::f32::consts::TAU * (i as f32 + 0.5) / 16.0;
+                let r = 0.036 / (std::f32::consts::PI / 16.0).cos();
+                [-0.04f32, 0.03].map(|z| Vector::new(r * a.cos(), r * a.sin(), z))
+            })
+            .collect();
+        let prism = ConvexPolyhedron::from_convex_hull(&corners).unwrap();
+        let planes = convex_planes(&prism);
+        let slack = |p: Vector| {
+            planes
+                .iter()
+                .map(|&(n, o)| n.dot(p) - o)
+                .fold(f32::MIN, f32::max)
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut hits, mut agreed, mut from_inside) = (0, 0, 0);
+        for _ in 0..20_000 {
+            let ray = random_ray(&mut rng);
+            let ours = cast_convex(&planes, &ray);
+            if slack(ray.origin) < 0.0 {
+                let (t, _) = ours.expect("a ray from inside leaves");
+                assert!(t >= 0.0 && slack(ray.point_at(t)).abs() < 1e-5, "{ray:?}");
+                from_inside += 1;
+                continue;
+            }
+            let end = ours.map_or(3.0, |h| h.0);
+            assert!(
+                (0..1000).all(|i| slack(ray.point_at(end * i as f32 / 1000.0)) > -1e-5),
+                "{ray:?} passes through the inside"
+            );
+            let Some((t, n)) = ours else { continue };
+            let p = ray.point_at(t);
+            assert!(
+                slack(p).abs() < 1e-5,
+                "{ray:?}: {p:?} is not on the surface"
+            );
+            let face = planes
+                .iter()
+                .any(|&(m, o)| (m.dot(p) - o).abs() < 1e-5 && (m - n).length() < 1e-6);
+            assert!(face && n.dot(ray.dir) <= 0.0, "{ray:?}: {n:?}");
+            hits += 1;
+            // GJK stops within its tolerance, millimetres off near edges (the geometric
+            // checks above are the exact ones): 80 % of its hits agree to 0.1 mm.
+            if let Some(h) = prism.cast_local_ray_and_get_normal(&ray, f32::MAX, false) {
+                agreed += (((h.time_of_impact - t) * ray.dir.length()).abs() < 1e-4) as usize;
+            }
+        }
+        assert!(
+            hits > 2000 && agreed > hits * 3 / 4,
+            "{hits} hits, {agreed} agreed"
+        );
+        assert!(from_inside > 10, "{from_inside}");
     }
 
     /// Tiles and early exits never hide a collider: the same images as casting
