@@ -459,8 +459,8 @@ fn every_tasks_working_region_stays_in_the_front_view() {
 
 /// The env renders and back-projects into the buffers of its last render: what comes out
 /// must not depend on what was in them. A render of one scene into the buffers of another
-/// (with more points, a different camera count and size) equals a fresh render, image for
-/// image and point for point.
+/// (one camera more, every pixel hit) equals a fresh render, image for image and point for
+/// point.
 #[test]
 fn rendering_into_reused_buffers_equals_a_fresh_render() {
     let (scene, _) = scene_with_box();

@@ -201,8 +201,9 @@ impl OpenJar {
         );
         // The lid's skirt hangs 7 mm above the body's shoulder: within Rapier's 2 cm
         // prediction distance, so the body and the eight skirt boxes made eight contact
-        // pairs, recomputed every step, that could only act if the lid sank below its
-        // seat on the neck, which the disc on the neck's top prevents. They ignore each
+        // pairs, recomputed every step, that could act only if the lid sank below its
+        // seat on the neck (the disc on the neck's top holds it there) or, lifted off,
+        // came down skirt first on the shoulder, which no task does. They ignore each
         // other (the skirt still meets the neck, the disc the whole jar, both everything
         // else).
         let set_groups =
@@ -212,7 +213,7 @@ impl OpenJar {
                     .iter()
                     .find(|o| o.body == body)
                     .expect("just added");
-                for c in object.colliders[parts].to_vec() {
+                for &c in &object.colliders[parts] {
                     if let Some(collider) = scene.world.colliders.get_mut(c) {
                         collider.set_collision_groups(groups);
                     }
