@@ -19,10 +19,7 @@ if ! "$PY" -c "import torch" 2>/dev/null; then
   if "$PY" -m pip install --disable-pip-version-check -q uv 2>/dev/null; then
     echo "== no PyTorch in $PY's environment: installing it with uv"
     # The simulator's own requirements with its `learn` extra, read from pyproject.toml (not built).
-    # --compile-bytecode: as pip does. Without it, where PYTHONDONTWRITEBYTECODE is set (this
-    # machine, many containers) every process compiles PyTorch's and transformers' sources
-    # again: 8.5 s of the quickstart notebook's 29 s (17 s compiled), ~30 s once here instead.
-    "$(dirname "$PY")/uv" pip install --python "$PY" -q --compile-bytecode -r pyproject.toml --extra learn \
+    "$(dirname "$PY")/uv" pip install --python "$PY" -q -r pyproject.toml --extra learn \
       || echo "warning: uv could not install PyTorch; pip will" >&2
   fi
 fi

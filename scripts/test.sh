@@ -21,6 +21,13 @@ stage "ruff (lint and format)"
 "$PY" -m ruff check python_env/python policies tests benchmarks
 "$PY" -m ruff format --check python_env/python policies tests benchmarks
 stage "pytest (tests/python/test_stub.py checks _native.pyi against the built extension)"
+# The suite starts many Python processes (xdist workers, torchrun, the notebook's kernel, CLIs).
+# Where PYTHONDONTWRITEBYTECODE is set (this machine, many containers) and the packages came
+# without bytecode (uv installs none), each of them compiled PyTorch's and transformers' sources
+# again (8.5 s of the quickstart notebook's 29 s). Here Python caches what it compiles, outside
+# the source tree, so each module is compiled once per checkout.
+unset PYTHONDONTWRITEBYTECODE
+export PYTHONPYCACHEPREFIX="$PWD/.pycache"
 # One worker per core (pytest-xdist): the Python tests are independent processes' work. The
 # slowest tests are listed at the end, so the suite's time can be followed from CI's log.
 "$PY" -m pytest -q -n auto --durations=15 tests/python
