@@ -6,7 +6,8 @@ objects resting on it. Ours is each task's scene after ``Sim.reset`` stepped by
 ``Sim.step_physics``; PyBullet's is the two Pandas, the table and a cube (our hand-over item),
 stepped by ``stepSimulation`` with the joint targets set once (they hold), PyBullet's defaults
 otherwise (50 solver iterations, no sub-steps). Each side is timed in alternating rounds, so
-that load on the machine falls on both alike; the median round and the ratio are printed.
+that load on the machine falls on both alike; the median and the best round and their ratios are
+printed.
 
 PyBullet is a benchmark-only dependency: ``pip install -e ".[bench]"``.
 
@@ -112,14 +113,21 @@ def main() -> None:
             times[task].append(time.perf_counter() - t0)
     p.disconnect(physicsClientId=client)
 
+    # The median round, and the best (fastest) round: on a machine whose speed drifts (a shared
+    # VM), the best rounds are the least disturbed, and the two ratios bracket the truth.
     rate = {k: args.steps / statistics.median(v) for k, v in times.items()}
+    best = {k: args.steps / min(v) for k, v in times.items()}
     version = importlib.metadata.version("pybullet")
-    print(f"{args.steps} steps x {args.rounds} alternating rounds, median round; PyBullet {version}")
+    print(f"{args.steps} steps x {args.rounds} alternating rounds, median (best) round; PyBullet {version}")
     print("| scene | ours steps/s | PyBullet steps/s (2 Pandas, table, cube) | ours / PyBullet |")
     print("|---|---|---|---|")
     for task in args.tasks:
         ratio = rate[task] / rate["pybullet"]
-        print(f"| {task} | {rate[task]:,.0f} | {rate['pybullet']:,.0f} | {ratio:.2f}x |")
+        best_ratio = best[task] / best["pybullet"]
+        print(
+            f"| {task} | {rate[task]:,.0f} ({best[task]:,.0f})"
+            f" | {rate['pybullet']:,.0f} ({best['pybullet']:,.0f}) | {ratio:.2f}x ({best_ratio:.2f}x) |"
+        )
 
 
 if __name__ == "__main__":

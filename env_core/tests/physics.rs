@@ -290,3 +290,57 @@ fn same_inputs_give_bit_identical_state_after_500_steps() {
     assert_eq!(a.len(), b.len());
     assert!(a == b, "states differ");
 }
+
+/// The vendored Rapier's patched multibody dynamics (`vendor/README.md`: the mass matrices on
+/// each link's dofs only, the joint constraints' unit solves done once) simulate what Rapier's
+/// own code simulates, bit for bit: expert episodes of every task, run both ways, give the
+/// same states after every keyframe step. (The switch is process-wide; a test running beside
+/// this one in reference mode computes the same numbers, only slower.)
+#[test]
+fn patched_multibody_dynamics_match_rapier_bit_for_bit() {
+    use env_core::sim::Sim;
+    use env_core::tasks::TaskKind;
+    let episode = |task: TaskKind, seed: u64, reference: bool| {
+        rapier3d::dynamics::set_reference_multibody_dynamics(reference);
+        let mut sim = Sim::new(task).unwrap();
+        sim.reset(seed, None).unwrap();
+        let mut states = vec![state_bits(&sim.scene)];
+        while let Some(action) = sim.expert_action() {
+            let report = sim.step(&action);
+            let mut bits = state_bits(&sim.scene);
+            for (_, b) in sim.scene.world.bodies.iter() {
+                let w = b.angvel();
+                bits.extend([w.x.to_bits(), w.y.to_bits(), w.z.to_bits()]);
+            }
+            states.push(bits);
+            if report.failure().is_some() || sim.success() {
+                break;
+            }
+        }
+        rapier3d::dynamics::set_reference_multibody_dynamics(false);
+        (states, sim.success())
+    };
+    for task in TaskKind::ALL {
+        for seed in [3, 14] {
+            let (patched, ok) = episode(task, seed, false);
+            let (reference, ok_reference) = episode(task, seed, true);
+            assert!(
+                patched.len() > 3,
+                "{task:?} seed {seed}: {} states",
+                patched.len()
+            );
+            assert_eq!(ok, ok_reference, "{task:?} seed {seed}: success differs");
+            for (k, (a, b)) in patched.iter().zip(&reference).enumerate() {
+                assert!(
+                    a == b,
+                    "{task:?} seed {seed}: the states differ after keyframe step {k}"
+                );
+            }
+            assert_eq!(
+                patched.len(),
+                reference.len(),
+                "{task:?} seed {seed}: episode lengths differ"
+            );
+        }
+    }
+}
