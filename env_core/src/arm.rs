@@ -7,7 +7,9 @@ use rapier3d::prelude::{
     ColliderHandle, FixedJointBuilder, ImpulseJointHandle, JointAxis, MotorModel,
     MultibodyDofCoupling, MultibodyIndex, RigidBodyBuilder, RigidBodyHandle,
 };
-use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use rapier3d_urdf::{urdf_rs, UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use std::path::Path;
+use std::sync::OnceLock;
 
 use crate::convert::{from_pose, to_pose};
 use crate::error::{Result, SimError};
@@ -102,6 +104,27 @@ pub const FINGERS: [usize; 2] = [9, 10];
 /// URDF's finger pad boxes (0.022 x 0.02 x 0.054 centred at (0, +-0.01, 0.027)).
 const FINGERTIPS: [[f64; 3]; 2] = [[0.0, 0.01, 0.054], [0.0, -0.01, 0.054]];
 
+/// The compiled-in Panda URDF as Rapier's loader reads it (`UrdfRobot::from_str`: sanitized,
+/// then parsed), once per process: a reset builds two arms, and the XML parse was ~3 ms each.
+fn panda_urdf() -> Result<&'static urdf_rs::Robot> {
+    static PANDA: OnceLock<std::result::Result<urdf_rs::Robot, String>> = OnceLock::new();
+    PANDA
+        .get_or_init(|| {
+            UrdfRobot::from_str(
+                robot::PANDA_URDF,
+                UrdfLoaderOptions::default(),
+                Path::new("."),
+            )
+            .map(|(_, robot)| robot)
+            .map_err(|e| e.to_string())
+        })
+        .as_ref()
+        .map_err(|reason| SimError::RobotDescription {
+            path: "panda.urdf".into(),
+            reason: reason.clone(),
+        })
+}
+
 impl Arm {
     /// Loads the Panda URDF into `world` as a reduced-coordinate multibody with a
     /// fixed base at `base`, at configuration `q` with the gripper open.
@@ -119,13 +142,8 @@ impl Arm {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
         };
-        let (urdf, model) =
-            UrdfRobot::from_str(robot::PANDA_URDF, options, std::path::Path::new(".")).map_err(
-                |e| SimError::RobotDescription {
-                    path: "panda.urdf".into(),
-                    reason: e.to_string(),
-                },
-            )?;
+        let model = panda_urdf()?;
+        let urdf = UrdfRobot::from_robot(model, options, std::path::Path::new("."));
         let link_names: Vec<String> = urdf
             .links
             .iter()

@@ -6,6 +6,7 @@
 //! multibodies (`scene.rs`) are built from it.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use rapier3d_urdf::urdf_rs;
@@ -126,9 +127,20 @@ fn axis_of(axis: &urdf_rs::Axis) -> Unit<Vector3<f64>> {
 }
 
 impl ArmModel {
-    /// Parses the compiled-in Panda URDF.
+    /// The compiled-in Panda URDF's model, parsed once per process: every arm of every scene
+    /// (each reset builds two) reads it, and parsing the XML cost ~3 ms.
     pub fn panda() -> Result<Self> {
-        Self::from_urdf_str(PANDA_URDF, "<compiled-in panda.urdf>")
+        static PANDA: OnceLock<std::result::Result<ArmModel, String>> = OnceLock::new();
+        PANDA
+            .get_or_init(|| {
+                Self::from_urdf_str(PANDA_URDF, "<compiled-in panda.urdf>")
+                    .map_err(|e| e.to_string())
+            })
+            .clone()
+            .map_err(|reason| SimError::RobotDescription {
+                path: "<compiled-in panda.urdf>".into(),
+                reason,
+            })
     }
 
     /// Parses a Panda-like URDF (7 revolute joints, a hand, two prismatic fingers).
