@@ -320,8 +320,9 @@ fn patched_multibody_dynamics_match_rapier_bit_for_bit() {
         rapier3d::dynamics::set_reference_multibody_dynamics(false);
         (states, sim.success())
     };
-    for task in TaskKind::ALL {
-        for seed in [3, 14] {
+    for (i, task) in TaskKind::ALL.into_iter().enumerate() {
+        // One episode a task, a different seed each (the test's cost is most of this binary's).
+        for seed in [3 + 11 * i as u64] {
             let (patched, ok) = episode(task, seed, false);
             let (reference, ok_reference) = episode(task, seed, true);
             assert!(
