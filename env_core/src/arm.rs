@@ -143,7 +143,7 @@ impl Arm {
             ..UrdfLoaderOptions::default()
         };
         let model = panda_urdf()?;
-        let urdf = UrdfRobot::from_robot(model, options, std::path::Path::new("."));
+        let urdf = UrdfRobot::from_robot(model, options, Path::new("."));
         let link_names: Vec<String> = urdf
             .links
             .iter()
