@@ -56,7 +56,7 @@ pub const MAX_IMAGE_SIDE: usize = 4096;
 /// and 0.8-1 m above the workspace). Aimed so that every task's whole
 /// working region stays in view: the cabinet from its (back) feet to its
 /// top at every placement, the jar's spawn region, and the hand-over at its
-/// highest (`tests/camera.rs` checks it).
+/// highest (`tests/integration/camera.rs` checks it).
 pub const FRONT_EYE: [f64; 3] = [1.65, 0.0, 0.8];
 /// The point the front camera's optical axis goes through.
 pub const FRONT_TARGET: [f64; 3] = [0.3, 0.0, 0.0];

@@ -160,7 +160,7 @@ impl Scene {
         // squeezing with 70 N sink centimetres into what it holds (measured:
         // through a whole jar). At the step rate, with critical damping, a
         // 70 N squeeze sinks 0.3 mm into a 0.24 kg jar and 1 mm into a 15 g
-        // cube (`tests/physics.rs`). Four inner solver iterations: with two,
+        // cube (`tests/integration/physics.rs`). Four inner solver iterations: with two,
         // a squeezed jar standing on the table creeps into a tilt (3-13
         // degrees in 2 s, measured), with four it stays within 0.3 degrees.
         world.integration_parameters.contact_softness =
