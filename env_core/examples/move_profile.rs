@@ -1,4 +1,4 @@
-//! The benchmark's 0.3 m reach (`benches/sim.rs`, `keyframe_move`), split: planning vs
+//! The benchmark's 0.3 m reach (`env_bench/benches/sim.rs`, `keyframe_move`), split: planning vs
 //! execution, and how many physics steps the execution takes.
 //!
 //! `cargo run --release -p env_core --example move_profile`

@@ -31,7 +31,7 @@
 //! nearest hit so far. Cuboids and cylinders are cast in closed form, other
 //! shapes with parry. Rows of all cameras are rendered in parallel with rayon.
 //! Three 128 x 128 cameras take 1.4-2.6 ms on the 2-core dev machine, 2.8-3.5 ms
-//! on one thread (`cargo bench -p env_core --bench camera`).
+//! on one thread (`cargo bench -p env_bench --bench camera`).
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::{Pose, Vector};
@@ -382,7 +382,7 @@ pub fn back_project_into(
     cloud.segment.resize(n, 0);
     cloud.pixel.resize(n, 0);
     // Indexed writes into pre-sized outputs, not four `push`es per point (with the table
-    // above: -32 % on `cargo bench --bench camera`'s fresh buffers). The arithmetic is the
+    // above: -32 % on `cargo bench -p env_bench --bench camera`'s fresh buffers). The arithmetic is the
     // same as it always was
     // (`t + (column + row) * d` per axis, in f64), so stored images rebuild the env's
     // points bit for bit.

@@ -53,7 +53,7 @@
 //! scratch between calls (no allocation per call); [`voxelize`] is the one-shot
 //! convenience (it pays ~6 MB of allocation per call). 49,152 uniform points into 50³
 //! with k = 1 take ~0.8-1.1 ms per reused call on a 2-core machine (~1.4 ms on one
-//! thread; `cargo bench -p env_core --bench voxel`).
+//! thread; `cargo bench -p env_bench --bench voxel`).
 
 use rayon::prelude::*;
 use thiserror::Error;

@@ -1,7 +1,7 @@
 //! Simulator benchmarks: kinematics, physics steps with both arms moving, and
 //! one keyframe move (IK + plan + execute) end to end.
 //!
-//! `cargo bench -p env_core --bench sim`
+//! `cargo bench -p env_bench --bench sim`
 
 use std::hint::black_box;
 

@@ -1,7 +1,7 @@
 //! Camera speed: the three scene cameras (128 x 128) rendered from one
 //! snapshot of the home scene with two boxes, and their back-projection.
 //!
-//! `cargo bench -p env_core --bench camera -- --measurement-time 3`
+//! `cargo bench -p env_bench --bench camera -- --measurement-time 3`
 //! (`RAYON_NUM_THREADS=1` for the single-thread figure).
 
 use std::hint::black_box;

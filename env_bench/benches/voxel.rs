@@ -4,7 +4,7 @@
 //! Uniform points are a pessimistic case: they occupy ~40 k distinct voxels, where
 //! real camera points lie on surfaces and share far fewer.
 //!
-//! Run: `cargo bench -p env_core --bench voxel -- --measurement-time 3`
+//! Run: `cargo bench -p env_bench --bench voxel -- --measurement-time 3`
 
 use std::hint::black_box;
 
