@@ -20,20 +20,12 @@ impl Digest {
             self.0 = self.0.wrapping_mul(0x100_0000_01b3);
         }
     }
-    fn add_f32s(&mut self, values: &[f32]) {
-        values
-            .iter()
-            .for_each(|v| self.add(&v.to_bits().to_le_bytes()));
-    }
 }
 
+/// Every body's pose and velocity (`Sim::state_vector`: f32 values widened to f64, exactly).
 fn add_state(digest: &mut Digest, sim: &Sim) {
-    for (_, body) in sim.scene.world.bodies.iter() {
-        let p = body.position();
-        let (t, r) = (p.translation, p.rotation);
-        digest.add_f32s(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
-        let (v, w) = (body.linvel(), body.angvel());
-        digest.add_f32s(&[v.x, v.y, v.z, w.x, w.y, w.z]);
+    for v in sim.state_vector() {
+        digest.add(&v.to_bits().to_le_bytes());
     }
 }
 

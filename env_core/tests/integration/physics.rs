@@ -304,15 +304,13 @@ fn patched_multibody_dynamics_match_rapier_bit_for_bit() {
         rapier3d::dynamics::set_reference_multibody_dynamics(reference);
         let mut sim = Sim::new(task).unwrap();
         sim.reset(seed, None).unwrap();
-        let mut states = vec![state_bits(&sim.scene)];
+        // `state_vector` widens the f32 values to f64, exactly: equal bits, equal states.
+        let bits =
+            |sim: &Sim| -> Vec<u64> { sim.state_vector().iter().map(|v| v.to_bits()).collect() };
+        let mut states = vec![bits(&sim)];
         while let Some(action) = sim.expert_action() {
             let report = sim.step(&action);
-            let mut bits = state_bits(&sim.scene);
-            for (_, b) in sim.scene.world.bodies.iter() {
-                let w = b.angvel();
-                bits.extend([w.x.to_bits(), w.y.to_bits(), w.z.to_bits()]);
-            }
-            states.push(bits);
+            states.push(bits(&sim));
             if report.failure().is_some() || sim.success() {
                 break;
             }
