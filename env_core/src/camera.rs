@@ -361,7 +361,12 @@ static UNIT_COLOUR: [f32; 256] = {
     t
 };
 
+/// Image rows per task of a parallel back-projection.
+const BACK_PROJECT_ROWS: usize = 16;
+
 /// [`back_project`] into `cloud` (its previous contents are replaced, its buffers reused).
+/// The points are the pixels with depth > 0 (a NaN depth is no point either), in pixel
+/// order. Blocks of rows run in parallel, each into its own part of the outputs.
 pub fn back_project_into(
     k: &Intrinsics,
     r: &Matrix3<f64>,
@@ -373,40 +378,71 @@ pub fn back_project_into(
 ) {
     // World point of pixel (u, v) at depth z: t + z (R (x_u, y_v, 1)), split
     // into a per-column and a per-row term.
-    let columns: Vec<[f64; 3]> = (0..k.width)
+    let w = k.width;
+    let columns: Vec<[f64; 3]> = (0..w)
         .map(|u| (r.column(0) * ((u as f64 - k.cx) / k.fx)).into())
         .collect();
-    let n = depth.iter().filter(|&&d| d > 0.0).count();
+    let block = w * BACK_PROJECT_ROWS;
+    let rows = depth.len() / w.max(1);
+    let counts: Vec<usize> = depth[..rows * w]
+        .chunks(block)
+        .map(|b| b.iter().filter(|&&d| d > 0.0).count())
+        .collect();
+    let n = counts.iter().sum();
     cloud.points.resize(n, [0.0; 3]);
     cloud.rgb.resize(n, [0.0; 3]);
     cloud.segment.resize(n, 0);
     cloud.pixel.resize(n, 0);
-    // Indexed writes into pre-sized outputs, not four `push`es per point (with the table
-    // above: -32 % on `cargo bench -p env_bench --bench camera`'s fresh buffers). The arithmetic is the
-    // same as it always was
-    // (`t + (column + row) * d` per axis, in f64), so stored images rebuild the env's
-    // points bit for bit.
-    let (points, colours) = (&mut cloud.points[..], &mut cloud.rgb[..]);
-    let (segments, pixels) = (&mut cloud.segment[..], &mut cloud.pixel[..]);
-    let t = [t.x, t.y, t.z];
-    let mut j = 0;
-    for (v, row) in depth.chunks_exact(k.width).enumerate() {
-        let row_term: [f64; 3] = (r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2)).into();
-        for (u, (&d, col)) in row.iter().zip(&columns).enumerate() {
-            if d <= 0.0 || j >= n {
-                continue;
-            }
-            let i = v * k.width + u;
-            let d = d as f64;
-            let p: [f64; 3] = std::array::from_fn(|a| t[a] + (col[a] + row_term[a]) * d);
-            points[j] = p.map(|x| x as f32);
-            let c = &rgb[3 * i..3 * i + 3];
-            colours[j] = [c[0], c[1], c[2]].map(|b| UNIT_COLOUR[b as usize]);
-            segments[j] = segmentation.get(i).copied().unwrap_or(0);
-            pixels[j] = i as u32;
-            j += 1;
-        }
+    // Each block's part of the four outputs.
+    let mut parts = Vec::with_capacity(counts.len());
+    let (mut points, mut colours) = (&mut cloud.points[..], &mut cloud.rgb[..]);
+    let (mut segments, mut pixels) = (&mut cloud.segment[..], &mut cloud.pixel[..]);
+    for (b, &m) in counts.iter().enumerate() {
+        let (p, rest) = std::mem::take(&mut points).split_at_mut(m);
+        points = rest;
+        let (c, rest) = std::mem::take(&mut colours).split_at_mut(m);
+        colours = rest;
+        let (s, rest) = std::mem::take(&mut segments).split_at_mut(m);
+        segments = rest;
+        let (x, rest) = std::mem::take(&mut pixels).split_at_mut(m);
+        pixels = rest;
+        parts.push((b * BACK_PROJECT_ROWS, p, c, s, x));
     }
+    let t = [t.x, t.y, t.z];
+    parts
+        .into_par_iter()
+        .for_each(|(v0, points, colours, segments, pixels)| {
+            let mut out = points
+                .iter_mut()
+                .zip(colours.iter_mut())
+                .zip(segments.iter_mut().zip(pixels.iter_mut()));
+            for v in v0..(v0 + BACK_PROJECT_ROWS).min(rows) {
+                // The same arithmetic as it always was (`t + (column + row) * d` per axis,
+                // in f64), so stored images rebuild the env's points bit for bit.
+                let row_term: [f64; 3] =
+                    (r.column(1) * ((v as f64 - k.cy) / k.fy) + r.column(2)).into();
+                let row = v * w;
+                let colour_row = rgb[3 * row..3 * (row + w)].chunks_exact(3);
+                for (u, ((&d, col), c)) in depth[row..row + w]
+                    .iter()
+                    .zip(&columns)
+                    .zip(colour_row)
+                    .enumerate()
+                {
+                    if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                        continue; // no hit (or a NaN)
+                    }
+                    let Some(((p, colour), (segment, pixel))) = out.next() else {
+                        return; // counted above: never
+                    };
+                    let d = d as f64;
+                    *p = std::array::from_fn(|a| (t[a] + (col[a] + row_term[a]) * d) as f32);
+                    *colour = [c[0], c[1], c[2]].map(|b| UNIT_COLOUR[b as usize]);
+                    *segment = segmentation.get(row + u).copied().unwrap_or(0);
+                    *pixel = (row + u) as u32;
+                }
+            }
+        });
 }
 
 /// How a shape is ray cast. The Panda and the boxes are cuboids, capsules and
@@ -473,6 +509,18 @@ struct Primitive<'a> {
     pose: Pose,
     local_aabb: Aabb,
     appearance: Appearance,
+    /// For a cuboid, each face's world normal and colours (see [`face_normal`]).
+    faces: [FaceShade; 6],
+}
+
+/// A box face's world normal, and its colour seen from outside (`front`, the normal
+/// against the ray) and from inside (`back`): what [`shade`] computes for it, once per
+/// render instead of once per pixel.
+#[derive(Clone, Copy, Default)]
+struct FaceShade {
+    normal: Vector,
+    front: [u8; 3],
+    back: [u8; 3],
 }
 
 impl Primitive<'_> {
@@ -495,19 +543,35 @@ impl Primitive<'_> {
     }
 }
 
-fn visible_primitives(scene: &Scene) -> Vec<Primitive<'_>> {
+fn visible_primitives(scene: &Scene, light: Vector) -> Vec<Primitive<'_>> {
     let mut handles: Vec<_> = scene.appearance.iter().collect();
     handles.sort_by_key(|(h, _)| h.0);
     handles
         .into_iter()
         .filter_map(|(h, appearance)| {
             let c = scene.world.colliders.get(*h)?;
-            (c.is_enabled() && !c.is_sensor()).then(|| Primitive {
-                shape: c.shape(),
-                kind: Kind::of(c.shape()),
-                pose: *c.position(),
-                local_aabb: c.shape().compute_local_aabb(),
-                appearance: *appearance,
+            (c.is_enabled() && !c.is_sensor()).then(|| {
+                let kind = Kind::of(c.shape());
+                let pose = *c.position();
+                let mut faces = [FaceShade::default(); 6];
+                if matches!(kind, Kind::Cuboid { .. }) {
+                    for (f, face) in faces.iter_mut().enumerate() {
+                        let n = pose.rotation * face_normal(f as u8);
+                        *face = FaceShade {
+                            normal: n,
+                            front: shaded(n, light, appearance.color),
+                            back: shaded(-n, light, appearance.color),
+                        };
+                    }
+                }
+                Primitive {
+                    shape: c.shape(),
+                    kind,
+                    pose,
+                    local_aabb: c.shape().compute_local_aabb(),
+                    appearance: *appearance,
+                    faces,
+                }
             })
         })
         .collect()
@@ -541,7 +605,10 @@ struct View {
     dx: Vec<f32>,
     local: Vec<LocalCamera>,
     tiles_x: usize,
-    tiles: Vec<Vec<Candidate>>,
+    /// The candidates of every tile, tile after tile (row-major), each tile's nearest
+    /// first; tile `i`'s are `candidates[tile_start[i]..tile_start[i + 1]]`.
+    candidates: Vec<Candidate>,
+    tile_start: Vec<u32>,
 }
 
 /// The 12 edges of a box, as indices into `Aabb::vertices`.
@@ -639,14 +706,34 @@ impl View {
                 .total_cmp(&b.min_depth)
                 .then(a.slot.cmp(&b.slot))
         });
+        // Counting sort into tiles (one allocation, not one growing list per tile).
         let tiles_x = k.width.div_ceil(TILE);
-        let mut tiles = vec![Vec::new(); tiles_x * k.height.div_ceil(TILE)];
-        for c in binned {
+        let n_tiles = tiles_x * k.height.div_ceil(TILE);
+        let tiles_of = |c: &Candidate| {
             let [u0, u1, v0, v1] = c.rect.map(|x| x as usize);
-            for ty in v0 / TILE..=v1 / TILE {
-                for tx in u0 / TILE..=u1 / TILE {
-                    tiles[ty * tiles_x + tx].push(c);
-                }
+            (v0 / TILE..=v1 / TILE)
+                .flat_map(move |ty| (u0 / TILE..=u1 / TILE).map(move |tx| ty * tiles_x + tx))
+        };
+        let mut tile_start = vec![0u32; n_tiles + 1];
+        for c in &binned {
+            for t in tiles_of(c) {
+                tile_start[t + 1] += 1;
+            }
+        }
+        for t in 0..n_tiles {
+            tile_start[t + 1] += tile_start[t];
+        }
+        let mut fill: Vec<u32> = tile_start[..n_tiles].to_vec();
+        let dummy = Candidate {
+            slot: 0,
+            min_depth: 0.0,
+            rect: [0; 4],
+        };
+        let mut candidates = vec![dummy; tile_start[n_tiles] as usize];
+        for c in &binned {
+            for t in tiles_of(c) {
+                candidates[fill[t] as usize] = *c;
+                fill[t] += 1;
             }
         }
         let dx = (0..k.width)
@@ -657,8 +744,14 @@ impl View {
             dx,
             local,
             tiles_x,
-            tiles,
+            candidates,
+            tile_start,
         }
+    }
+
+    /// The candidates of tile `tile` (row-major), nearest first.
+    fn tile(&self, tile: usize) -> &[Candidate] {
+        &self.candidates[self.tile_start[tile] as usize..self.tile_start[tile + 1] as usize]
     }
 }
 
@@ -701,6 +794,13 @@ fn cast_convex(planes: &[(Vector, f32)], ray: &Ray) -> Option<(f32, Vector)> {
 /// time of impact and the normal of the face hit, against the ray direction;
 /// from inside, the exit point. As parry's non-solid casts.
 fn cast_cuboid(half_extents: Vector, ray: &Ray) -> Option<(f32, Vector)> {
+    cast_cuboid_face(half_extents, ray).map(|(t, face)| (t, face_normal(face)))
+}
+
+/// [`cast_cuboid`] with the face as an index (see [`face_normal`]), so that a render can
+/// look up what it precomputed per face instead of rotating and shading the normal.
+#[inline(always)]
+fn cast_cuboid_face(half_extents: Vector, ray: &Ray) -> Option<(f32, u8)> {
     let inv = ray.dir.recip();
     let a = (-half_extents - ray.origin) * inv;
     let b = (half_extents - ray.origin) * inv;
@@ -709,33 +809,38 @@ fn cast_cuboid(half_extents: Vector, ray: &Ray) -> Option<(f32, Vector)> {
     if near.partial_cmp(&far).is_none_or(|o| o.is_gt()) || far < 0.0 {
         return None;
     }
-    // The face: the axis whose slab is entered last (or left first, from inside).
-    let (t, axis) = if near >= 0.0 {
-        (
-            near,
-            if near == lo.x {
-                0
-            } else if near == lo.y {
-                1
-            } else {
-                2
-            },
-        )
+    // The face: the axis whose slab is entered last (or left first, from inside); its
+    // normal points against the ray's direction along that axis.
+    let face = |axis: u8, d: f32| 2 * axis + d.is_sign_negative() as u8;
+    let d = ray.dir;
+    Some(if near >= 0.0 {
+        let f = if near == lo.x {
+            face(0, d.x)
+        } else if near == lo.y {
+            face(1, d.y)
+        } else {
+            face(2, d.z)
+        };
+        (near, f)
     } else {
-        (
-            far,
-            if far == hi.x {
-                0
-            } else if far == hi.y {
-                1
-            } else {
-                2
-            },
-        )
-    };
+        let f = if far == hi.x {
+            face(0, d.x)
+        } else if far == hi.y {
+            face(1, d.y)
+        } else {
+            face(2, d.z)
+        };
+        (far, f)
+    })
+}
+
+/// The outward normal of face `face` of a box, in the box's frame: face `2 a` faces
+/// `-a`, face `2 a + 1` faces `+a` (`-signum` of the ray's direction along `a`, which
+/// the cast read; a ray along `-0.0` counts as negative, as `signum` has it).
+fn face_normal(face: u8) -> Vector {
     let mut normal = Vector::ZERO;
-    normal[axis] = -ray.dir[axis].signum();
-    Some((t, normal))
+    normal[(face / 2) as usize] = if face % 2 == 1 { 1.0 } else { -1.0 };
+    normal
 }
 
 /// Same as [`cast_cuboid`] for a cylinder of axis y (parry's convention).
@@ -798,8 +903,8 @@ pub fn render_into(scene: &Scene, cameras: &[Camera], images: &mut Vec<CameraIma
     for c in cameras {
         c.validate()?;
     }
-    let primitives = visible_primitives(scene);
     let light = Vector::from_array(LIGHT_DIRECTION).normalize();
+    let primitives = visible_primitives(scene, light);
     images.truncate(cameras.len());
     for (i, c) in cameras.iter().enumerate() {
         let n = c.intrinsics.width * c.intrinsics.height;
@@ -821,54 +926,285 @@ pub fn render_into(scene: &Scene, cameras: &[Camera], images: &mut Vec<CameraIma
         img.segmentation.clear();
         img.segmentation.resize(n, 0);
     }
-    images.par_iter_mut().for_each(|img| {
-        let view = View::new(&img.camera, &primitives);
-        let k = img.camera.intrinsics;
-        img.rgb
-            .par_chunks_mut(3 * k.width)
-            .zip(img.depth.par_chunks_mut(k.width))
-            .zip(img.segmentation.par_chunks_mut(k.width))
-            .enumerate()
-            .for_each(|(v, ((rgb, depth), seg))| {
-                let dy = ((v as f64 - k.cy) / k.fy) as f32;
-                let tile_row = &view.tiles[(v / TILE) * view.tiles_x..];
-                for (u, &dx) in view.dx.iter().enumerate() {
-                    let (uu, vv) = (u as u16, v as u16);
-                    // (time of impact, slot, local normal); the time of impact is the
-                    // z-depth since the optical-frame direction has z = 1.
-                    let mut best: Option<(f32, u32, Vector)> = None;
-                    for c in &tile_row[u / TILE] {
-                        let max_toi = best.map_or(f32::MAX, |b| b.0);
-                        if c.min_depth >= max_toi {
-                            break;
-                        }
-                        if uu < c.rect[0] || uu > c.rect[1] || vv < c.rect[2] || vv > c.rect[3] {
-                            continue;
-                        }
-                        let l = &view.local[c.slot as usize];
-                        let ray = Ray::new(l.origin, l.axes[0] * dx + l.axes[1] * dy + l.axes[2]);
-                        let hit = primitives[l.primitive as usize].cast_local(&ray, max_toi);
-                        if let Some((t, normal)) = hit {
-                            best = Some((t, c.slot, normal));
-                        }
+    if pixel_major_reference() {
+        images
+            .par_iter_mut()
+            .for_each(|img| render_pixel_major(&primitives, light, img));
+    } else {
+        images
+            .par_iter_mut()
+            .for_each(|img| render_tile_major(&primitives, light, img));
+    }
+    Ok(())
+}
+
+static PIXEL_MAJOR_REFERENCE: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// Renders with the pixel-by-pixel loop this module used before the tile-by-tile one
+/// (every pixel walks its tile's candidates), for tests and benchmarks that compare the
+/// two: the images are the same, bit for bit. Process-wide; off by default.
+#[doc(hidden)]
+pub fn set_pixel_major_reference(on: bool) {
+    PIXEL_MAJOR_REFERENCE.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+fn pixel_major_reference() -> bool {
+    PIXEL_MAJOR_REFERENCE.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// The nearest hit of each pixel of one tile so far: time of impact (`f32::MAX` while
+/// none), the candidate's slot and the normal in the collider's frame.
+struct TileHits {
+    t: [f32; TILE * TILE],
+    slot: [u32; TILE * TILE],
+    /// The face of a cuboid ([`face_normal`]), or [`NO_FACE`] for other shapes, whose
+    /// normal is in `normal`.
+    face: [u8; TILE * TILE],
+    normal: [Vector; TILE * TILE],
+}
+
+/// [`TileHits::face`] of a hit on a shape other than a cuboid.
+const NO_FACE: u8 = u8::MAX;
+
+/// One camera, tile by tile: each tile's candidates in turn (nearest first), each cast
+/// for the pixels of the tile its rectangle covers, with the candidate's frame and shape
+/// kept in registers across them. Per pixel this makes the same casts, with the same
+/// rays and the same `max_toi`, in the same order, as [`render_pixel_major`]: a pixel
+/// stops at the first candidate whose box lies behind its nearest hit, and since the
+/// candidates come nearest first it skips every one after. So the images are the same,
+/// bit for bit; the work per cast is about a third.
+fn render_tile_major(primitives: &[Primitive], light: Vector, img: &mut CameraImage) {
+    let view = View::new(&img.camera, primitives);
+    let k = img.camera.intrinsics;
+    let w = k.width;
+    let dy: Vec<f32> = (0..k.height)
+        .map(|v| ((v as f64 - k.cy) / k.fy) as f32)
+        .collect();
+    img.rgb
+        .par_chunks_mut(3 * w * TILE)
+        .zip(img.depth.par_chunks_mut(w * TILE))
+        .zip(img.segmentation.par_chunks_mut(w * TILE))
+        .enumerate()
+        .for_each(|(ty, ((rgb, depth), seg))| {
+            let v0 = ty * TILE;
+            let rows = depth.len() / w;
+            let mut hits = TileHits {
+                t: [f32::MAX; TILE * TILE],
+                slot: [u32::MAX; TILE * TILE],
+                face: [NO_FACE; TILE * TILE],
+                normal: [Vector::ZERO; TILE * TILE],
+            };
+            for tx in 0..view.tiles_x {
+                let u0 = tx * TILE;
+                let cols = TILE.min(w - u0);
+                hits.t.fill(f32::MAX);
+                hits.slot.fill(u32::MAX);
+                // The farthest nearest hit of the tile's pixels (f32::MAX while any has
+                // none): a candidate behind it is behind every pixel's, and so are all
+                // later ones.
+                let mut farthest = f32::MAX;
+                for c in view.tile(ty * view.tiles_x + tx) {
+                    if c.min_depth >= farthest {
+                        break;
                     }
-                    if let Some((t, slot, normal)) = best {
-                        let p = &primitives[view.local[slot as usize].primitive as usize];
-                        let n = p.pose.rotation * normal;
-                        // Two-sided: shade the face the ray sees.
-                        let dir = view.axes[0] * dx + view.axes[1] * dy + view.axes[2];
-                        let n = if n.dot(dir) > 0.0 { -n } else { n };
-                        let shade = AMBIENT + DIFFUSE * n.dot(light).max(0.0);
-                        for (out, c) in rgb[3 * u..3 * u + 3].iter_mut().zip(p.appearance.color) {
-                            *out = ((c * shade).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
-                        }
-                        depth[u] = t;
-                        seg[u] = p.appearance.segment;
+                    let (cu0, cu1) = (
+                        (c.rect[0] as usize).max(u0),
+                        (c.rect[1] as usize).min(u0 + cols - 1),
+                    );
+                    let (cv0, cv1) = (
+                        (c.rect[2] as usize).max(v0),
+                        (c.rect[3] as usize).min(v0 + rows - 1),
+                    );
+                    if cu0 > cu1 || cv0 > cv1 {
+                        continue;
+                    }
+                    let l = &view.local[c.slot as usize];
+                    let p = &primitives[l.primitive as usize];
+                    let span = Span {
+                        u: (cu0, cu1),
+                        v: (cv0, cv1),
+                        u0,
+                        v0,
+                        dx: &view.dx,
+                        dy: &dy,
+                    };
+                    let wrote = match &p.kind {
+                        &Kind::Cuboid { half_extents } => span.cast(c, l, &mut hits, |ray, _| {
+                            cast_cuboid_face(half_extents, ray).map(|(t, f)| (t, Vector::ZERO, f))
+                        }),
+                        &Kind::Cylinder {
+                            half_height,
+                            radius,
+                        } => span.cast(c, l, &mut hits, |ray, _| {
+                            cast_cylinder(half_height, radius, ray).map(|(t, n)| (t, n, NO_FACE))
+                        }),
+                        Kind::Convex { planes } => span.cast(c, l, &mut hits, |ray, _| {
+                            cast_convex(planes, ray).map(|(t, n)| (t, n, NO_FACE))
+                        }),
+                        Kind::Parry => span.cast(c, l, &mut hits, |ray, max_toi| {
+                            p.shape
+                                .cast_local_ray_and_get_normal(ray, max_toi, false)
+                                .map(|h| (h.time_of_impact, h.normal, NO_FACE))
+                        }),
+                    };
+                    if wrote {
+                        farthest = (0..rows)
+                            .flat_map(|r| &hits.t[r * TILE..r * TILE + cols])
+                            .fold(0.0f32, |a, &b| a.max(b));
                     }
                 }
-            });
-    });
-    Ok(())
+                for r in 0..rows {
+                    let dyv = dy[v0 + r];
+                    for q in 0..cols {
+                        let slot = hits.slot[r * TILE + q];
+                        if slot == u32::MAX {
+                            continue;
+                        }
+                        let u = u0 + q;
+                        let i = r * w + u;
+                        let p = &primitives[view.local[slot as usize].primitive as usize];
+                        let (dx, face) = (view.dx[u], hits.face[r * TILE + q]);
+                        let colour = if face == NO_FACE {
+                            shade(p, &view, light, dx, dyv, hits.normal[r * TILE + q])
+                        } else {
+                            shade_face(p, &view, dx, dyv, face)
+                        };
+                        rgb[3 * i..3 * i + 3].copy_from_slice(&colour);
+                        depth[i] = hits.t[r * TILE + q];
+                        seg[i] = p.appearance.segment;
+                    }
+                }
+            }
+        });
+}
+
+/// The pixels of one tile a candidate's rectangle covers.
+struct Span<'a> {
+    /// Inclusive image columns and rows.
+    u: (usize, usize),
+    v: (usize, usize),
+    /// The tile's first column and row.
+    u0: usize,
+    v0: usize,
+    dx: &'a [f32],
+    dy: &'a [f32],
+}
+
+impl Span<'_> {
+    /// Casts the candidate for every covered pixel still in front of its box (as the
+    /// pixel-major loop's `break` and `max_toi`), keeping the nearer hits. Whether any
+    /// hit was kept.
+    #[inline(always)]
+    fn cast(
+        &self,
+        c: &Candidate,
+        l: &LocalCamera,
+        hits: &mut TileHits,
+        cast: impl Fn(&Ray, f32) -> Option<(f32, Vector, u8)>,
+    ) -> bool {
+        let mut wrote = false;
+        for v in self.v.0..=self.v.1 {
+            let dy = self.dy[v];
+            let row = (v - self.v0) * TILE;
+            for u in self.u.0..=self.u.1 {
+                let j = row + u - self.u0;
+                let max_toi = hits.t[j];
+                if c.min_depth >= max_toi {
+                    continue;
+                }
+                let ray = Ray::new(
+                    l.origin,
+                    l.axes[0] * self.dx[u] + l.axes[1] * dy + l.axes[2],
+                );
+                if let Some((t, normal, face)) = cast(&ray, max_toi).filter(|h| h.0 < max_toi) {
+                    hits.t[j] = t;
+                    hits.slot[j] = c.slot;
+                    hits.face[j] = face;
+                    hits.normal[j] = normal;
+                    wrote = true;
+                }
+            }
+        }
+        wrote
+    }
+}
+
+/// The colour of a hit: the collider's colour, Lambertian-shaded on the face the ray sees
+/// (`normal` in the collider's frame).
+#[inline(always)]
+fn shade(p: &Primitive, view: &View, light: Vector, dx: f32, dy: f32, normal: Vector) -> [u8; 3] {
+    let n = p.pose.rotation * normal;
+    // Two-sided: shade the face the ray sees.
+    let dir = view.axes[0] * dx + view.axes[1] * dy + view.axes[2];
+    shaded(
+        if n.dot(dir) > 0.0 { -n } else { n },
+        light,
+        p.appearance.color,
+    )
+}
+
+/// [`shade`] for face `face` of a cuboid, from the colours [`visible_primitives`]
+/// computed with the same arithmetic.
+#[inline(always)]
+fn shade_face(p: &Primitive, view: &View, dx: f32, dy: f32, face: u8) -> [u8; 3] {
+    let f = &p.faces[face as usize];
+    let dir = view.axes[0] * dx + view.axes[1] * dy + view.axes[2];
+    if f.normal.dot(dir) > 0.0 {
+        f.back
+    } else {
+        f.front
+    }
+}
+
+/// `color` lit by `light` on a face of world normal `n`.
+#[inline(always)]
+fn shaded(n: Vector, light: Vector, color: [f32; 3]) -> [u8; 3] {
+    let shade = AMBIENT + DIFFUSE * n.dot(light).max(0.0);
+    color.map(|c| ((c * shade).clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
+}
+
+/// One camera, pixel by pixel: each pixel walks its tile's candidates, nearest first.
+/// The reference for [`render_tile_major`] ([`set_pixel_major_reference`]).
+fn render_pixel_major(primitives: &[Primitive], light: Vector, img: &mut CameraImage) {
+    let view = View::new(&img.camera, primitives);
+    let k = img.camera.intrinsics;
+    img.rgb
+        .par_chunks_mut(3 * k.width)
+        .zip(img.depth.par_chunks_mut(k.width))
+        .zip(img.segmentation.par_chunks_mut(k.width))
+        .enumerate()
+        .for_each(|(v, ((rgb, depth), seg))| {
+            let dy = ((v as f64 - k.cy) / k.fy) as f32;
+            let tile_row = (v / TILE) * view.tiles_x;
+            for (u, &dx) in view.dx.iter().enumerate() {
+                let (uu, vv) = (u as u16, v as u16);
+                // (time of impact, slot, local normal); the time of impact is the
+                // z-depth since the optical-frame direction has z = 1.
+                let mut best: Option<(f32, u32, Vector)> = None;
+                for c in view.tile(tile_row + u / TILE) {
+                    let max_toi = best.map_or(f32::MAX, |b| b.0);
+                    if c.min_depth >= max_toi {
+                        break;
+                    }
+                    if uu < c.rect[0] || uu > c.rect[1] || vv < c.rect[2] || vv > c.rect[3] {
+                        continue;
+                    }
+                    let l = &view.local[c.slot as usize];
+                    let ray = Ray::new(l.origin, l.axes[0] * dx + l.axes[1] * dy + l.axes[2]);
+                    let hit = primitives[l.primitive as usize].cast_local(&ray, max_toi);
+                    if let Some((t, normal)) = hit {
+                        best = Some((t, c.slot, normal));
+                    }
+                }
+                if let Some((t, slot, normal)) = best {
+                    let p = &primitives[view.local[slot as usize].primitive as usize];
+                    rgb[3 * u..3 * u + 3].copy_from_slice(&shade(p, &view, light, dx, dy, normal));
+                    depth[u] = t;
+                    seg[u] = p.appearance.segment;
+                }
+            }
+        });
 }
 
 #[cfg(test)]
@@ -1043,7 +1379,8 @@ mod tests {
             ..CameraConfig::default()
         };
         let cameras = scene_cameras(&scene, &cfg).unwrap();
-        let primitives = visible_primitives(&scene);
+        let light = Vector::from_array(LIGHT_DIRECTION).normalize();
+        let primitives = visible_primitives(&scene, light);
         for img in render(&scene, &cameras).unwrap() {
             let k = img.camera.intrinsics;
             let pose = to_pose(&img.camera.world_from_camera);

@@ -4,13 +4,15 @@
 
 use env_core::arm::Side;
 use env_core::camera::{
-    hand_from_wrist_camera, render, scene_cameras, Camera, CameraConfig, CameraImage, Intrinsics,
-    AMBIENT, CAMERA_NAMES, DIFFUSE, LIGHT_DIRECTION,
+    hand_from_wrist_camera, render, scene_cameras, set_pixel_major_reference, Camera, CameraConfig,
+    CameraImage, Intrinsics, AMBIENT, CAMERA_NAMES, DIFFUSE, LIGHT_DIRECTION,
 };
 use env_core::robot::HOME_Q;
 use env_core::scene::{
     Scene, SEGMENT_FIRST_OBJECT, SEGMENT_LEFT_ARM, SEGMENT_RIGHT_ARM, SEGMENT_TABLE,
 };
+use env_core::sim::Sim;
+use env_core::tasks::TaskKind;
 use env_core::SimError;
 use nalgebra::{Isometry3, Point3};
 
@@ -490,6 +492,72 @@ fn rendering_into_reused_buffers_equals_a_fresh_render() {
             assert_eq!(got, want, "camera {i}");
             got.point_cloud_into(&mut clouds[i]);
             assert_eq!(clouds[i], want.point_cloud(), "camera {i}'s points");
+        }
+    }
+}
+
+/// The tile-by-tile render gives the pixel-by-pixel one's images, bit for bit, in every
+/// task's scene (after reset and along the expert's first moves), at the env's image
+/// size and at one that is not a whole number of tiles.
+#[test]
+fn tile_major_render_matches_pixel_major_bit_for_bit() {
+    // The switch is process-wide: a test rendering meanwhile gets the reference's images,
+    // which are the same.
+    let same = |a: &CameraImage, b: &CameraImage, what: &str| {
+        assert_eq!(a.rgb, b.rgb, "{what}: rgb");
+        assert_eq!(a.segmentation, b.segmentation, "{what}: segmentation");
+        let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.depth), bits(&b.depth), "{what}: depth");
+    };
+    // A camera inside a box sees its inner faces (shaded from the inside).
+    let (scene, _) = scene_with_box();
+    let inside = [camera([0.4, 0.0, 0.1], [0.5, 0.1, 0.0], [0.0, 0.0, 1.0])];
+    set_pixel_major_reference(true);
+    let reference = render(&scene, &inside);
+    set_pixel_major_reference(false);
+    same(
+        &reference.unwrap()[0],
+        &render(&scene, &inside).unwrap()[0],
+        "inside a box",
+    );
+    let sizes = [(128, 128), (61, 45)];
+    for task in TaskKind::ALL {
+        let mut sim = Sim::new(task).unwrap();
+        sim.reset(7, None).unwrap();
+        for step in 0..3 {
+            for &(width, height) in &sizes {
+                let cfg = CameraConfig {
+                    width,
+                    height,
+                    ..CameraConfig::default()
+                };
+                let cameras = scene_cameras(&sim.scene, &cfg).unwrap();
+                set_pixel_major_reference(true);
+                let reference = render(&sim.scene, &cameras);
+                set_pixel_major_reference(false);
+                let (reference, tiled) =
+                    (reference.unwrap(), render(&sim.scene, &cameras).unwrap());
+                for (a, b) in reference.iter().zip(&tiled) {
+                    let what = format!(
+                        "{} step {step} {}x{height} {}",
+                        task.name(),
+                        width,
+                        a.camera.name
+                    );
+                    assert_eq!(a.rgb, b.rgb, "{what}: rgb");
+                    assert_eq!(a.segmentation, b.segmentation, "{what}: segmentation");
+                    let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&a.depth), bits(&b.depth), "{what}: depth");
+                    assert!(
+                        a.segmentation.iter().any(|&s| s != 0),
+                        "{what}: nothing in view"
+                    );
+                }
+            }
+            let Some(action) = sim.expert_action() else {
+                break;
+            };
+            sim.step(&action);
         }
     }
 }
