@@ -394,7 +394,8 @@ pub struct Voxelizer {
     /// Step-1 output, one per point chunk.
     chunks: Vec<ChunkScratch>,
     /// Histogram -> voxel start offsets -> (after the scatter) voxel end offsets;
-    /// `size³`, each slab using its own range.
+    /// `size³`, each slab using its own range. All zeros between calls (each call
+    /// clears the entries it set), so a call does not clear `size³` entries first.
     off: Vec<u32>,
     /// Occupied voxels (slab-local index), in order, at the start of each slab's range.
     occ: Vec<u32>,
@@ -694,8 +695,7 @@ fn process_slab<const NF: usize>(
     let v0 = (row0 * s) as u32; // flat index of this slab's first voxel
     let buckets = || chunks.iter().map(|ch| &ch.pairs[t][..ch.len[t]]);
 
-    // Histogram.
-    off.fill(0);
+    // Histogram (`off` is all zeros between calls: see the end).
     let mut used = 0usize;
     for b in buckets() {
         used += b.len();
@@ -703,16 +703,23 @@ fn process_slab<const NF: usize>(
             off[(v - v0) as usize] += 1;
         }
     }
-    // Exclusive prefix sum, listing the occupied voxels branch-free (always write at
-    // `n_occ`, advance only if occupied).
+    // Exclusive prefix sum of the occupied voxels, listing them branch-free (always
+    // write at `n_occ`, advance only if occupied). Most voxels are empty (a few thousand
+    // of 125,000 in the env's scenes): runs of 16 empty ones are skipped whole, and an
+    // empty voxel's entry stays 0 (nothing reads it).
     let mut run = 0u32;
     let mut n_occ = 0usize;
-    for (lv, o) in off.iter_mut().enumerate() {
-        let c = *o;
-        occ[n_occ] = lv as u32;
-        n_occ += (c != 0) as usize;
-        *o = run;
-        run += c;
+    for (b, block) in off.chunks_mut(PREFIX_BLOCK).enumerate() {
+        if block.iter().fold(0, |a, &c| a | c) == 0 {
+            continue;
+        }
+        for (j, o) in block.iter_mut().enumerate() {
+            let c = *o;
+            occ[n_occ] = (b * PREFIX_BLOCK + j) as u32;
+            n_occ += (c != 0) as usize;
+            *o = if c != 0 { run } else { 0 };
+            run += c;
+        }
     }
     // Scatter the records into voxel order; afterwards off[lv] = end of voxel lv's
     // records. Copying the features (not just point ids) lets the sweep read them
@@ -738,6 +745,10 @@ fn process_slab<const NF: usize>(
         }
     }
     sweep::<NF>(s, k, &occ[..n_occ], off, sorted, row0, planes);
+    // Back to all zeros for the next call (instead of clearing the whole histogram).
+    for &lv in &occ[..n_occ] {
+        off[lv as usize] = 0;
+    }
     (used, n_occ)
 }
 
@@ -824,6 +835,9 @@ fn sweep<const NF: usize>(
         r = rb;
     }
 }
+
+/// Voxels per run of the prefix sum that is skipped when all are empty.
+const PREFIX_BLOCK: usize = 16;
 
 /// Most points per call: point ids and per-voxel counts are `u32`.
 const MAX_POINTS: usize = u32::MAX as usize - 1;
@@ -1271,6 +1285,40 @@ mod tests {
         assert_matches(&one, &want);
         for threads in [2, 3, 5] {
             assert_eq!(run(threads), one, "{threads} threads");
+        }
+    }
+
+    /// One voxeliser reused at 50³ (the parallel path) while the thread count, and with it
+    /// the slabs, changes between calls, on clouds that move: each call's grid is a fresh
+    /// voxeliser's (the histogram it leaves behind is all zeros whatever the partition).
+    #[test]
+    fn voxel_reuse_across_thread_counts_matches_fresh() {
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let spec = VoxelGridSpec::cube([0.0, 0.0, 0.5], 0.4, 50).unwrap();
+        let mut vx = Voxelizer::new(spec, 1).unwrap();
+        for (round, threads) in [2, 1, 3, 2, 5, 1].into_iter().enumerate() {
+            let (pts, rgb, att) = random_cloud(
+                &mut rng,
+                30_000 + 4_000 * round,
+                1,
+                -0.3,
+                0.1 + 0.05 * round as f32,
+            );
+            let pts: Vec<[f32; 3]> = pts.iter().map(|p| [p[0], p[1], p[2] + 0.5]).collect();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let reused = pool.install(|| vx.voxelize(&pts, &rgb, &att).unwrap().clone());
+            assert_eq!(
+                reused,
+                voxelize(&spec, &pts, &rgb, &att, 1).unwrap(),
+                "round {round}"
+            );
+            assert!(
+                vx.off.iter().all(|&o| o == 0),
+                "round {round}: histogram left behind"
+            );
         }
     }
 
