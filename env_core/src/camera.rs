@@ -39,6 +39,7 @@ use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query::Ray;
 use rapier3d::parry::shape::{ConvexPolyhedron, Shape};
 use rayon::prelude::*;
+use wide::f32x8;
 
 use crate::arm::Side;
 use crate::convert::to_pose;
@@ -601,7 +602,8 @@ struct LocalCamera {
 /// nearest first.
 struct View {
     axes: [Vector; 3],
-    /// Optical-frame ray x of each column, `(u - cx) / fx`.
+    /// Optical-frame ray x of each column, `(u - cx) / fx`, for whole tiles (the columns
+    /// past the image repeat the last one).
     dx: Vec<f32>,
     local: Vec<LocalCamera>,
     tiles_x: usize,
@@ -736,8 +738,9 @@ impl View {
                 fill[t] += 1;
             }
         }
-        let dx = (0..k.width)
-            .map(|u| ((u as f64 - k.cx) / k.fx) as f32)
+        // Padded to whole tiles (the padding's rays are cast and never kept).
+        let dx = (0..tiles_x * TILE)
+            .map(|u| ((u.min(k.width - 1) as f64 - k.cx) / k.fx) as f32)
             .collect();
         Self {
             axes,
@@ -1030,9 +1033,9 @@ fn render_tile_major(primitives: &[Primitive], light: Vector, img: &mut CameraIm
                         dy: &dy,
                     };
                     let wrote = match &p.kind {
-                        &Kind::Cuboid { half_extents } => span.cast(c, l, &mut hits, |ray, _| {
-                            cast_cuboid_face(half_extents, ray).map(|(t, f)| (t, Vector::ZERO, f))
-                        }),
+                        &Kind::Cuboid { half_extents } => {
+                            span.cast_cuboid(c, l, half_extents, &mut hits)
+                        }
                         &Kind::Cylinder {
                             half_height,
                             radius,
@@ -1127,6 +1130,112 @@ impl Span<'_> {
             }
         }
         wrote
+    }
+}
+
+impl Span<'_> {
+    /// [`Span::cast`] for a cuboid, a tile row of rays at a time: [`cast_cuboid_face`]'s
+    /// arithmetic lane by lane, with selects for its branches (its `min`, `max` and
+    /// comparisons are selects already), so that the compiler can vectorise it. Each
+    /// lane computes what the scalar cast computes for its ray, bit for bit.
+    #[inline(always)]
+    fn cast_cuboid(
+        &self,
+        c: &Candidate,
+        l: &LocalCamera,
+        half_extents: Vector,
+        hits: &mut TileHits,
+    ) -> bool {
+        let (lo_off, hi_off) = (-half_extents - l.origin, half_extents - l.origin);
+        let dx: &[f32; TILE] = self.dx[self.u0..self.u0 + TILE]
+            .try_into()
+            .expect("padded to whole tiles");
+        let mut wrote = false;
+        for v in self.v.0..=self.v.1 {
+            let (t, face, hit) = cuboid_lanes(lo_off, hi_off, &l.axes, dx, self.dy[v]);
+            let row = (v - self.v0) * TILE;
+            for u in self.u.0..=self.u.1 {
+                let (q, j) = (u - self.u0, row + u - self.u0);
+                let max_toi = hits.t[j];
+                if c.min_depth >= max_toi || hit >> q & 1 == 0 || t[q] >= max_toi {
+                    continue;
+                }
+                hits.t[j] = t[q];
+                hits.slot[j] = c.slot;
+                hits.face[j] = face.face(q);
+                wrote = true;
+            }
+        }
+        wrote
+    }
+}
+
+/// [`cast_cuboid_face`] for the rays of one tile row (`origin`, direction
+/// `axes[0] dx + axes[1] dy + axes[2]`), with `lo_off = -half_extents - origin` and
+/// `hi_off = half_extents - origin`: per lane the time of impact, the face and (bit `q`
+/// of the mask) whether the ray hits. The same IEEE operations, lane by lane: products,
+/// sums and quotients are exact-rounded in SIMD as in scalar code, and every `min`,
+/// `max` and branch of the scalar cast is a comparison and a select here (a comparison
+/// with a NaN is false in both).
+#[inline(always)]
+fn cuboid_lanes(
+    lo_off: Vector,
+    hi_off: Vector,
+    axes: &[Vector; 3],
+    dx: &[f32; TILE],
+    dy: f32,
+) -> ([f32; TILE], LaneFaces, u32) {
+    let dx = f32x8::new(*dx);
+    let splat = f32x8::splat;
+    // As `axes[0] * dx + axes[1] * dy + axes[2]`, component by component.
+    let d = [0, 1, 2].map(|a| splat(axes[0][a]) * dx + splat(axes[1][a] * dy) + splat(axes[2][a]));
+    let inv = d.map(|x| splat(1.0) / x);
+    let a = [0, 1, 2].map(|i| splat(lo_off[i]) * inv[i]);
+    let b = [0, 1, 2].map(|i| splat(hi_off[i]) * inv[i]);
+    // glam's `min` / `max`: `if a < b { a } else { b }`, `if a > b { a } else { b }`.
+    let min = |x: f32x8, y: f32x8| x.simd_lt(y).select(x, y);
+    let max = |x: f32x8, y: f32x8| x.simd_gt(y).select(x, y);
+    let lo = [0, 1, 2].map(|i| min(a[i], b[i]));
+    let hi = [0, 1, 2].map(|i| max(a[i], b[i]));
+    let near = max(lo[0], max(lo[1], lo[2]));
+    let far = min(hi[0], min(hi[1], hi[2]));
+    let hit = near.simd_le(far) & far.simd_ge(splat(0.0));
+    let entering = near.simd_ge(splat(0.0));
+    let t = entering.select(near, far);
+    // The axis: the first whose entry (or exit) is the time of impact.
+    let on0 = t.simd_eq(entering.select(lo[0], hi[0]));
+    let on1 = t.simd_eq(entering.select(lo[1], hi[1]));
+    let along = on0.select(d[0], on1.select(d[1], d[2]));
+    let faces = LaneFaces {
+        on0: on0.to_bitmask(),
+        on1: on1.to_bitmask(),
+        negative: along.is_sign_negative().to_bitmask(),
+    };
+    (t.to_array(), faces, hit.to_bitmask())
+}
+
+/// The faces [`cuboid_lanes`] hit, as bit masks over the lanes (read only for the lanes
+/// a render keeps).
+struct LaneFaces {
+    /// The time of impact is the x slab's (first), the y slab's.
+    on0: u32,
+    on1: u32,
+    /// The ray runs towards -axis along that axis.
+    negative: u32,
+}
+
+impl LaneFaces {
+    /// Lane `q`'s face ([`face_normal`]).
+    #[inline(always)]
+    fn face(&self, q: usize) -> u8 {
+        let axis = if self.on0 >> q & 1 == 1 {
+            0
+        } else if self.on1 >> q & 1 == 1 {
+            1
+        } else {
+            2
+        };
+        2 * axis + (self.negative >> q & 1) as u8
     }
 }
 
