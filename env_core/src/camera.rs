@@ -25,13 +25,16 @@
 //! Rapier's broad phase is empty before the first step and stale after
 //! teleports, so each render snapshots the colliders itself: per camera, every
 //! collider's oriented bounding box is projected into the image (clipped at a
-//! 1 mm near plane) and binned into 8 x 8 pixel tiles, nearest first. A pixel
-//! casts its ray, in the collider's frame, only against the candidates whose
-//! rectangle covers it, and stops at the first whose box lies behind the
-//! nearest hit so far. Cuboids and cylinders are cast in closed form, other
-//! shapes with parry. Rows of all cameras are rendered in parallel with rayon.
-//! Three 128 x 128 cameras take 1.4-2.6 ms on the 2-core dev machine, 2.8-3.5 ms
-//! on one thread (`cargo bench -p env_bench --bench camera`).
+//! 1 mm near plane) and binned into 8 x 8 pixel tiles, nearest first. The image
+//! is rendered tile by tile: each candidate of a tile is cast, in the collider's
+//! frame, for the tile's pixels its rectangle covers, and a pixel skips the
+//! candidates whose box lies behind its nearest hit so far. Cuboids are cast in
+//! closed form for a tile row of rays at once (SIMD lanes), cylinders and convex
+//! polyhedra in closed form per ray, other shapes with parry. Tile rows of all
+//! cameras are rendered in parallel with rayon. The images are bit for bit those
+//! of the pixel-by-pixel loop this replaced ([`set_pixel_major_reference`]).
+//! Three 128 x 128 cameras take ~0.65 ms on the 2-core dev machine, ~1.9 ms on
+//! one thread (`cargo bench -p env_bench --bench camera`).
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::{Pose, Vector};
