@@ -394,8 +394,7 @@ pub struct Voxelizer {
     /// Step-1 output, one per point chunk.
     chunks: Vec<ChunkScratch>,
     /// Histogram -> voxel start offsets -> (after the scatter) voxel end offsets;
-    /// `size³`, each slab using its own range. All zeros between calls (each call
-    /// clears the entries it set), so a call does not clear `size³` entries first.
+    /// `size³`, each slab using its own range.
     off: Vec<u32>,
     /// Occupied voxels (slab-local index), in order, at the start of each slab's range.
     occ: Vec<u32>,
@@ -695,7 +694,8 @@ fn process_slab<const NF: usize>(
     let v0 = (row0 * s) as u32; // flat index of this slab's first voxel
     let buckets = || chunks.iter().map(|ch| &ch.pairs[t][..ch.len[t]]);
 
-    // Histogram (`off` is all zeros between calls: see the end).
+    // Histogram.
+    off.fill(0);
     let mut used = 0usize;
     for b in buckets() {
         used += b.len();
@@ -703,23 +703,16 @@ fn process_slab<const NF: usize>(
             off[(v - v0) as usize] += 1;
         }
     }
-    // Exclusive prefix sum of the occupied voxels, listing them branch-free (always
-    // write at `n_occ`, advance only if occupied). Most voxels are empty (a few thousand
-    // of 125,000 in the env's scenes): runs of 16 empty ones are skipped whole, and an
-    // empty voxel's entry stays 0 (nothing reads it).
+    // Exclusive prefix sum, listing the occupied voxels branch-free (always write at
+    // `n_occ`, advance only if occupied).
     let mut run = 0u32;
     let mut n_occ = 0usize;
-    for (b, block) in off.chunks_mut(PREFIX_BLOCK).enumerate() {
-        if block.iter().fold(0, |a, &c| a | c) == 0 {
-            continue;
-        }
-        for (j, o) in block.iter_mut().enumerate() {
-            let c = *o;
-            occ[n_occ] = (b * PREFIX_BLOCK + j) as u32;
-            n_occ += (c != 0) as usize;
-            *o = if c != 0 { run } else { 0 };
-            run += c;
-        }
+    for (lv, o) in off.iter_mut().enumerate() {
+        let c = *o;
+        occ[n_occ] = lv as u32;
+        n_occ += (c != 0) as usize;
+        *o = run;
+        run += c;
     }
     // Scatter the records into voxel order; afterwards off[lv] = end of voxel lv's
     // records. Copying the features (not just point ids) lets the sweep read them
@@ -745,10 +738,6 @@ fn process_slab<const NF: usize>(
         }
     }
     sweep::<NF>(s, k, &occ[..n_occ], off, sorted, row0, planes);
-    // Back to all zeros for the next call (instead of clearing the whole histogram).
-    for &lv in &occ[..n_occ] {
-        off[lv as usize] = 0;
-    }
     (used, n_occ)
 }
 
@@ -835,9 +824,6 @@ fn sweep<const NF: usize>(
         r = rb;
     }
 }
-
-/// Voxels per run of the prefix sum that is skipped when all are empty.
-const PREFIX_BLOCK: usize = 16;
 
 /// Most points per call: point ids and per-voxel counts are `u32`.
 const MAX_POINTS: usize = u32::MAX as usize - 1;
@@ -1290,7 +1276,7 @@ mod tests {
 
     /// One voxeliser reused at 50³ (the parallel path) while the thread count, and with it
     /// the slabs, changes between calls, on clouds that move: each call's grid is a fresh
-    /// voxeliser's (the histogram it leaves behind is all zeros whatever the partition).
+    /// voxeliser's (no scratch of one partition leaks into the next).
     #[test]
     fn voxel_reuse_across_thread_counts_matches_fresh() {
         let mut rng = ChaCha8Rng::seed_from_u64(23);
@@ -1314,10 +1300,6 @@ mod tests {
                 reused,
                 voxelize(&spec, &pts, &rgb, &att, 1).unwrap(),
                 "round {round}"
-            );
-            assert!(
-                vx.off.iter().all(|&o| o == 0),
-                "round {round}: histogram left behind"
             );
         }
     }
