@@ -819,25 +819,15 @@ fn cast_cuboid_face(half_extents: Vector, ray: &Ray) -> Option<(f32, u8)> {
     // normal points against the ray's direction along that axis.
     let face = |axis: u8, d: f32| 2 * axis + d.is_sign_negative() as u8;
     let d = ray.dir;
-    Some(if near >= 0.0 {
-        let f = if near == lo.x {
-            face(0, d.x)
-        } else if near == lo.y {
-            face(1, d.y)
-        } else {
-            face(2, d.z)
-        };
-        (near, f)
+    let (t, slabs) = if near >= 0.0 { (near, lo) } else { (far, hi) };
+    let f = if t == slabs.x {
+        face(0, d.x)
+    } else if t == slabs.y {
+        face(1, d.y)
     } else {
-        let f = if far == hi.x {
-            face(0, d.x)
-        } else if far == hi.y {
-            face(1, d.y)
-        } else {
-            face(2, d.z)
-        };
-        (far, f)
-    })
+        face(2, d.z)
+    };
+    Some((t, f))
 }
 
 /// The outward normal of face `face` of a box, in the box's frame: face `2 a` faces
@@ -974,12 +964,11 @@ struct TileHits {
 const NO_FACE: u8 = u8::MAX;
 
 /// One camera, tile by tile: each tile's candidates in turn (nearest first), each cast
-/// for the pixels of the tile its rectangle covers, with the candidate's frame and shape
-/// kept in registers across them. Per pixel this makes the same casts, with the same
-/// rays and the same `max_toi`, in the same order, as [`render_pixel_major`]: a pixel
-/// stops at the first candidate whose box lies behind its nearest hit, and since the
-/// candidates come nearest first it skips every one after. So the images are the same,
-/// bit for bit; the work per cast is about a third.
+/// for the pixels of the tile its rectangle covers (one dispatch on the shape per
+/// candidate, not per pixel). Per pixel this makes the same casts, with the same rays and
+/// the same `max_toi`, in the same order, as [`render_pixel_major`]: a pixel stops at the
+/// first candidate whose box lies behind its nearest hit, and since the candidates come
+/// nearest first it skips every one after. So the images are the same, bit for bit.
 fn render_tile_major(primitives: &[Primitive], light: Vector, img: &mut CameraImage) {
     let view = View::new(&img.camera, primitives);
     let k = img.camera.intrinsics;
@@ -1134,13 +1123,10 @@ impl Span<'_> {
         }
         wrote
     }
-}
 
-impl Span<'_> {
-    /// [`Span::cast`] for a cuboid, a tile row of rays at a time: [`cast_cuboid_face`]'s
-    /// arithmetic lane by lane, with selects for its branches (its `min`, `max` and
-    /// comparisons are selects already), so that the compiler can vectorise it. Each
-    /// lane computes what the scalar cast computes for its ray, bit for bit.
+    /// [`Span::cast`] for a cuboid, a tile row of rays at a time ([`cuboid_lanes`]: each
+    /// lane computes what [`cast_cuboid_face`] computes for its ray, bit for bit). The
+    /// lanes of the row outside the rectangle are cast too and never kept.
     #[inline(always)]
     fn cast_cuboid(
         &self,
@@ -1217,13 +1203,14 @@ fn cuboid_lanes(
     (t.to_array(), faces, hit.to_bitmask())
 }
 
-/// The faces [`cuboid_lanes`] hit, as bit masks over the lanes (read only for the lanes
-/// a render keeps).
+/// The faces [`cuboid_lanes`] hit, as bit masks over the lanes (decoded only for the
+/// lanes a render keeps).
 struct LaneFaces {
-    /// The time of impact is the x slab's (first), the y slab's.
+    /// The time of impact is the x slab's entry (or exit) time.
     on0: u32,
+    /// ... the y slab's (read where `on0` is not set; else the z slab's).
     on1: u32,
-    /// The ray runs towards -axis along that axis.
+    /// The ray's direction along the face's axis is negative (`-0.0` included).
     negative: u32,
 }
 
@@ -1289,7 +1276,7 @@ fn render_pixel_major(primitives: &[Primitive], light: Vector, img: &mut CameraI
         .for_each(|(v, ((rgb, depth), seg))| {
             let dy = ((v as f64 - k.cy) / k.fy) as f32;
             let tile_row = (v / TILE) * view.tiles_x;
-            for (u, &dx) in view.dx.iter().enumerate() {
+            for (u, &dx) in view.dx[..k.width].iter().enumerate() {
                 let (uu, vv) = (u as u16, v as u16);
                 // (time of impact, slot, local normal); the time of impact is the
                 // z-depth since the optical-frame direction has z = 1.

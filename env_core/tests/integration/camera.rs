@@ -544,10 +544,7 @@ fn tile_major_render_matches_pixel_major_bit_for_bit() {
                         width,
                         a.camera.name
                     );
-                    assert_eq!(a.rgb, b.rgb, "{what}: rgb");
-                    assert_eq!(a.segmentation, b.segmentation, "{what}: segmentation");
-                    let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&a.depth), bits(&b.depth), "{what}: depth");
+                    same(a, b, &what);
                     assert!(
                         a.segmentation.iter().any(|&s| s != 0),
                         "{what}: nothing in view"
