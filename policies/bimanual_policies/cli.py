@@ -1,4 +1,7 @@
-"""Command line of the learning package; ``bimanual train`` is this ``train`` command.
+"""Command line of the learning package. Each command is a ``Command`` (help, add_arguments, run),
+declared in ``policies/pyproject.toml`` under ``[project.entry-points."bimanual.commands"]``; the
+simulator's ``bimanual`` command finds them there (``bimanual train`` is this ``TRAIN``) without
+importing this package by name. ``bimanual-policies`` (``main`` below) runs the same commands.
 
 bimanual train --data data/open_drawer_10.h5 --config cpu --steps 3000 --out runs/drawer
 torchrun --standalone --nproc-per-node 2 -m bimanual_policies.cli train ...  (DDP: gloo on CPU, nccl on GPU)
@@ -9,6 +12,9 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from collections.abc import Callable
+from dataclasses import asdict, fields
+from typing import NamedTuple
 
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
 from bimanual_policies.config import CONFIGS, add_training_switches, get_config, training_switch_changes
@@ -169,13 +175,40 @@ def eval_command(args: argparse.Namespace) -> int:
     return 0
 
 
-#: name -> (help, add arguments, run): what ``bimanual`` delegates to this package.
-COMMANDS = {
-    "train": ("train the acting and stabilizing policy networks", add_train_arguments, train_command),
-    "eval": ("evaluate a trained run with the reference protocol", add_eval_arguments, eval_command),
-    "ablate": ("train, select, test and export each saliency setting", add_ablate_arguments, ablate_command),
-    "qmap": ("a run's translation Q-map against the expert's keyframes", add_qmap_arguments, qmap_command),
-}
+def add_main_job_arguments(p: argparse.ArgumentParser) -> None:
+    from bimanual_policies.pipeline import MainJobConfig
+
+    for f, default in asdict(MainJobConfig()).items():
+        p.add_argument(f"--{f}", type=type(default), default=default)
+
+
+def main_job_command(args: argparse.Namespace) -> int:
+    from bimanual_policies.pipeline import MainJobConfig, main_job
+
+    main_job(MainJobConfig(**{f.name: getattr(args, f.name) for f in fields(MainJobConfig)}))
+    return 0
+
+
+class Command(NamedTuple):
+    """One command: what an entry point of the ``bimanual.commands`` group points at."""
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+TRAIN = Command("train the acting and stabilizing policy networks", add_train_arguments, train_command)
+EVAL = Command("evaluate a trained run with the reference protocol", add_eval_arguments, eval_command)
+ABLATE = Command("train, select, test and export each saliency setting", add_ablate_arguments, ablate_command)
+QMAP = Command("a run's translation Q-map against the expert's keyframes", add_qmap_arguments, qmap_command)
+MAIN_JOB = Command(
+    "the main job: motion, demos, replay, observation, training, evaluation, report",
+    add_main_job_arguments,
+    main_job_command,
+)
+
+#: name -> Command: what ``bimanual`` finds through the entry points (policies/pyproject.toml).
+COMMANDS = {"train": TRAIN, "eval": EVAL, "ablate": ABLATE, "qmap": QMAP, "main-job": MAIN_JOB}
 
 
 def main(argv: list[str] | None = None) -> int:

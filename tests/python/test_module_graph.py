@@ -70,3 +70,41 @@ def test_no_import_cycles():
         if m not in state:
             visit(m, [m])
     assert not cycles, cycles
+
+
+def _imported_names(path: Path) -> set[str]:
+    """Every module ``path`` imports, in functions too, and every ``importlib.import_module`` /
+    ``__import__`` of a string constant."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
+            f = node.func
+            fname = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+            if fname in ("import_module", "__import__") and isinstance(node.args[0].value, str):
+                names.add(node.args[0].value)
+    return names
+
+
+def test_the_simulator_never_imports_the_learning_package():
+    """One direction: ``bimanual_policies`` builds on ``bimanual``; nothing under python_env/python
+    imports ``bimanual_policies`` (the ``bimanual`` command finds its commands through entry points)."""
+    sources = sorted((ROOT / "python_env/python").rglob("*.py"))
+    assert len(sources) > 10
+    offenders = {
+        str(p.relative_to(ROOT)): sorted(
+            n for n in _imported_names(p) if n.split(".")[0] == "bimanual_policies"
+        )
+        for p in sources
+    }
+    assert not {k: v for k, v in offenders.items() if v}
+
+
+def test_package_import_graph():
+    """The package-level graph: the learning package imports the simulator, never the reverse."""
+    graph = _graph()
+    arrows = {(a.split(".")[0], b.split(".")[0]) for a, deps in graph.items() for b in deps}
+    assert {(a, b) for a, b in arrows if a != b} == {("bimanual_policies", "bimanual")}

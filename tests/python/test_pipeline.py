@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bimanual.pipeline import MainJobConfig, main_job
+from bimanual_policies.pipeline import MainJobConfig, main_job
 
 
 def test_main_job_writes_a_report(tmp_path):

@@ -1,18 +1,18 @@
 """The ``bimanual`` command line. It only parses arguments; the jobs live in their own modules
-(``scripted_motion``, ``pipeline``, ``demos.record`` / ``demos.replay``, ``viz_observation`` and
-the learning package's commands), none of which imports this one.
+(``scripted_motion``, ``demos.record`` / ``demos.replay`` / ``demos.merge``, ``viz_observation``),
+none of which imports this one.
 
 ``bimanual scripted-motion``  a scripted keyframe motion of both arms: prints what
                               happened, writes pictures and a JSON report.
 ``bimanual demos``            record expert demos into an HDF5 dataset (resumable).
 ``bimanual replay``           replay a stored demo; "identical" or the first divergence.
 ``bimanual merge``            join the shards of a dataset recorded with ``demos --shard I/N``.
-``bimanual train``            train the acting/stabilizing policy (needs the learning package,
-                              ``pip install -e policies``: ``bimanual_policies``).
-``bimanual eval``             evaluate a trained run (reference protocol, Wilson interval).
-``bimanual ablate``           train, select, test and export each saliency setting of a task
-                              (the attention-head ablation), with a table and a bar plot.
-``bimanual qmap``             a run's translation Q-map against the expert's keyframes.
+``bimanual viz``              a picture of the observation: cameras, attention, voxels.
+
+Other packages add commands through the entry-point group ``bimanual.commands`` (each entry
+point names a (help, add_arguments, run) triple); this module never imports them by name. The
+learning package (``policies/``, ``bimanual_policies``) adds ``train``, ``eval``, ``ablate``,
+``qmap`` and ``main-job``.
 """
 
 from __future__ import annotations
@@ -20,17 +20,56 @@ from __future__ import annotations
 import argparse
 import sys
 from dataclasses import asdict
+from importlib import metadata
 
 from bimanual.demos.keyframes import KEYFRAME_RULES
 from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
 
-#: The commands that the learning package (``bimanual_policies``) provides.
-LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap")
+#: The entry-point group other packages declare their ``bimanual`` commands in.
+ENTRY_POINT_GROUP = "bimanual.commands"
+#: The commands the learning package declares there: only to say how to get them when it is missing.
+LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap", "main-job")
+#: How to get them.
+INSTALL_HINT = "pip install -e policies (or bash scripts/install.sh)"
+#: The simulator's own commands.
+OWN_COMMANDS = ("scripted-motion", "demos", "merge", "replay", "viz")
 
 
-def main(argv: list[str] | None = None) -> int:
+def plugin_commands() -> dict[str, tuple]:
+    """name -> (help, add_arguments, run) for every loadable entry point of ``bimanual.commands``
+    whose name is not one of the simulator's own. One that fails to import is left out with a warning."""
+    found: dict[str, tuple] = {}
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in found or ep.name in OWN_COMMANDS:
+            continue
+        try:
+            help_, add, run = ep.load()
+        except ImportError as e:
+            print(
+                f"warning: bimanual command {ep.name!r} ({ep.value}) cannot be loaded: {e}", file=sys.stderr
+            )
+            continue
+        found[ep.name] = (help_, add, run)
+    order = {name: i for i, name in enumerate(LEARNING_COMMANDS)}
+    return dict(sorted(found.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
+
+
+def build_parser(plugins: dict[str, tuple] | None = None) -> argparse.ArgumentParser:
+    """The whole ``bimanual`` parser: the simulator's commands and ``plugins`` (default: the
+    installed entry points)."""
+    plugins = plugin_commands() if plugins is None else plugins
+    missing = [n for n in LEARNING_COMMANDS if n not in plugins]
+    epilog = None
+    if missing:
+        epilog = (
+            f"Not installed: {', '.join(missing)}. They come with the learning package (bimanual_policies): "
+            f"{INSTALL_HINT}."
+        )
     parser = argparse.ArgumentParser(
-        prog="bimanual", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="bimanual",
+        description=__doc__,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("scripted-motion", help="scripted keyframe motion of both arms")
@@ -61,43 +100,31 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("replay", help="replay a stored demo and check it is bit-identical")
     p.add_argument("path", help="dataset file")
     p.add_argument("--demo", type=int, default=0, help="demo index")
-    from bimanual.pipeline import MainJobConfig
     from bimanual.viz_observation import VizConfig
-
-    p = sub.add_parser("main-job", help="the main job: motion, demos, replay, observation, report")
-    for f, default in asdict(MainJobConfig()).items():
-        p.add_argument(f"--{f}", type=type(default), default=default)
 
     p = sub.add_parser("viz", help="picture of the observation: cameras, attention, voxels")
     for f, default in asdict(VizConfig()).items():
         p.add_argument(f"--{f.replace('_', '-')}", dest=f, type=type(default), default=default)
-    try:  # the learning package's commands (train, eval, ablate), when it is installed
-        from bimanual_policies.cli import COMMANDS as learning
-    except ImportError:
-        learning = {}
-        for name in LEARNING_COMMANDS:
-            sub.add_parser(name, help="needs the learning package (pip install -e policies)").add_argument(
-                "rest", nargs=argparse.REMAINDER
-            )
-    for name, (help_, add, _) in learning.items():
+    for name, (help_, add, _) in plugins.items():
         add(sub.add_parser(name, help=help_))
-    args = parser.parse_args(argv)
-    if args.command in LEARNING_COMMANDS:
-        if not learning:
-            print(
-                f"error: 'bimanual {args.command}' needs the learning package: pip install -e policies "
-                "(or bash scripts/install.sh)",
-                file=sys.stderr,
-            )
-            return 2
-        return learning[args.command][2](args)
-    if args.command == "main-job":
-        from bimanual.pipeline import main_job
+    return parser
 
-        main_job(MainJobConfig(**{k: v for k, v in vars(args).items() if k != "command"}))
-        return 0
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    plugins = plugin_commands()
+    if argv and argv[0] in LEARNING_COMMANDS and argv[0] not in plugins:
+        print(
+            f"error: 'bimanual {argv[0]}' comes with the learning package (bimanual_policies), which is not "
+            f"installed: {INSTALL_HINT}",
+            file=sys.stderr,
+        )
+        return 2
+    args = build_parser(plugins).parse_args(argv)
+    if args.command in plugins:
+        return plugins[args.command][2](args)
     if args.command == "viz":
-        from bimanual.viz_observation import viz_command
+        from bimanual.viz_observation import VizConfig, viz_command
 
         viz_command(VizConfig(**{k: v for k, v in vars(args).items() if k != "command"}))
         return 0

@@ -1,4 +1,6 @@
 """The project's main job at a small, honest scale, with a report: demos -> train -> evaluate.
+It lives in the learning package (which builds on the simulator, never the other way round);
+``bimanual main-job`` reaches it through the ``bimanual.commands`` entry points.
 
     bimanual main-job --out outputs/main        # ~30 min on 2 CPU cores
 
@@ -10,8 +12,7 @@
    downloaded on the development machines, so unless ``--dinov2`` names real weights the
    attention uses the explicit ``random-init`` weights, and the report says so;
 4. training of the ``cpu`` policy (both roles, no saliency channel) on the ``train_task`` demos,
-   with its loss curves (needs the learning package ``bimanual_policies``; skipped, and said so,
-   without it);
+   with its loss curves;
 5. evaluation of the trained run with the reference protocol (``eval_episodes`` on the test seed
    88, Wilson interval) beside the scripted expert on the same episodes, and one episode's front
    camera frames.
@@ -108,12 +109,10 @@ def _demos_path(cfg: MainJobConfig, out: Path, task: str) -> Path:
 def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
     """Step 4: ``cpu`` training on the job's demos of ``train_task``."""
     print(f"== 4/5 policy training ({cfg.train_steps} steps, config cpu, {cfg.train_task})")
+    from bimanual_policies.config import get_config
+    from bimanual_policies.train import train
+
     lines = ["## Policy training", ""]
-    try:
-        from bimanual_policies.config import get_config
-        from bimanual_policies.train import train
-    except ImportError:
-        return lines + ["Skipped: the learning package is not installed (`pip install -e policies`).", ""]
     data = _demos_path(cfg, out, cfg.train_task)
     if cfg.train_steps <= 0 or not data.exists():
         return lines + [f"Skipped: train_steps {cfg.train_steps}, demos {data} present: {data.exists()}.", ""]
