@@ -19,6 +19,7 @@ from typing import NamedTuple
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
 from bimanual_policies.config import CONFIGS, add_training_switches, get_config, training_switch_changes
 from bimanual_policies.qmap import add_qmap_arguments, qmap_command
+from bimanual_policies.results import add_results_arguments, results_command
 
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
@@ -206,9 +207,21 @@ MAIN_JOB = Command(
     add_main_job_arguments,
     main_job_command,
 )
+RESULTS = Command(
+    "the README's results table and docs/results.md's tables, generated from results/",
+    add_results_arguments,
+    results_command,
+)
 
 #: name -> Command: what ``bimanual`` finds through the entry points (policies/pyproject.toml).
-COMMANDS = {"train": TRAIN, "eval": EVAL, "ablate": ABLATE, "qmap": QMAP, "main-job": MAIN_JOB}
+COMMANDS = {
+    "train": TRAIN,
+    "eval": EVAL,
+    "ablate": ABLATE,
+    "qmap": QMAP,
+    "main-job": MAIN_JOB,
+    "results": RESULTS,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

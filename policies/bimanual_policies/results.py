@@ -1,0 +1,505 @@
+"""The results tables, generated from ``results/``: the README's headline table and the detail
+tables of ``docs/results.md``, each written between its markers.
+
+    bimanual results            # rewrite both tables from results/
+    bimanual results --check    # exit 1 and print a diff when README.md or docs/results.md differ
+
+It reads every run folder of the layout
+
+    results/<config>/<demos>/<task>/<setting>/seed<k>/eval_<task>_seed<N>/summary.json
+
+where ``<demos>`` is a number (the training demos), ``<k>`` the training seed and ``<N>`` a test
+seed: only 88, 89, 90 and 91 count (``TEST_SEEDS``; never the validation seed 43, nor a folder with
+a suffix such as ``eval_open_jar_seed88_checked-hold``). A *cell* is one (config, demos, task,
+setting); its figure pools every test episode of every training seed and test seed present into
+one 95 % Wilson interval, and the detail tables add the mean and min-max over training seeds and a
+row per run and test seed. ``episodes.jsonl`` beside a ``summary.json``, where present, gives how
+the episodes ended and must agree with the summary.
+
+The README's table has one row per task: ours with 10 and 100 demos (setting ``none``, the
+headline config: ``cpu`` if it has runs, else the most recently committed config present), then
+the seed paper's four columns (``PAPER``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import math
+import re
+import subprocess
+import sys
+import textwrap
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bimanual_policies.ablate import failure_category
+from bimanual_policies.evaluate import wilson_interval
+
+#: The seed paper's Table 1, success rate (%) per task: VoxAct-B and VoxAct-B + DINOv2 attention,
+#: trained on 10 and on 100 demos. The one copy of these numbers in the project's tables.
+PAPER: dict[int, dict[str, dict[str, float]]] = {
+    10: {
+        "voxact_b": {
+            "open_jar": 40.0,
+            "open_drawer": 73.6,
+            "put_item_in_drawer": 39.2,
+            "hand_over_item": 19.2,
+        },
+        "attention": {
+            "open_jar": 55.8,
+            "open_drawer": 81.6,
+            "put_item_in_drawer": 51.2,
+            "hand_over_item": 20.8,
+        },
+    },
+    100: {
+        "voxact_b": {
+            "open_jar": 59.2,
+            "open_drawer": 72.8,
+            "put_item_in_drawer": 49.6,
+            "hand_over_item": 14.4,
+        },
+        "attention": {
+            "open_jar": 60.4,
+            "open_drawer": 87.2,
+            "put_item_in_drawer": 55.2,
+            "hand_over_item": 22.4,
+        },
+    },
+}
+#: The tasks in the paper's order (jar, drawer, put item, hand-over).
+TASK_ORDER = ("open_jar", "open_drawer", "put_item_in_drawer", "hand_over_item")
+#: The test seeds (25 episodes each; 88 alone is the reference's protocol).
+TEST_SEEDS = (88, 89, 90, 91)
+#: The validation seed checkpoints are chosen on: never a test seed.
+VALIDATION_SEED = 43
+DEFAULT_CONFIG = "cpu"
+HEADLINE_SETTING = "none"
+HEADLINE_DEMOS = (10, 100)
+README_MARKERS = ("<!-- results-table:begin -->", "<!-- results-table:end -->")
+DOCS_MARKERS = ("<!-- results-detail:begin -->", "<!-- results-detail:end -->")
+SETTING_ORDER = ("none", "oracle")
+
+_SEED_DIR = re.compile(r"seed(\d+)")
+
+
+@dataclass
+class Test:
+    """One test folder ``eval_<task>_seed<N>`` of a run."""
+
+    seed: int
+    successes: int
+    episodes: int
+    path: Path
+    outcomes: Counter = field(default_factory=Counter)
+    steps: list[int] = field(default_factory=list)
+
+
+@dataclass
+class Run:
+    """One training run folder ``seed<k>`` with its test folders."""
+
+    config: str
+    demos: int
+    task: str
+    setting: str
+    seed: int
+    path: Path
+    tests: list[Test]
+    chosen: tuple[int, int] | None = None
+    validation: tuple[int, int] | None = None
+
+    @property
+    def successes(self) -> int:
+        return sum(t.successes for t in self.tests)
+
+    @property
+    def episodes(self) -> int:
+        return sum(t.episodes for t in self.tests)
+
+
+@dataclass
+class Cell:
+    """Every run of one (config, demos, task, setting)."""
+
+    config: str
+    demos: int
+    task: str
+    setting: str
+    runs: list[Run]
+
+    @property
+    def tested(self) -> list[Run]:
+        return [r for r in self.runs if r.tests]
+
+    @property
+    def successes(self) -> int:
+        return sum(r.successes for r in self.runs)
+
+    @property
+    def episodes(self) -> int:
+        return sum(r.episodes for r in self.runs)
+
+    @property
+    def wilson(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.episodes)
+
+    @property
+    def seed_rates(self) -> list[float]:
+        """Each tested training seed's success rate over its test episodes."""
+        return [r.successes / r.episodes for r in self.tested]
+
+    @property
+    def test_seeds(self) -> list[int]:
+        return sorted({t.seed for r in self.runs for t in r.tests})
+
+    @property
+    def outcomes(self) -> Counter:
+        c: Counter = Counter()
+        for r in self.runs:
+            for t in r.tests:
+                c.update(t.outcomes)
+        return c
+
+
+class ResultsError(ValueError):
+    """A run folder that does not hold what its layout says."""
+
+
+def _dirs(path: Path) -> list[Path]:
+    return sorted(p for p in path.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+def _read_test(folder: Path, task: str, seed: int) -> Test:
+    summary = json.loads((folder / "summary.json").read_text())
+    if summary.get("task") != task or int(summary.get("seed", -1)) != seed:
+        raise ResultsError(
+            f"{folder}: summary.json is task {summary.get('task')!r} seed {summary.get('seed')}, "
+            f"the folder says {task!r} seed {seed}"
+        )
+    if summary.get("expert_steps", 0):
+        raise ResultsError(f"{folder}: an --expert-steps diagnostic, not a test of the protocol")
+    k, n = int(summary["successes"]), int(summary["episodes"])
+    if not 0 <= k <= n:
+        raise ResultsError(f"{folder}: {k} successes of {n} episodes")
+    test = Test(seed=seed, successes=k, episodes=n, path=folder)
+    episodes = folder / "episodes.jsonl"
+    if episodes.is_file():
+        rows = [json.loads(line) for line in episodes.read_text().splitlines() if line.strip()]
+        wins = sum(bool(r["success"]) for r in rows)
+        if (len(rows), wins) != (n, k):
+            raise ResultsError(
+                f"{folder}: episodes.jsonl has {wins}/{len(rows)}, summary.json {k}/{n}: one of them is stale"
+            )
+        test.outcomes = Counter(
+            "success" if r["success"] else failure_category(r.get("failure_reason", "")) for r in rows
+        )
+        test.steps = sorted(int(r["steps"]) for r in rows)
+    return test
+
+
+def _selection(run: Path) -> tuple[tuple[int, int] | None, tuple[int, int] | None]:
+    """The chosen (acting, stabilizing) pair and its validation successes / episodes."""
+    f = run / "selection.json"
+    if not f.is_file():
+        return None, None
+    sel = json.loads(f.read_text())
+    chosen = sel.get("chosen") or {}
+    if "acting" not in chosen or "stabilizing" not in chosen:
+        return None, None
+    pair = (int(chosen["acting"]), int(chosen["stabilizing"]))
+    for rows in (sel.get("sweeps") or {}).values():
+        for r in rows:
+            if (r.get("acting"), r.get("stabilizing")) == pair:
+                return pair, (int(r["successes"]), int(r["episodes"]))
+    return pair, None
+
+
+def scan(root: str | Path) -> list[Run]:
+    """Every ``seed<k>`` run folder of the layout under ``root`` (tested or not)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"no results folder {root}")
+    runs = []
+    for config in _dirs(root):
+        for demos in _dirs(config):
+            if not demos.name.isdigit():
+                continue
+            for task in _dirs(demos):
+                test_dir = re.compile(rf"eval_{re.escape(task.name)}_seed(\d+)")
+                for setting in _dirs(task):
+                    for seed_dir in _dirs(setting):
+                        m = _SEED_DIR.fullmatch(seed_dir.name)
+                        if not m:
+                            continue
+                        tests = []
+                        for folder in _dirs(seed_dir):
+                            t = test_dir.fullmatch(folder.name)
+                            if t and int(t.group(1)) in TEST_SEEDS and (folder / "summary.json").is_file():
+                                tests.append(_read_test(folder, task.name, int(t.group(1))))
+                        chosen, validation = _selection(seed_dir)
+                        runs.append(
+                            Run(
+                                config=config.name,
+                                demos=int(demos.name),
+                                task=task.name,
+                                setting=setting.name,
+                                seed=int(m.group(1)),
+                                path=seed_dir,
+                                tests=sorted(tests, key=lambda t: t.seed),
+                                chosen=chosen,
+                                validation=validation,
+                            )
+                        )
+    return runs
+
+
+def _task_key(task: str) -> tuple[int, str]:
+    return (TASK_ORDER.index(task) if task in TASK_ORDER else len(TASK_ORDER), task)
+
+
+def _setting_key(setting: str) -> tuple[int, str]:
+    if setting in SETTING_ORDER:
+        return (SETTING_ORDER.index(setting), setting)
+    return (len(SETTING_ORDER) + (0 if setting.startswith("random-init") else 1), setting)
+
+
+def cells(runs: list[Run]) -> list[Cell]:
+    """The runs grouped per (config, demos, task, setting), in table order."""
+    groups: dict[tuple, list[Run]] = {}
+    for r in runs:
+        groups.setdefault((r.config, r.demos, r.task, r.setting), []).append(r)
+    out = [Cell(*key, runs=sorted(rs, key=lambda r: r.seed)) for key, rs in groups.items()]
+    return sorted(out, key=lambda c: (c.config, c.demos, _task_key(c.task), _setting_key(c.setting)))
+
+
+def _recency(folder: Path) -> float:
+    """When ``folder`` last changed: its last commit's time, +inf when it holds nothing committed yet,
+    and outside git the newest modification time of its files."""
+    try:
+        out = subprocess.run(
+            ["git", "log", "-1", "--format=%ct", "--", folder.name],
+            cwd=folder.parent,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    except (OSError, subprocess.SubprocessError):
+        out = None
+    if out is not None and out.returncode == 0:
+        return float(out.stdout.strip()) if out.stdout.strip() else math.inf
+    return max((p.stat().st_mtime for p in folder.rglob("*") if p.is_file()), default=0.0)
+
+
+def headline_config(all_cells: list[Cell], root: str | Path) -> tuple[str | None, str]:
+    """The config of the README's table and why: ``cpu`` when it has tested runs, else the most
+    recent config that has."""
+    configs = sorted({c.config for c in all_cells if c.episodes})
+    if not configs:
+        return None, "no tested runs yet"
+    if DEFAULT_CONFIG in configs:
+        return DEFAULT_CONFIG, "the default config"
+    if len(configs) == 1:
+        return configs[0], f"the `{DEFAULT_CONFIG}` config has no runs yet; the only config present"
+    best = max(configs, key=lambda c: (_recency(Path(root) / c), c))
+    return best, f"the `{DEFAULT_CONFIG}` config has no runs yet; the most recent config present"
+
+
+def fmt_rate(k: int, n: int) -> str:
+    """``k/n = p % (lo-hi %)`` with the 95 % Wilson interval."""
+    if n == 0:
+        return "—"
+    lo, hi = wilson_interval(k, n)
+    return f"{k}/{n} = {100 * k / n:.0f} % ({100 * lo:.0f}-{100 * hi:.0f} %)"
+
+
+def _seeds(values) -> str:
+    """88, 89, 90, 91 -> "88-91"; 0, 2 -> "0, 2"."""
+    values = sorted(set(values))
+    if len(values) > 2 and values == list(range(values[0], values[-1] + 1)):
+        return f"{values[0]}-{values[-1]}"
+    return ", ".join(str(v) for v in values) or "—"
+
+
+def _ended(c: Counter) -> str:
+    return ", ".join(f"{k} {v}" for k, v in sorted(c.items(), key=lambda kv: (-kv[1], kv[0]))) or "—"
+
+
+def _paper(demos: int, task: str, setting: str) -> str:
+    column = "voxact_b" if setting == "none" else "attention" if setting.startswith("dinov2_h") else None
+    value = PAPER.get(demos, {}).get(column or "", {}).get(task)
+    return "—" if value is None else f"{value:.1f} %"
+
+
+def readme_table(root: str | Path) -> str:
+    """The README's headline table (without its markers)."""
+    all_cells = cells(scan(root))
+    config, why = headline_config(all_cells, root)
+    by_key = {(c.config, c.demos, c.task, c.setting): c for c in all_cells}
+    if config is None:
+        return "No tested runs in `results/` yet (`bimanual results` fills this table from them)."
+    shown = [by_key.get((config, d, t, HEADLINE_SETTING)) for d in HEADLINE_DEMOS for t in TASK_ORDER]
+    shown = [c for c in shown if c is not None and c.episodes]
+    train_seeds = _seeds(r.seed for c in shown for r in c.tested)
+    test_seeds = _seeds(s for c in shown for s in c.test_seeds)
+    caption = (
+        f"Ours: the `{config}` config ({why}; `results/{config}/`), setting `{HEADLINE_SETTING}` "
+        "(VoxAct-B's 10 channels, no attention): successes / test episodes pooled over the training "
+        f"seeds (here {train_seeds}) and the test seeds present (here {test_seeds}; 25 episodes each), "
+        "with the 95 % Wilson interval. Paper: the seed paper's Table 1 (%). Generated by "
+        "`bimanual results` from `results/`; every cell and run is in `docs/results.md`."
+    )
+    lines = [
+        textwrap.fill(caption, 100, break_long_words=False, break_on_hyphens=False),
+        "",
+        "| task | ours, 10 demos | ours, 100 demos | VoxAct-B, 10 demos | + DINOv2 attention, 10 demos "
+        "| VoxAct-B, 100 demos | + DINOv2 attention, 100 demos |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for task in TASK_ORDER:
+        ours = []
+        for d in HEADLINE_DEMOS:
+            c = by_key.get((config, d, task, HEADLINE_SETTING))
+            if c is None or not c.episodes:
+                ours.append("—")
+                continue
+            n_seeds = len(c.tested)
+            ours.append(fmt_rate(c.successes, c.episodes) + (f", {n_seeds} seeds" if n_seeds > 1 else ""))
+        paper = [f"{PAPER[d][col][task]:.1f} %" for d in HEADLINE_DEMOS for col in ("voxact_b", "attention")]
+        lines.append(f"| {task} | " + " | ".join(ours + paper) + " |")
+    return "\n".join(lines)
+
+
+def detail_tables(root: str | Path) -> str:
+    """``docs/results.md``'s generated part (without its markers): every cell, then every run and
+    test seed."""
+    all_cells = cells(scan(root))
+    config, why = headline_config(all_cells, root)
+    caption = (
+        f"Generated by `bimanual results` from `results/`. The README's table shows the `{config}` config "
+        f"({why}). Test seeds: {', '.join(map(str, TEST_SEEDS))} (25 episodes each where run); the "
+        f"validation seed {VALIDATION_SEED} is never counted. ORACLE is the ground-truth task-object mask "
+        "(an upper bound), RANDOM-INIT DINOv2 with random weights (a control)."
+    )
+    lines = [
+        textwrap.fill(caption, 100, break_long_words=False, break_on_hyphens=False),
+        "",
+        "### Every cell",
+        "",
+        "| config | demos | task | setting | training seeds | test seeds "
+        "| test success, pooled (95 % Wilson) | mean over training seeds (min-max) | paper, same demos "
+        "| how the test episodes ended |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in all_cells:
+        rates = [100 * r for r in c.seed_rates]
+        spread = (
+            f"{sum(rates) / len(rates):.0f} % ({min(rates):.0f}-{max(rates):.0f} %)"
+            if len(rates) > 1
+            else "—"
+        )
+        lines.append(
+            f"| {c.config} | {c.demos} | {c.task} | {_label(c.setting)} | {_seeds(r.seed for r in c.runs)} "
+            f"| {_seeds(c.test_seeds)} | {fmt_rate(c.successes, c.episodes) if c.episodes else 'not tested'} "
+            f"| {spread} | {_paper(c.demos, c.task, c.setting)} | {_ended(c.outcomes)} |"
+        )
+    lines += [
+        "",
+        "### Every run and test seed",
+        "",
+        "| run | checkpoints (acting, stabilizing) | validation, chosen pair | test seed | success "
+        "| median steps | how the episodes ended |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in all_cells:
+        for r in c.runs:
+            path = Path(Path(root).name) / r.path.relative_to(root)
+            chosen = f"{r.chosen[0]}, {r.chosen[1]}" if r.chosen else "—"
+            val = f"{r.validation[0]}/{r.validation[1]}" if r.validation else "—"
+            if not r.tests:
+                lines.append(f"| `{path.as_posix()}` | {chosen} | {val} | — | not tested | — | — |")
+            for t in r.tests:
+                median = str(t.steps[len(t.steps) // 2]) if t.steps else "—"
+                lines.append(
+                    f"| `{path.as_posix()}` | {chosen} | {val} | {t.seed} "
+                    f"| {fmt_rate(t.successes, t.episodes)} | {median} | {_ended(t.outcomes)} |"
+                )
+    return "\n".join(lines)
+
+
+def _label(setting: str) -> str:
+    if setting == "none":
+        return "none (no attention)"
+    if setting == "oracle":
+        return "ORACLE saliency"
+    m = re.fullmatch(r"(random-init|dinov2)_h(\d+)", setting)
+    if m:
+        src = "RANDOM-INIT DINOv2" if m.group(1) == "random-init" else "DINOv2"
+        return f"{src}, {m.group(2)} head{'s' if m.group(2) != '1' else ''}"
+    return setting
+
+
+def replace_between(text: str, markers: tuple[str, str], body: str, name: str = "the file") -> str:
+    """``text`` with everything between the two marker lines replaced by ``body``."""
+    begin, end = markers
+    if text.count(begin) != 1 or text.count(end) != 1 or text.index(begin) > text.index(end):
+        raise ResultsError(f"{name} needs one {begin} line and, after it, one {end} line")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{body.strip()}\n{end}{tail}"
+
+
+def generate(root: str | Path, readme: str | Path, docs: str | Path) -> dict[Path, tuple[str, str]]:
+    """path -> (current text, generated text) for the README and docs/results.md."""
+    out = {}
+    for path, markers, body in (
+        (Path(readme), README_MARKERS, readme_table(root)),
+        (Path(docs), DOCS_MARKERS, detail_tables(root)),
+    ):
+        old = path.read_text()
+        out[path] = (old, replace_between(old, markers, body, str(path)))
+    return out
+
+
+def add_results_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--results", default="results", help="the results folder (default: results)")
+    p.add_argument("--readme", default="README.md", help="the README with the headline table")
+    p.add_argument("--docs", default="docs/results.md", help="the detail tables' file")
+    p.add_argument(
+        "--check", action="store_true", help="write nothing; exit 1 with a diff when a file differs"
+    )
+
+
+def results_command(args: argparse.Namespace) -> int:
+    try:
+        files = generate(args.results, args.readme, args.docs)
+    except (ResultsError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    stale = [p for p, (old, new) in files.items() if old != new]
+    if args.check:
+        for p in stale:
+            old, new = files[p]
+            sys.stdout.writelines(
+                difflib.unified_diff(
+                    old.splitlines(keepends=True),
+                    new.splitlines(keepends=True),
+                    f"{p} (committed)",
+                    f"{p} (generated by bimanual results)",
+                )
+            )
+        if stale:
+            print(
+                f"stale: {', '.join(map(str, stale))}; run `bimanual results` to regenerate", file=sys.stderr
+            )
+            return 1
+        print("results tables up to date")
+        return 0
+    for p in stale:
+        p.write_text(files[p][1])
+    for p in files:
+        print(f"{p}: {'updated' if p in stale else 'unchanged'}")
+    return 0
