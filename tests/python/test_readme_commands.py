@@ -77,3 +77,15 @@ def test_named_benchmark_scripts_exist():
     for page in PAGES:
         for script in set(re.findall(r"\b(benchmarks/[\w/]+\.(?:py|sh))", (ROOT / page).read_text())):
             assert (ROOT / script).is_file(), f"{page} names {script}, which does not exist"
+
+
+def test_readme_is_short():
+    assert len((ROOT / "README.md").read_text().splitlines()) <= 250
+
+
+def test_policies_doc_lists_every_module():
+    """docs/policies.md's module table names every module of bimanual_policies."""
+    text = (ROOT / "docs/policies.md").read_text()
+    listed = set(re.findall(r"^\| `(\w+)` \|", text, re.M))
+    modules = {p.stem for p in (ROOT / "policies/bimanual_policies").glob("*.py") if p.stem != "__init__"}
+    assert modules <= listed, sorted(modules - listed)
