@@ -132,7 +132,13 @@ def _same_config(run: Path, cfg: TrainConfig) -> bool:
 
 
 def train_setting(
-    cfg: TrainConfig, data: str, val_data: str | None, run: Path, *, workers: int = 1, progress: bool = True
+    cfg: TrainConfig,
+    data: str,
+    val_data: str | None,
+    run: Path,
+    *,
+    workers: int | None = None,
+    progress: bool = True,
 ) -> None:
     """Trains ``cfg`` into ``run``; a complete run with the same config is kept, a partial one
     resumed, a run with another config is an error (nothing is overwritten)."""
@@ -300,7 +306,7 @@ def run_setting(
     if done is not None:
         logger.info("%s: trained, selected and tested before, not repeated", out / task / setting.name)
         return done
-    train_setting(cfg, data, val_data, run, workers=1, progress=progress)
+    train_setting(cfg, data, val_data, run, progress=progress)
     select_checkpoints(run, task, episodes=val_episodes, workers=workers, progress=progress)
     exported = export_run(run, out / task / setting.name)
     summ = evaluate(

@@ -56,7 +56,11 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument(
-        "--workers", type=int, default=1, help="data-loader processes (0: in the training process)"
+        "--workers",
+        type=int,
+        default=None,
+        help="data-loader processes (0: in the training process; default 0 without augmentation, whose "
+        "grids are built once and kept, else 1)",
     )
     p.add_argument("--no-progress", action="store_true")
 

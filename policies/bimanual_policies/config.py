@@ -84,6 +84,25 @@ class ModelConfig:
     #: theirs (their holds were left out). The logit comes from the global context (the max-pooled
     #: bottleneck, proprio, language); the rotation / gripper / collision losses skip stay samples.
     stay_class: bool = False
+    #: ``unet``: what runs at the fine (S/2)^3 level. ``conv`` (the U-Net until 2026-12-21,
+    #: config ``cpu-unet``): a k3 encoder block after the stem and a k3 decoder block on the
+    #: skip concatenation, ~half of the network's CPU time. ``pointwise``: no k3 convolution at
+    #: that level: the stem's features feed the stride-2 level directly, and the fine features
+    #: are a per-cell mix of the stem's and the upsampled coarse decoder's (the cells' context
+    #: comes from the 13^3 and 7^3 levels' convolutions).
+    unet_fine: Literal["conv", "pointwise"] = "conv"
+    #: ``unet``: how decoder features go up a level: ``trilinear``, ``nearest`` (a copy) or, with
+    #: ``unet_fine="pointwise"``, ``learned``: to 25^3 a k2 s2 transposed convolution (each of a
+    #: 13^3 cell's 2^3 children its own linear map), to 13^3 a copy. With a copy to 25^3 and no k3
+    #: conv there, the children of one 13^3 cell that the stem saw empty (a target in free space)
+    #: get one Q pattern: a batch of 4 did not fit below a loss of 1.56 (conv: 0.46 in 31 steps).
+    unet_upsample: Literal["trilinear", "nearest", "learned"] = "trilinear"
+    #: ``unet``: the 13^3 decoder's skip: ``concat`` (k3 conv over 2 x c1 channels) or ``add``
+    #: (k3 conv over the sum, half the multiply-adds).
+    unet_skip: Literal["concat", "add"] = "concat"
+    #: ``unet``: the k3 block after the global context is added at the 7^3 bottleneck (off: the
+    #: context is added and passed through the activation only).
+    unet_mid_conv: bool = True
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -99,6 +118,15 @@ class ModelConfig:
                 "unet_arm_channel needs the unet architecture and arm_input (it is the arm's sign times y), "
                 f"got architecture {self.architecture!r}, arm_input {self.arm_input}"
             )
+        for name, allowed in (
+            ("unet_fine", ("conv", "pointwise")),
+            ("unet_upsample", ("trilinear", "nearest", "learned")),
+            ("unet_skip", ("concat", "add")),
+        ):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.unet_upsample == "learned" and self.unet_fine != "pointwise":
+            raise ValueError("unet_upsample 'learned' needs unet_fine 'pointwise'")
         if self.stay_class and self.architecture != "unet":
             raise ValueError(f"stay_class needs the unet architecture, got {self.architecture!r}")
         if self.architecture == "unet" and self.voxel_size % 2:
@@ -263,9 +291,9 @@ _SMALL_RUN: dict[str, Any] = dict(steps=200, checkpoint_every=50, val_every=50)
 
 # A 3-D U-Net Q-network, AdamW 1e-3, no SE(3) augmentation, keyframe-balanced draws, the arm as an
 # input (docs/policies.md, "The networks"). Replaced the Perceiver (``cpu-patch``) on 2026-12-15:
-# open_drawer test 6/25 against 1/25, in half the training.
-_CPU = TrainConfig(
-    name="cpu",
+# open_drawer test 6/25 against 1/25, in half the training. Since 2026-12-21 the ``cpu-unet`` config.
+_CPU_UNET = TrainConfig(
+    name="cpu-unet",
     model=ModelConfig(architecture="unet", arm_input=True, dropout=0.0, attention_dropout=0.0),
     batch_size=8,
     optimizer="adamw",
@@ -274,9 +302,21 @@ _CPU = TrainConfig(
     augment=False,
     balance_keyframes=True,
 )
+# The U-Net without k3 convolutions at 25^3 (``unet_fine="pointwise"``), a learned k2 s2 upsampling
+# to 25^3 and an additive 13^3 skip: ~2x fewer CPU seconds per step than ``cpu-unet``
+# (benchmarks/bench_policy.py), otherwise the same run.
+_CPU = dataclasses.replace(
+    _CPU_UNET,
+    name="cpu",
+    model=dataclasses.replace(
+        _CPU_UNET.model, unet_fine="pointwise", unet_upsample="learned", unet_skip="add"
+    ),
+)
 
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
+    # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet): k3 blocks at 25^3.
+    "cpu-unet": _CPU_UNET,
     # The cpu config until 2026-12-15 (the committed results before results/unet): a small
     # Perceiver over 5^3 patch tokens (feed-forward dropout 0.1), otherwise as cpu. AdamW 1e-3
     # instead of LAMB 5e-4: several times faster learning per step at this size (docs/policies.md,
@@ -301,6 +341,9 @@ CONFIGS: dict[str, TrainConfig] = {
             arm_input=True,
             architecture="unet",
             unet_channels=(8, 8, 16),
+            unet_fine="pointwise",
+            unet_upsample="learned",
+            unet_skip="add",
         ),
         # Balanced like cpu; the augmentation stays on so the training tests cover both paths.
         balance_keyframes=True,

@@ -163,10 +163,52 @@ class KeyframeDataset(torch.utils.data.Dataset):
         # Language features once per instruction (the encoder itself stays out of worker processes).
         self._lang = {ins: language.encode(ins) for ins in self.instructions()}
         self._builder: _native.ObservationBuilder | None = None
+        #: Un-augmented grids already built, per (demo, image row): the occupied voxels' flat
+        #: indices and their channels (see :meth:`voxels`).
+        self._grids: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
     def __getstate__(self) -> dict:
         # For spawned data-loader workers: no encoder model, no native builder (made anew there).
         return {**self.__dict__, "language": None, "_builder": None}
+
+    @property
+    def cached_grids(self) -> int:
+        """How many un-augmented grids :meth:`voxels` holds."""
+        return len(self._grids)
+
+    def voxels(self, demo: int, image: int, transform: np.ndarray | None = None) -> np.ndarray:
+        """The voxel grid (C, S, S, S) float32 of a demo's stored frame (``image``: its row of
+        the camera arrays), moved by ``transform`` (4, 4) first when given.
+
+        Un-augmented grids are built once and kept as their occupied voxels (flat indices and
+        channels: ~3 % of a 50^3 grid, ~0.15 MB instead of 5 MB), then written back into a
+        zero grid: the same bits as a fresh build, since an empty voxel is zero in every channel.
+        An un-augmented training run (the ``cpu`` config) builds each frame once instead of once
+        per draw (~3-18 ms a build on 2 cores, the training loop's largest cost after the
+        network), so it needs no data-loader process."""
+        d = self.demos[demo]
+        if transform is None and (demo, image) in self._grids:
+            flat, values = self._grids[(demo, image)]
+            grid = np.zeros((values.shape[0], self.size**3), np.float32)
+            grid[:, flat] = values
+            return grid.reshape(values.shape[0], self.size, self.size, self.size)
+        if self._builder is None:
+            self._builder = _native.ObservationBuilder()
+        grid = self._builder.build(
+            d.rgb[image],
+            d.depth[image],
+            d.intrinsics[image],
+            d.extrinsics[image],
+            d.bounds,
+            self.size,
+            attention=None if d.saliency is None else d.saliency[image],
+            transform=transform,
+        )
+        if transform is None:
+            c = grid.shape[0]
+            flat = np.flatnonzero(grid.reshape(c, -1).any(axis=0))
+            self._grids[(demo, image)] = (flat, np.ascontiguousarray(grid.reshape(c, -1)[:, flat]))
+        return grid
 
     # -- loading -------------------------------------------------------------------------
 
@@ -342,20 +384,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
             vox_idx = labels.voxel_index(position, demo.bounds, self.size)
             assert vox_idx is not None  # checked at load (no transform) or by _transform
             flat = labels.flat_voxel(vox_idx, self.size)
-        if self._builder is None:
-            self._builder = _native.ObservationBuilder()
-        m = s.image
-        att = None if demo.saliency is None else demo.saliency[m]
-        voxels = self._builder.build(
-            demo.rgb[m],
-            demo.depth[m],
-            demo.intrinsics[m],
-            demo.extrinsics[m],
-            demo.bounds,
-            self.size,
-            attention=att,
-            transform=transform,
-        )
+        voxels = self.voxels(s.demo, s.image, transform)
         a_frames = demo.frames
         low = low_dim_at(
             a_frames["gripper_open"][s.frame], a_frames["finger_positions"][s.frame], s.keyframe_number

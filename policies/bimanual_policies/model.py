@@ -31,6 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from bimanual import _native
 from bimanual_policies.config import ModelConfig
 
 LOW_DIM: int = 7
@@ -296,6 +297,45 @@ def predicts_stay(out: PolicyOutput) -> torch.Tensor:
     return out.stay > out.translation.reshape(b, -1).amax(-1)
 
 
+def occupied_stem(
+    voxels: torch.Tensor, occupied: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None
+) -> torch.Tensor:
+    """``F.conv3d(voxels, weight, bias, stride=2)`` for a 2^3 kernel (non-overlapping cells),
+    computed on the occupied cells only; returned channels-last, (B, S/2, S/2, S/2, C_out).
+
+    ``occupied`` (B, S, S, S) bool marks the voxels that may be nonzero: every other voxel must be
+    zero in every channel, as the env's grid is (an empty voxel is all zeros, occupancy included;
+    ``tests/python/test_policies.py`` checks it on the dataset's grids). Then a cell's output is the
+    bias plus its 2^3 voxels, flattened, times the kernel, and a cell without an occupied voxel is
+    the bias alone. The tasks' grids have ~3 % of their 50^3 voxels and ~6 % of their 25^3 cells
+    occupied, so this is a patch embedding of a few thousand cells instead of a dense convolution
+    over 125,000 voxels per sample, whose backward pass alone took ~13 % of a CPU training step.
+    Equal to the dense convolution up to the order of the float sums."""
+    b, c, s = voxels.shape[0], voxels.shape[1], voxels.shape[2]
+    c_out, h = weight.shape[0], s // 2
+    if weight.shape[1:] != (c, 2, 2, 2) or s % 2 or voxels.shape[2:] != (s, s, s):
+        raise ValueError(
+            f"occupied_stem needs a (C_out, {c}, 2, 2, 2) kernel and an even cube, got "
+            f"{tuple(weight.shape)} and {tuple(voxels.shape)}"
+        )
+    bi, x, y, z = occupied.nonzero(as_tuple=True)
+    cell = ((bi * h + x // 2) * h + y // 2) * h + z // 2
+    cells, slot = torch.unique(cell, return_inverse=True)
+    # (M cells, C, 2, 2, 2) as conv3d's kernel is laid out: channel, then the offset in x, y, z.
+    patches = voxels.new_zeros(cells.shape[0], c, 8)
+    patches[slot, :, (x % 2) * 4 + (y % 2) * 2 + z % 2] = voxels[bi, :, x, y, z]
+    emb = patches.reshape(-1, c * 8) @ weight.reshape(c_out, c * 8).t()
+    out = voxels.new_zeros(b * h**3, c_out) if bias is None else bias.expand(b * h**3, c_out)
+    return out.index_copy(0, cells, emb if bias is None else emb + bias).reshape(b, h, h, h, c_out)
+
+
+def _pointwise(x: torch.Tensor, conv: nn.Conv3d) -> torch.Tensor:
+    """A 1x1x1 ``conv`` as a 1-D convolution over the flattened cells: the same sums, and about
+    half the CPU time of ``conv3d``'s 1x1x1 path (forward + backward) at 25^3."""
+    y = F.conv1d(x.flatten(2), conv.weight.flatten(2), conv.bias)
+    return y.reshape(x.shape[0], -1, *x.shape[2:])
+
+
 def _conv_block(c_in: int, c_out: int, kernel: int = 3, stride: int = 1) -> nn.Sequential:
     pad = kernel // 2 if stride == 1 or kernel % 2 else 0
     return nn.Sequential(
@@ -330,16 +370,34 @@ class VoxelUNet(nn.Module):
         self.proprio_dim = LOW_DIM + (1 if cfg.arm_input else 0)
         self.arm_channel = cfg.unet_arm_channel  # the config checks it has arm_input
         self.stem = _conv_block(in_channels + int(self.arm_channel), c0, kernel=2, stride=2)
-        self.enc0 = _conv_block(c0, c0)
+        fine_conv = cfg.unet_fine == "conv"
+        self.enc0 = _conv_block(c0, c0) if fine_conv else None
         self.down1, self.enc1 = _conv_block(c0, c1, stride=2), _conv_block(c1, c1)
         self.down2, self.enc2 = _conv_block(c1, c2, stride=2), _conv_block(c2, c2)
         self.proprio = nn.Linear(self.proprio_dim, c2)
         self.lang_proj = nn.Linear(lang_dim, c2)
         self.context = nn.Sequential(nn.Linear(2 * c2, c2), nn.LeakyReLU(0.02))
-        self.mid = _conv_block(c2, c2)
-        self.reduce1, self.dec1 = nn.Conv3d(c2, c1, 1), _conv_block(2 * c1, c1)
-        self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
+        self.mid = (
+            _conv_block(c2, c2)
+            if cfg.unet_mid_conv
+            else nn.Sequential(nn.GroupNorm(4, c2), nn.LeakyReLU(0.02))
+        )
+        self.reduce1 = nn.Conv3d(c2, c1, 1)
+        self.dec1 = _conv_block(2 * c1 if cfg.unet_skip == "concat" else c1, c1)
+        if fine_conv:
+            self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
+        else:
+            # d0 = act(norm(up(A d1) + B e0)): the 1x1 of the concatenation [up(d1), e0], with
+            # A applied at 13^3 before the upsampling copy (the same sum, 8x fewer cells).
+            # "learned": a k2 s2 transposed conv (a 1x1x1 to 8 x c0 at 13^3, each of a cell's
+            # 2^3 children its own c0), so the children of one 13^3 cell differ even where the
+            # stem saw nothing (a target in free space); a copy would give them one Q pattern.
+            self.fine_coarse = nn.Conv3d(c1, c0 * (8 if cfg.unet_upsample == "learned" else 1), 1)
+            self.fine_skip = nn.Conv3d(c0, c0, 1, bias=False)
+            self.fine_norm = nn.Sequential(nn.GroupNorm(4, c0), nn.LeakyReLU(0.02))
         self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
+        #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
+        self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
         self.stay_out = nn.Linear(2 * c2, 1) if cfg.stay_class else None
         n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
         self.heads = nn.Sequential(
@@ -371,16 +429,33 @@ class VoxelUNet(nn.Module):
             y = torch.linspace(-1.0, 1.0, s, device=voxels.device, dtype=voxels.dtype)
             side = low_dim[:, -1, None, None, None, None] * y[None, None, None, :, None]  # the arm's sign
             voxels = torch.cat([voxels, side.expand(b, 1, s, s, s)], dim=1)
-        e0 = self.enc0(self.stem(voxels))
+        conv, norm, act = self.stem  # the k2 s2 conv block; its conv on the occupied cells only
+        if self.arm_channel:  # the side channel fills every voxel: nothing to skip
+            e0 = conv(voxels)
+        else:
+            occupied = voxels[:, self.occupancy] != 0
+            e0 = occupied_stem(voxels, occupied, conv.weight, conv.bias).permute(0, 4, 1, 2, 3).contiguous()
+        e0 = act(norm(e0))
+        if self.enc0 is not None:
+            e0 = self.enc0(e0)
         e1 = self.enc1(self.down1(e0))
         e2 = self.enc2(self.down2(e1))
         glob = torch.cat([e2.amax((2, 3, 4)), cond], dim=1)
         mid = self.mid(e2 + self.context(glob)[:, :, None, None, None])
-        up1 = F.interpolate(self.reduce1(mid), size=e1.shape[2:], mode="trilinear", align_corners=False)
-        d1 = self.dec1(torch.cat([up1, e1], dim=1))
-        up0 = F.interpolate(self.reduce0(d1), size=e0.shape[2:], mode="trilinear", align_corners=False)
-        d0 = self.dec0(torch.cat([up0, e0], dim=1))
-        t = self.trans_out(d0)  # (B, 9, S/2, S/2, S/2)
+        up1 = self._up(self.reduce1(mid), e1.shape[2:])
+        d1 = self.dec1(torch.cat([up1, e1], dim=1) if cfg.unet_skip == "concat" else up1 + e1)
+        if self.enc0 is not None:
+            d0 = self.dec0(torch.cat([self._up(self.reduce0(d1), e0.shape[2:]), e0], dim=1))
+        else:
+            coarse = _pointwise(d1, self.fine_coarse)
+            if cfg.unet_upsample == "learned":  # (B, 2, 2, 2, c0, n, n, n) -> (B, c0, 2n, 2n, 2n), cropped
+                n, h0 = coarse.shape[-1], e0.shape[-1]
+                coarse = coarse.reshape(b, 2, 2, 2, -1, n, n, n).permute(0, 4, 5, 1, 6, 2, 7, 3)
+                coarse = coarse.reshape(b, -1, 2 * n, 2 * n, 2 * n)[:, :, :h0, :h0, :h0]
+            else:
+                coarse = self._up(coarse, e0.shape[2:])
+            d0 = self.fine_norm(coarse + _pointwise(e0, self.fine_skip))
+        t = _pointwise(d0, self.trans_out)  # (B, 9, S/2, S/2, S/2)
         h = s // 2
         q = t[:, :1] + F.log_softmax(t[:, 1:], dim=1)
         q = q.reshape(b, 2, 2, 2, h, h, h).permute(0, 4, 1, 5, 2, 6, 3).reshape(b, s, s, s)
@@ -396,6 +471,11 @@ class VoxelUNet(nn.Module):
         f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
         stay = None if self.stay_out is None else self.stay_out(glob)[:, 0]
         return _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), stay)
+
+    def _up(self, x: torch.Tensor, size) -> torch.Tensor:
+        if self.cfg.unet_upsample in ("nearest", "learned"):
+            return F.interpolate(x, size=size, mode="nearest")
+        return F.interpolate(x, size=size, mode="trilinear", align_corners=False)
 
 
 def build_model(cfg: ModelConfig, in_channels: int, lang_dim: int) -> nn.Module:

@@ -114,6 +114,13 @@ class StepBatches(torch.utils.data.Dataset):
         return out
 
 
+def default_workers(cfg: TrainConfig) -> int:
+    """Data-loader processes for ``cfg``: none when no sample is augmented (each grid is built once
+    and kept, ``KeyframeDataset.voxels``, so a process of its own would only compete for the
+    cores), else one to build the augmented grids beside the network."""
+    return 1 if cfg.augment else 0
+
+
 def _loader(batches: StepBatches, workers: int):
     # Workers are spawned, not forked: a forked child inherits the parent's rayon (voxeliser)
     # and OpenMP pools without their threads and deadlocks on first use.
@@ -217,11 +224,14 @@ def train(
     val_data: str | Path | None = None,
     resume: bool = False,
     device: str = "cpu",
-    workers: int = 0,
+    workers: int | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Trains both roles on ``data`` into the run folder ``out``; returns the last metrics."""
+    """Trains both roles on ``data`` into the run folder ``out``; returns the last metrics.
+    ``workers``: data-loader processes; None: :func:`default_workers`."""
     run = Path(out)
+    if workers is None:
+        workers = default_workers(cfg)
     env = Distributed.from_env(device)
     main = env.rank == 0
     existing = ckpt.list_checkpoints(run)

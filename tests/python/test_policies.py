@@ -404,11 +404,16 @@ def test_the_unet_arm_channel_carries_the_arm_to_every_voxel():
         dataclasses.replace(small, unet_arm_channel=True, arm_input=False)
     with pytest.raises(ValueError, match="unet_arm_channel needs"):
         dataclasses.replace(small, unet_arm_channel=True, architecture="patch")
-    # A run saved before the option (results/unet/open_drawer) loads as it was trained.
-    run = Path(__file__).resolve().parents[2] / "results" / "unet" / "open_drawer" / "none"
-    assert "unet_arm_channel" not in json.loads((run / "config.json").read_text())["model"]
+    # A run saved before the option (results/cpu-unet/10/open_drawer) loads as it was trained, and
+    # before the fine-level options (2026-12-21) as the U-Net it was: k3 blocks at 25^3.
+    run = (
+        Path(__file__).resolve().parents[2] / "results" / "cpu-unet" / "10" / "open_drawer" / "none" / "seed0"
+    )
+    model_json = json.loads((run / "config.json").read_text())["model"]
+    assert "unet_arm_channel" not in model_json and "unet_fine" not in model_json
     policy = BimanualPolicy.load(run)
     assert not policy.cfg.model.unet_arm_channel and policy.models["acting"].stem[0].in_channels == 10
+    assert policy.cfg.model.unet_fine == "conv" and policy.models["acting"].enc0 is not None
 
 
 def test_paper_config_runs_forward_and_backward():
@@ -453,10 +458,12 @@ def test_the_cpu_network_takes_the_arm_it_moves():
     assert TrainConfig.from_dict(old).model.arm_input is False
 
 
-def test_a_committed_run_from_before_the_arm_input_still_loads_and_acts():
-    run = Path(__file__).resolve().parents[2] / "results" / "open_drawer" / "none"
+def test_a_run_without_the_arm_input_still_loads_and_acts(demos, tmp_path):
+    # As the Perceiver runs before the arm input (git history: results/open_drawer/none).
+    run = tmp_path / "run"
+    train(_small(2, model={"arm_input": False}), demos, run, progress=False)
     policy = BimanualPolicy.load(run)
-    assert not policy.cfg.model.arm_input and not policy.cfg.balance_keyframes
+    assert not policy.cfg.model.arm_input
     env = gym.make("BimanualOpenDrawer-v0", attention_heads=(), voxel_size=policy.cfg.model.voxel_size)
     obs, info = env.reset(seed=5)
     env.close()
