@@ -1,16 +1,26 @@
-"""Speed of the learning pipeline (a benchmark, not a test).
+"""Speed of the learning pipeline, and the held-out accuracy that the speed must not cost (a
+benchmark, not a test).
 
-* training of ``--config`` (default ``cpu``, the U-Net; ``cpu-patch`` the Perceiver): samples per
-  second of the real training loop (``bimanual_policies.train``: data loading from the HDF5
-  demos, the Rust observation builder, forward, backward, the optimiser), both roles, over
-  ``--steps`` steps after a warm-up. Target >= 40 samples/s on the 2-core development machine
-  (set for the Perceiver; the U-Net trains at ~25 and needs half the steps).
+* training (``--configs``, default ``cpu-unet cpu``): samples per second of the real training
+  loop as a user runs it, ``bimanual train`` in a fresh process (data loading from the HDF5
+  demos, the Rust observation builder, forward, backward, AdamW; each build's own defaults for
+  the data-loader processes), both roles, batch 8. The configs are trained in turn, ``--rounds``
+  times, so a machine whose speed drifts affects them alike; the figure is the median over the
+  rounds of each run's median logged rate after its first log row (the first holds the start:
+  the grids built for the first time). ``--baseline PATH`` adds the learning package of another
+  checkout (``PATH/policies``, e.g. a ``git worktree`` of an older commit) training its own
+  ``cpu`` config: the old build against this one in one run. Target: ``cpu`` >= 40 samples/s on
+  a 2-core machine.
+* held-out accuracy at equal samples (``--heldout RUN_A RUN_B --val-data D``): for every
+  checkpoint step both runs have, both roles' held-out metrics on ``D`` (translation within 3
+  voxels, rotation within 10 degrees, with the heads at the predicted voxel, as when acting).
 * the data pipeline alone: augmented samples per second (one process).
 * ``paper``: forward + backward + LAMB step per sample (batch 1, random 11-channel input).
 * inference: one ``BimanualPolicy.predict`` call of ``cpu`` on an env observation (attention
   excluded: the env makes the observation). Target <= 20 ms.
 
-    python benchmarks/bench_policy.py [--data D.h5] [--steps 40] [--workers 1]
+    python benchmarks/bench_policy.py [--data D.h5] [--steps 60] [--rounds 2] [--baseline ../old]
+    python benchmarks/bench_policy.py --heldout runs/a runs/b --val-data data/open_drawer_val5.h5
 """
 
 from __future__ import annotations
@@ -18,7 +28,11 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
+import platform
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -29,28 +43,123 @@ import torch
 import bimanual  # noqa: F401
 from bimanual.demos.dataset import DemoDataset
 from bimanual.demos.record import record_dataset
+from bimanual_policies import checkpoint as ckpt
 from bimanual_policies.config import CONFIGS, get_config
-from bimanual_policies.data import KeyframeDataset
+from bimanual_policies.data import ROLES, KeyframeDataset
 from bimanual_policies.language import make_encoder
 from bimanual_policies.model import BimanualPerceiver, policy_loss, random_batch
 from bimanual_policies.policy import BimanualPolicy
 from bimanual_policies.saliency import make_saliency
-from bimanual_policies.train import build_models, make_optimizer, train
+from bimanual_policies.train import build_models, evaluate, make_optimizer, validation_batches
 
 
-def training_rate(data: Path, steps: int, workers: int, language: str, config: str) -> float:
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def train_once(
+    data: Path, config: str, steps: int, language: str, pythonpath: str | None
+) -> dict[str, float]:
+    """One ``bimanual train`` run in a fresh process; its logged training rates."""
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = get_config(config).replace(
-            steps=steps, log_every=10, val_every=0, checkpoint_every=10**9, language=language
-        )
-        train(cfg, data, Path(tmp) / "run", workers=workers, progress=False)
-        rows = list(csv.DictReader((Path(tmp) / "run" / "log.csv").open()))
-    rates = [float(r["samples_per_s"]) for r in rows[1:]] or [float(rows[-1]["samples_per_s"])]
-    return statistics.median(rates)
+        run = Path(tmp) / "run"
+        cmd = [
+            sys.executable,
+            "-m",
+            "bimanual_policies.cli",
+            "train",
+            "--data",
+            str(data),
+            "--config",
+            config,
+        ]
+        cmd += [
+            "--steps",
+            str(steps),
+            "--log-every",
+            "10",
+            "--val-every",
+            "0",
+            "--checkpoint-every",
+            "1000000",
+        ]
+        cmd += ["--language", language, "--out", str(run), "--no-progress"]
+        env = dict(os.environ)
+        if pythonpath:
+            env["PYTHONPATH"] = os.pathsep.join([pythonpath, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+        t = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True, capture_output=True)
+        wall = time.perf_counter() - t
+        rows = list(csv.DictReader((run / "log.csv").open()))
+    rates = [float(r["samples_per_s"]) for r in rows]
+    steady = rates[1:] or rates
+    return {
+        "steady_samples_per_s": statistics.median(steady),
+        "run_samples_per_s": steps * 16 / sum(float(r["time_s"]) for r in rows),
+        "process_wall_s": wall,
+    }
+
+
+def training_rates(
+    data: Path, variants: list[tuple[str, str, str | None]], steps: int, rounds: int, language: str
+) -> dict[str, dict[str, float]]:
+    """Median over ``rounds`` alternating rounds of each variant (label, config, PYTHONPATH)."""
+    runs: dict[str, list[dict[str, float]]] = {label: [] for label, _, _ in variants}
+    for r in range(rounds):
+        for label, config, path in variants:
+            res = train_once(data, config, steps, language, path)
+            runs[label].append(res)
+            print(f"  round {r + 1}: {label:<28} {res['steady_samples_per_s']:6.1f} samples/s", flush=True)
+    return {
+        label: {k: statistics.median(x[k] for x in res) for k in res[0]} | {"rounds": len(res)}
+        for label, res in runs.items()
+    }
+
+
+def heldout(runs: list[Path], val_data: Path) -> list[dict]:
+    """Both roles' held-out metrics of each run at every checkpoint step all the runs have."""
+    steps = sorted(set.intersection(*(set(ckpt.list_checkpoints(r)) for r in runs)))
+    rows = []
+    for run in runs:
+        for step in steps:
+            policy = BimanualPolicy.load(run, step)
+            sets = {
+                role: KeyframeDataset(
+                    val_data,
+                    role,
+                    policy.cfg,
+                    policy.language,
+                    make_saliency(policy.cfg.saliency),
+                    augment=False,
+                )
+                for role in ROLES
+            }
+            m = evaluate(policy.models, validation_batches(sets, 8), torch.device("cpu"))
+            row = {"run": str(run), "config": policy.cfg.name, "step": step, "samples": step * 16}
+            for role in ROLES:
+                for k in ("trans_within3", "rot_within10", "rot_exact", "gripper_acc"):
+                    row[f"{role}/{k}"] = m[f"val/{role}/{k}"]
+            rows.append(row)
+            print(
+                f"  {run} step {step}: "
+                + ", ".join(
+                    f"{role} within 3 vox {row[f'{role}/trans_within3']:.2f}, "
+                    f"rot within 10 deg {row[f'{role}/rot_within10']:.2f}"
+                    for role in ROLES
+                ),
+                flush=True,
+            )
+    return rows
 
 
 def data_rate(data: Path, n: int, language: str) -> float:
-    cfg = get_config("cpu")
+    cfg = get_config("cpu").replace(augment=True)  # augmented: every sample a fresh build
     with DemoDataset(data) as ds:
         instructions = sorted({d.instruction for d in ds})
     enc = make_encoder(language, cfg.model.lang_tokens, instructions)
@@ -101,39 +210,57 @@ def act_latency(calls: int, language: str, config: str) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=None, help="demo file (default: record 4 open_drawer demos)")
-    ap.add_argument("--steps", type=int, default=40)
-    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--steps", type=int, default=60, help="training steps per run")
+    ap.add_argument("--rounds", type=int, default=2, help="alternating rounds of the training runs")
+    ap.add_argument("--configs", nargs="+", default=["cpu-unet", "cpu"], choices=sorted(CONFIGS))
+    ap.add_argument(
+        "--baseline",
+        default=None,
+        help="another checkout: its learning package trains its own cpu config too",
+    )
     ap.add_argument("--language", default="minilm")
-    ap.add_argument("--config", default="cpu", choices=sorted(CONFIGS), help="config to train and act with")
     ap.add_argument("--paper-iters", type=int, default=3)
+    ap.add_argument("--skip-extras", action="store_true", help="training rates only")
+    ap.add_argument("--heldout", nargs="+", default=None, help="runs to compare on --val-data (no training)")
+    ap.add_argument("--val-data", default=None)
     ap.add_argument("--out", default="outputs/bench_policy.json")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        data = Path(args.data) if args.data else Path(tmp) / "drawer.h5"
-        if not args.data:
-            record_dataset(data, "open_drawer", 4, seed=0, progress=False)
-        res = {
-            "torch_threads": torch.get_num_threads(),
-            "config": args.config,
-            "cpu_train_samples_per_s": training_rate(
-                data, args.steps, args.workers, args.language, args.config
-            ),
-            "data_samples_per_s": data_rate(data, 100, args.language),
-            "paper_train_samples_per_s": paper_rate(args.paper_iters),
-            "cpu_act_ms": act_latency(40, args.language, args.config),
-            "workers": args.workers,
-        }
-    table = [
-        (f"{args.config} training: data + fwd/bwd + step", res["cpu_train_samples_per_s"], "samples/s"),
-        ("data pipeline alone (voxelise + augment)", res["data_samples_per_s"], "samples/s"),
-        ("paper training, batch 1, fwd + bwd + LAMB", res["paper_train_samples_per_s"], "samples/s"),
-        (f"{args.config} act, one network call (attention excluded)", res["cpu_act_ms"], "ms"),
-    ]
-    for name, value, unit in table:
-        print(f"{name:<58} {value:10.3f} {unit}")
+    res: dict = {"cpu": cpu_name(), "torch": torch.__version__, "torch_threads": torch.get_num_threads()}
+    if args.heldout:
+        if not args.val_data:
+            ap.error("--heldout needs --val-data")
+        res["heldout"] = heldout([Path(r) for r in args.heldout], Path(args.val_data))
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            data = Path(args.data) if args.data else Path(tmp) / "drawer.h5"
+            if not args.data:
+                record_dataset(data, "open_drawer", 4, seed=0, progress=False)
+            variants = [(c, c, None) for c in args.configs]
+            if args.baseline:
+                base = Path(args.baseline).resolve()
+                variants.insert(0, (f"baseline {base.name} cpu", "cpu", str(base / "policies")))
+            print(f"training rates on {res['cpu']}, {args.steps} steps per run, {args.rounds} rounds")
+            res["training"] = training_rates(data, variants, args.steps, args.rounds, args.language)
+            res["steps"] = args.steps
+            if not args.skip_extras:
+                res["data_samples_per_s"] = data_rate(data, 100, args.language)
+                res["paper_train_samples_per_s"] = paper_rate(args.paper_iters)
+                res["cpu_act_ms"] = act_latency(40, args.language, "cpu")
+        for label, r in res["training"].items():
+            print(
+                f"{label + ' training (data + fwd/bwd + AdamW, both roles)':<62} "
+                f"{r['steady_samples_per_s']:8.1f} samples/s (whole run {r['run_samples_per_s']:.1f})"
+            )
+        for key, name, unit in (
+            ("data_samples_per_s", "data pipeline alone (voxelise + augment)", "samples/s"),
+            ("paper_train_samples_per_s", "paper training, batch 1, fwd + bwd + LAMB", "samples/s"),
+            ("cpu_act_ms", "cpu act, one network call (attention excluded)", "ms"),
+        ):
+            if key in res:
+                print(f"{name:<62} {res[key]:8.3f} {unit}")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
-    print(json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in res.items()}))
+    print(f"written {args.out}")
 
 
 if __name__ == "__main__":

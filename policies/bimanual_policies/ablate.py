@@ -3,16 +3,18 @@
 ``bimanual ablate --task open_jar --heads 0 1 3 5 --dinov2 SOURCE [--saliency oracle]`` runs, for
 every setting, with the same data, seeds and budget:
 
-1. **train** the ``cpu`` (or ``--config``) networks of both roles into ``WORK/TASK/SETTING``
-   (skipped when the run is complete with the same config, resumed when it is partial);
+1. **train** the ``cpu`` (or ``--config``) networks of both roles into ``WORK/TASK/SETTING/seedK``
+   (K the training seed; skipped when the run is complete with the same config, resumed when it
+   is partial);
 2. **select checkpoints** as the seed paper and VoxAct-B: on validation episodes (seed 43) sweep
    the acting checkpoints with the last stabilizing one, then the stabilizing checkpoints with
    the best acting one; ties go to the later checkpoint. Everything is written to
    ``selection.json``;
 3. **export** the chosen weights in float16 (no optimiser state) with the run's config, logs and
-   loss curves into ``OUT/TASK/SETTING`` (a few MB, meant to be committed);
-4. **test** the exported run on the test seed (88, 25 episodes) with ``bimanual eval``'s protocol,
-   so the reported number is what the committed weights score.
+   loss curves into ``OUT/TASK/SETTING/seedK`` (a few MB, meant to be committed; with ``--out
+   results/CONFIG/DEMOS`` that is the canonical layout that ``bimanual results`` tabulates);
+4. **test** the exported run on each test seed (``--test-seeds``, default 88; 25 episodes each)
+   with ``bimanual eval``'s protocol, so the reported number is what the committed weights score.
 
 The table (``OUT/TASK/ablation.md``) and a bar plot with the 95 % Wilson intervals
 (``ablation.png``) compare the settings beside the seed paper's numbers.
@@ -261,26 +263,48 @@ def export_run(run: Path, out: Path) -> Path:
     return out
 
 
-def _finished(
-    exported: Path, task: str, cfg: TrainConfig, val_episodes: int, test_episodes: int
+def _tested(
+    exported: Path, task: str, cfg: TrainConfig, test_episodes: int, seed: int
 ) -> dict[str, Any] | None:
-    """The test summary of a setting already selected, exported and tested with these
-    settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else None. Read from
-    the exported folder alone (the export copies the run's ``selection.json`` beside what was
-    tested): a clone that has ``results/`` but not the training runs reuses the finished settings
-    instead of retraining."""
+    """The summary of the exported pair's test on ``seed`` with these settings, else None."""
     sel_path = exported / "selection.json"
-    summ_path = exported / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
+    summ_path = exported / f"eval_{task}_seed{seed}" / "summary.json"
     if not (sel_path.is_file() and summ_path.is_file() and _same_config(exported, cfg)):
         return None
     sel, summ = json.loads(sel_path.read_text()), json.loads(summ_path.read_text())
     same = (
-        sel["validation"] == {"seed": VAL_SEED, "episodes": val_episodes, "task": task}
-        and summ.get("checkpoints") == sel["chosen"]
+        summ.get("checkpoints") == sel["chosen"]
         and summ.get("episodes") == test_episodes
         and summ.get("steps") == cfg.steps
     )
     return summ if same else None
+
+
+def _finished(
+    exported: Path,
+    task: str,
+    cfg: TrainConfig,
+    val_episodes: int,
+    test_episodes: int,
+    test_seeds: list[int] | tuple[int, ...] = (TEST_SEED,),
+) -> dict[str, Any] | None:
+    """The test summary (pooled over ``test_seeds``) of a setting already selected, exported and
+    tested with these settings (so a rerun of ``bimanual ablate`` resumes where it stopped), else
+    None. Read from the exported folder alone (the export copies the run's ``selection.json``
+    beside what was tested): a clone that has ``results/`` but not the training runs reuses the
+    finished settings instead of retraining."""
+    from bimanual_policies.evaluate import pool_summaries
+
+    sel_path = exported / "selection.json"
+    if not sel_path.is_file():
+        return None
+    sel = json.loads(sel_path.read_text())
+    if sel["validation"] != {"seed": VAL_SEED, "episodes": val_episodes, "task": task}:
+        return None
+    summaries = [_tested(exported, task, cfg, test_episodes, seed) for seed in test_seeds]
+    if any(x is None for x in summaries):
+        return None
+    return summaries[0] if len(summaries) == 1 else pool_summaries(summaries)  # type: ignore[arg-type]
 
 
 def run_setting(
@@ -294,27 +318,36 @@ def run_setting(
     *,
     val_episodes: int = 25,
     test_episodes: int = 25,
+    test_seeds: list[int] | tuple[int, ...] = (TEST_SEED,),
     workers: int = 1,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Train, select, export and test one setting; returns its test summary (plus the setting)."""
+    """Train, select, export and test one setting; returns its test summary (pooled over the
+    test seeds, plus the setting)."""
     from bimanual_policies.evaluate import evaluate
 
     cfg = setting.config(base)
-    run = work / task / setting.name
-    done = _finished(out / task / setting.name, task, cfg, val_episodes, test_episodes)
+    leaf = Path(task, setting.name, f"seed{cfg.seed}")
+    run, target = work / leaf, out / leaf
+    seeds = list(test_seeds)
+    done = _finished(target, task, cfg, val_episodes, test_episodes, seeds)
     if done is not None:
-        logger.info("%s: trained, selected and tested before, not repeated", out / task / setting.name)
+        logger.info("%s: trained, selected and tested before, not repeated", target)
         return done
-    train_setting(cfg, data, val_data, run, progress=progress)
-    select_checkpoints(run, task, episodes=val_episodes, workers=workers, progress=progress)
-    exported = export_run(run, out / task / setting.name)
-    summ = evaluate(
-        exported, task, episodes=test_episodes, seed=TEST_SEED, workers=workers, progress=progress
-    )
-    summ.update(setting=setting.name, label=setting.label, steps=cfg.steps, config=cfg.name)
-    (exported / f"eval_{task}_seed{TEST_SEED}" / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
-    return summ
+    if not (target / "selection.json").is_file() or not _same_config(target, cfg):
+        train_setting(cfg, data, val_data, run, progress=progress)
+        select_checkpoints(run, task, episodes=val_episodes, workers=workers, progress=progress)
+        export_run(run, target)
+    for seed in seeds:  # each test seed once (a rerun tests only the seeds still missing)
+        if _tested(target, task, cfg, test_episodes, seed) is not None:
+            continue
+        summ = evaluate(target, task, episodes=test_episodes, seed=seed, workers=workers, progress=progress)
+        summ.update(setting=setting.name, label=setting.label, steps=cfg.steps, config=cfg.name)
+        (target / f"eval_{task}_seed{seed}" / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
+    done = _finished(target, task, cfg, val_episodes, test_episodes, seeds)
+    if done is None:
+        raise RuntimeError(f"{target}: the selection changed while it was tested; run again")
+    return done
 
 
 # -- the table and the plot -----------------------------------------------------------------
@@ -399,10 +432,22 @@ def add_ablate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--val-every", type=int, default=None, help="steps between validation-loss passes")
     p.add_argument("--seed", type=int, default=0, help="training seed (the same for every setting)")
     p.add_argument("--val-episodes", type=int, default=25, help="validation episodes per checkpoint pair")
-    p.add_argument("--episodes", type=int, default=25, help="test episodes")
+    p.add_argument("--episodes", type=int, default=25, help="test episodes per test seed")
+    p.add_argument(
+        "--test-seeds",
+        type=int,
+        nargs="+",
+        default=[TEST_SEED],
+        help=f"test seeds (default {TEST_SEED}, the paper's; 88 89 90 91: 100 episodes)",
+    )
     p.add_argument("--workers", type=int, default=2, help="evaluation processes")
     p.add_argument("--work", default="runs/ablate", help="training runs (with full checkpoints)")
-    p.add_argument("--out", default="results", help="exported runs, table and plot")
+    p.add_argument(
+        "--out",
+        default="results",
+        help="exported runs (OUT/TASK/SETTING/seedK), table and plot; results/CONFIG/DEMOS is the layout "
+        "that `bimanual results` tabulates",
+    )
     add_training_switches(p)
     p.add_argument("--no-progress", action="store_true")
 
@@ -435,6 +480,7 @@ def ablate_command(args: argparse.Namespace) -> int:
                 out,
                 val_episodes=args.val_episodes,
                 test_episodes=args.episodes,
+                test_seeds=args.test_seeds,
                 workers=args.workers,
                 progress=not args.no_progress,
             )
@@ -452,38 +498,7 @@ def ablate_command(args: argparse.Namespace) -> int:
     return 0
 
 
-# -- the table of every task ----------------------------------------------------------------
-
-_COLUMNS = ("none", "random-init_h1", "oracle")
-
-
-def results_table(out: Path) -> str:
-    """Markdown table of every exported task under ``out``: test success with the 95 % Wilson
-    interval of ``none`` / ``random-init_h1`` / ``oracle``, beside the seed paper's VoxAct-B and
-    VoxAct-B + attention columns (10 demos)."""
-    out = Path(out)
-    head = (
-        "| task | no attention (VoxAct-B channels) | RANDOM-INIT DINOv2, 1 head (control) "
-        "| ORACLE saliency (upper bound) | paper: VoxAct-B | paper: + DINOv2 attention |"
-    )
-    lines = [head, "|---|---|---|---|---|---|"]
-    budget = None
-    for task in ("open_jar", "open_drawer", "put_item_in_drawer", "hand_over_item"):
-        cells = []
-        for name in _COLUMNS:
-            f = out / task / name / f"eval_{task}_seed{TEST_SEED}" / "summary.json"
-            if not f.is_file():
-                cells.append("not run")
-                continue
-            s = json.loads(f.read_text())
-            budget = budget or (s.get("config"), s.get("steps"))
-            lo, hi = s["wilson95"]
-            cells.append(f"{s['successes']}/{s['episodes']} ({100 * lo:.0f}-{100 * hi:.0f} %)")
-        if all(c == "not run" for c in cells):
-            continue
-        paper = (PAPER["voxact_b"][task], PAPER["attention_h1"][task])
-        lines.append(f"| {task} | " + " | ".join(cells) + f" | {paper[0]:.1f} % | {paper[1]:.1f} % |")
-    return "\n".join(lines) + "\n"
+# -- how an episode ended ----------------------------------------------------------------
 
 
 _FAILURES = (
@@ -501,32 +516,3 @@ def failure_category(reason: str) -> str:
         if needle in reason:
             return name
     return reason.split(":")[0] if reason else "success"
-
-
-def failure_table(out: Path) -> str:
-    """How the test episodes ended, per task and setting: counts per category and the median
-    number of env steps taken (from each export's ``episodes.jsonl``)."""
-    from collections import Counter
-
-    out = Path(out)
-    lines = ["| task | setting | median steps | how the 25 test episodes ended |", "|---|---|---|---|"]
-    for task in ("open_jar", "open_drawer", "put_item_in_drawer", "hand_over_item"):
-        for name in _COLUMNS:
-            f = out / task / name / f"eval_{task}_seed{TEST_SEED}" / "episodes.jsonl"
-            if not f.is_file():
-                continue
-            rows = [json.loads(line) for line in f.open()]
-            counts = Counter(
-                "success" if r["success"] else failure_category(r["failure_reason"]) for r in rows
-            )
-            steps = sorted(r["steps"] for r in rows)
-            ended = ", ".join(f"{k} {v}" for k, v in counts.most_common())
-            lines.append(f"| {task} | {name} | {steps[len(steps) // 2]} | {ended} |")
-    return "\n".join(lines) + "\n"
-
-
-if __name__ == "__main__":
-    target = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
-    text = results_table(target) + "\n" + failure_table(target)
-    (target / "table.md").write_text(text)
-    print(text)

@@ -128,7 +128,15 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--task", required=True, help="task name or gymnasium id")
     p.add_argument("--episodes", type=int, default=25)
-    p.add_argument("--seed", type=int, default=88, help="88: the reference's test seed, 43: validation")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=88, help="88: the reference's test seed, 43: validation")
+    seeds.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        help="several seeds (e.g. 88 89 90 91: 100 test episodes), each kept, pooled into one interval",
+    )
     p.add_argument(
         "--workers", type=int, default=1, help="episode processes (the result does not depend on it)"
     )
@@ -148,14 +156,16 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def eval_command(args: argparse.Namespace) -> int:
-    from bimanual_policies.evaluate import evaluate
+    from bimanual_policies.evaluate import evaluate, evaluate_seeds
 
     try:
-        s = evaluate(
+        many = args.seeds is not None
+        s = (evaluate_seeds if many else evaluate)(
             args.run,
             args.task,
+            *([args.seeds] if many else []),
+            **({} if many else {"seed": args.seed}),
             episodes=args.episodes,
-            seed=args.seed,
             workers=args.workers,
             video=args.video,
             out=args.out,
@@ -171,9 +181,15 @@ def eval_command(args: argparse.Namespace) -> int:
     lo, hi = s["wilson95"]
     if s["expert_steps"]:
         print(f"DIAGNOSTIC: the scripted expert took the first {s['expert_steps']} steps of every episode")
+    for row in s.get("per_seed", []):
+        rlo, rhi = row["wilson95"]
+        print(
+            f"  seed {row['seed']}: {row['successes']}/{row['episodes']} ({100 * rlo:.1f}-{100 * rhi:.1f} %)"
+        )
+    seeds = ", ".join(map(str, s["seeds"])) if "seeds" in s else s["seed"]
     print(
         f"{s['task']}: success {s['successes']}/{s['episodes']} = {100 * s['success_rate']:.1f} % "
-        f"(95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %), seed {s['seed']}, "
+        f"(95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %), seed {seeds}, "
         f"checkpoints {s['checkpoints']}, "
         f"saliency {s['saliency']}; {s['wall_s']:.0f} s"
     )

@@ -363,3 +363,60 @@ def evaluate(
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def pool_summaries(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """One summary of several test seeds' (each :func:`evaluate`'s) of the same checkpoints: the
+    episodes pooled into one Wilson interval, each seed's row kept under ``per_seed``."""
+    if not summaries:
+        raise ValueError("no summaries to pool")
+    first = summaries[0]
+    for s in summaries[1:]:
+        for key in ("run", "task", "checkpoints", "config", "saliency"):
+            if s.get(key) != first.get(key):
+                raise ValueError(
+                    f"cannot pool evaluations with different {key}: {first.get(key)} / {s.get(key)}"
+                )
+    seeds = [s["seed"] for s in summaries]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"the seeds repeat: {seeds}")
+    k = sum(s["successes"] for s in summaries)
+    n = sum(s["episodes"] for s in summaries)
+    lo, hi = wilson_interval(k, n)
+    outcomes = {o: sum(s["outcomes"].get(o, 0) for s in summaries) for o in first["outcomes"]}
+    per_seed = [
+        {key: s[key] for key in ("seed", "episodes", "successes", "success_rate", "wilson95")}
+        for s in summaries
+    ]
+    pooled = {key: v for key, v in first.items() if key not in ("seed", "wall_s")}
+    pooled.update(
+        seeds=seeds,
+        episodes=n,
+        successes=k,
+        success_rate=k / max(n, 1),
+        wilson95=[lo, hi],
+        outcomes=outcomes,
+        wall_s=sum(s.get("wall_s", 0.0) for s in summaries),
+        per_seed=per_seed,
+    )
+    return pooled
+
+
+def evaluate_seeds(
+    run: str | Path, task: str, seeds: list[int], *, out: str | Path | None = None, **kwargs: Any
+) -> dict[str, Any]:
+    """:func:`evaluate` on each of ``seeds`` (each into its own ``eval_TASK_seedN`` folder, or
+    ``OUT/seedN``), pooled (:func:`pool_summaries`) into ``eval_TASK_pooled_A-B/summary.json``
+    (``OUT/summary.json``). The paper's protocol is one seed of 25 episodes; four (88-91) give 100
+    episodes and an interval half as wide."""
+    if len(set(seeds)) != len(seeds) or not seeds:
+        raise ValueError(f"seeds must be distinct and at least one, got {seeds}")
+    if out is not None:
+        per = [evaluate(run, task, seed=s, out=Path(out) / f"seed{s}", **kwargs) for s in seeds]
+    else:
+        per = [evaluate(run, task, seed=s, **kwargs) for s in seeds]
+    pooled = pool_summaries(per)
+    folder = Path(out) if out is not None else Path(run) / f"eval_{task}_pooled_{min(seeds)}-{max(seeds)}"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "summary.json").write_text(json.dumps(pooled, indent=2) + "\n")
+    return pooled

@@ -550,17 +550,36 @@ def policy_loss(
     return sum(terms.values()), terms  # type: ignore[return-value]
 
 
+#: ``accuracy``'s ``rot_within10``: the predicted rotation within this angle of the label's.
+ROTATION_NEAR_DEG: float = 10.0
+
+
+def _rotation_within(pred: torch.Tensor, label: torch.Tensor, degrees: float) -> torch.Tensor:
+    """(B,) float: the rotation of each sample's predicted bins (B, 3) within ``degrees`` of its
+    label bins' (the angle of the rotation between the two decoded poses)."""
+    from bimanual_policies import labels
+
+    p, q = pred.cpu().numpy(), label.cpu().numpy()
+    ok = [
+        labels.rotation_angle_between(labels.bins_to_quaternion(a), labels.bins_to_quaternion(c)) <= degrees
+        for a, c in zip(p, q, strict=True)
+    ]
+    return torch.tensor(ok, dtype=torch.float32, device=pred.device)
+
+
 @torch.no_grad()
 def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, float]:
     """Training-time metrics: translation argmax within 0 / 3 voxels (L-inf), rotation bins
-    all exact, gripper / collision correct. With the stay class: ``stay_acc`` (stay predicted
-    exactly when labelled), a stay mixed up with a move counts as S voxels off, and the rotation,
-    gripper and collision metrics are over the samples that move."""
+    all exact and the rotation within 10 degrees, gripper / collision correct. With the stay
+    class: ``stay_acc`` (stay predicted exactly when labelled), a stay mixed up with a move counts
+    as S voxels off, and the rotation, gripper and collision metrics are over the samples that
+    move."""
     b, s = out.translation.shape[0], out.translation.shape[-1]
     flat = out.translation.reshape(b, -1).argmax(-1)
     idx = unflat_voxels(flat, s)
     err = (idx - batch["translation"]).abs().amax(-1)
     rot_ok = (out.rotation.argmax(-1) == batch["rotation"]).all(-1).float()
+    rot_near = _rotation_within(out.rotation.argmax(-1), batch["rotation"], ROTATION_NEAR_DEG)
     grip_ok = (out.gripper.argmax(-1) == batch["gripper"]).float()
     coll_ok = (out.collision.argmax(-1) == batch["collision"]).float()
     if "stay" not in batch:
@@ -569,6 +588,7 @@ def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, flo
             "trans_within3": (err <= 3).float().mean().item(),
             "trans_err_vox": err.float().mean().item(),
             "rot_exact": rot_ok.mean().item(),
+            "rot_within10": rot_near.mean().item(),
             "gripper_acc": grip_ok.mean().item(),
             "collision_acc": coll_ok.mean().item(),
         }
@@ -581,6 +601,7 @@ def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, flo
         "trans_within3": (err <= 3).float().mean().item(),
         "trans_err_vox": err.float().mean().item(),
         "rot_exact": ((rot_ok * moves).sum() / n).item(),
+        "rot_within10": ((rot_near * moves).sum() / n).item(),
         "gripper_acc": ((grip_ok * moves).sum() / n).item(),
         "collision_acc": ((coll_ok * moves).sum() / n).item(),
         "stay_acc": (pred == stay).float().mean().item(),

@@ -26,6 +26,7 @@ from bimanual_policies.evaluate import (  # noqa: E402
     _oracle_voxels,
     episode_arm,
     evaluate,
+    pool_summaries,
 )
 from bimanual_policies.saliency import NON_TASK_SEGMENTS  # noqa: E402
 
@@ -105,6 +106,32 @@ def test_the_quantized_expert_moves_each_moving_arm_to_its_voxel_centre_and_rota
     assert moved >= 3
     s = evaluate(EXPERT_QUANTIZED, "open_drawer", episodes=2, seed=3, out=tmp_path / "q", progress=False)
     assert s["config"] == EXPERT_QUANTIZED and s["successes"] >= 1
+
+
+def test_eval_on_several_seeds_keeps_each_and_pools_them_into_one_interval(tmp_path, capsys):
+    from bimanual_policies.cli import main
+
+    out = tmp_path / "pooled"
+    argv = ["eval", "--run", EXPERT, "--task", "open_drawer", "--episodes", "2", "--no-progress"]
+    assert main([*argv, "--seeds", "88", "89", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "seed 88: " in printed and "seed 89: " in printed and "seed 88, 89" in printed
+    pooled = json.loads((out / "summary.json").read_text())
+    per = [json.loads((out / f"seed{s}" / "summary.json").read_text()) for s in (88, 89)]
+    assert pooled["seeds"] == [88, 89] and pooled["episodes"] == 4
+    assert pooled["successes"] == sum(p["successes"] for p in per)
+    assert [r["successes"] for r in pooled["per_seed"]] == [p["successes"] for p in per]
+    # the same seed alone gives the same episodes as a single-seed evaluation
+    single = evaluate(EXPERT, "open_drawer", episodes=2, seed=88, out=tmp_path / "one", progress=False)
+    assert single["successes"] == per[0]["successes"]
+    lo, hi = pooled["wilson95"]
+    assert 0 <= lo <= pooled["success_rate"] <= hi + 1e-9 and hi <= 1
+    with pytest.raises(ValueError, match="seeds repeat"):
+        pool_summaries([per[0], per[0]])
+    with pytest.raises(ValueError, match="different task"):
+        pool_summaries([per[0], {**per[1], "task": "open_jar"}])
+    with pytest.raises(SystemExit):  # --seed and --seeds together
+        main([*argv, "--seed", "43", "--seeds", "89", "--out", str(out)])
 
 
 def test_expert_steps_hand_the_first_steps_to_the_expert_and_say_so(tmp_path):
@@ -207,7 +234,10 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     ]  # fmt: skip
     assert main(argv) == 0
     for name in ("none", "oracle"):
-        run, out = tmp_path / "runs/ablate" / TASK / name, tmp_path / "results" / TASK / name
+        run, out = (
+            tmp_path / "runs/ablate" / TASK / name / "seed0",
+            tmp_path / "results" / TASK / name / "seed0",
+        )
         sel = json.loads((run / "selection.json").read_text())
         assert [e["acting"] for e in sel["sweeps"]["acting"]] == [2, 4]
         assert all(e["stabilizing"] == 4 for e in sel["sweeps"]["acting"])
@@ -229,22 +259,24 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     table = (tmp_path / "results" / TASK / "ablation.md").read_text()
     assert "no attention" in table and "ORACLE" in table and "73.6 %" in table
     assert (tmp_path / "results" / TASK / "ablation.png").stat().st_size > 5000
-    rows = ablate.results_table(tmp_path / "results").splitlines()
-    assert len(rows) == 3 and rows[2].startswith(f"| {TASK} | ") and "not run" in rows[2]  # no random-init
-    assert rows[2].count("/2 (") == 2 and rows[2].endswith("| 73.6 % | 81.6 % |")
-    ended = ablate.failure_table(tmp_path / "results").splitlines()
-    assert len(ended) == 4 and ended[2].startswith(f"| {TASK} | none | ")
     assert ablate.failure_category("right arm planning_failed: the goal configuration collides with x") == (
         "goal collides"
     )
     # A second call reuses the complete runs (no retraining) and a changed config is refused.
-    before = (tmp_path / "runs/ablate" / TASK / "none" / "log.csv").read_text()
+    before = (tmp_path / "runs/ablate" / TASK / "none" / "seed0" / "log.csv").read_text()
     assert main(argv) == 0
-    assert (tmp_path / "runs/ablate" / TASK / "none" / "log.csv").read_text() == before
-    assert main([*argv[:-1], "--seed", "3", "--no-progress"]) == 2
+    assert (tmp_path / "runs/ablate" / TASK / "none" / "seed0" / "log.csv").read_text() == before
+    assert main([*argv[:-1], "--no-balance-keyframes", "--no-progress"]) == 2
+    # More test seeds on a finished setting: only the new seeds are evaluated, then pooled.
+    exported = tmp_path / "results" / TASK / "none" / "seed0"
+    first = (exported / f"eval_{TASK}_seed88" / "summary.json").read_text()
+    assert main([*argv[:-1], "--heads", "0", "--test-seeds", "88", "89", "--no-progress"]) == 0
+    assert (exported / f"eval_{TASK}_seed88" / "summary.json").read_text() == first
+    s89 = json.loads((exported / f"eval_{TASK}_seed89" / "summary.json").read_text())
+    assert s89["episodes"] == 2 and s89["seed"] == 89
     # The exported run is re-evaluated on other seeds by the plain eval command.
-    res = evaluate(tmp_path / "results" / TASK / "none", TASK, episodes=1, seed=5, progress=False)
-    sel = json.loads((tmp_path / "runs/ablate" / TASK / "none" / "selection.json").read_text())
+    res = evaluate(exported, TASK, episodes=1, seed=5, progress=False)
+    sel = json.loads((tmp_path / "runs/ablate" / TASK / "none" / "seed0" / "selection.json").read_text())
     assert res["checkpoints"] == sel["chosen"]
     # The Q-map diagnostic of an exported run on held-out demos: a figure and its numbers.
     q = tmp_path / "qmap.png"
@@ -253,7 +285,7 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
             [
                 "qmap",
                 "--run",
-                str(tmp_path / "results" / TASK / "oracle"),
+                str(tmp_path / "results" / TASK / "oracle" / "seed0"),
                 "--data",
                 str(demos),
                 "--out",
@@ -272,7 +304,7 @@ def test_ablate_trains_selects_exports_and_tests_each_setting(demos, tmp_path, m
     assert stats["acting"]["start_frame_translation_error_median_voxels"] == float(np.median(starts))
     # The exported results alone are enough to skip a finished setting: without the training
     # runs (a fresh clone with results/), a rerun neither retrains nor re-tests.
-    summary = tmp_path / "results" / TASK / "none" / f"eval_{TASK}_seed88" / "summary.json"
+    summary = exported / f"eval_{TASK}_seed88" / "summary.json"
     tested = summary.read_text()
     shutil.rmtree(tmp_path / "runs/ablate")
     assert main(argv) == 0
