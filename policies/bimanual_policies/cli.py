@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
 from bimanual_policies.config import CONFIGS, add_training_switches, get_config, training_switch_changes
+from bimanual_policies.moves import add_moves_arguments, moves_command
 from bimanual_policies.qmap import add_qmap_arguments, qmap_command
 from bimanual_policies.results import add_results_arguments, results_command
 
@@ -227,6 +228,11 @@ MAIN_JOB = Command(
     add_main_job_arguments,
     main_job_command,
 )
+MOVES = Command(
+    "per-move closed-loop accuracy of an evaluated run against the expert",
+    add_moves_arguments,
+    moves_command,
+)
 RESULTS = Command(
     "the README's results table and docs/results.md's tables, generated from results/",
     add_results_arguments,
@@ -241,6 +247,7 @@ COMMANDS = {
     "qmap": QMAP,
     "main-job": MAIN_JOB,
     "results": RESULTS,
+    "moves": MOVES,
 }
 
 

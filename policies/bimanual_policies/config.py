@@ -90,7 +90,9 @@ class ModelConfig:
     #: that level: the stem's features feed the stride-2 level directly, and the fine features
     #: are a per-cell mix of the stem's and the upsampled coarse decoder's (the cells' context
     #: comes from the 13^3 and 7^3 levels' convolutions).
-    unet_fine: Literal["conv", "pointwise"] = "conv"
+    #: ``encoder``: the k3 encoder block kept, the decoder pointwise. ``depthwise``: pointwise, then
+    #: a residual k3 depthwise + 1x1x1 block on the fine features.
+    unet_fine: Literal["conv", "pointwise", "encoder", "depthwise"] = "conv"
     #: ``unet``: how decoder features go up a level: ``trilinear``, ``nearest`` (a copy) or, with
     #: ``unet_fine="pointwise"``, ``learned``: to 25^3 a k2 s2 transposed convolution (each of a
     #: 13^3 cell's 2^3 children its own linear map), to 13^3 a copy. With a copy to 25^3 and no k3
@@ -119,14 +121,14 @@ class ModelConfig:
                 f"got architecture {self.architecture!r}, arm_input {self.arm_input}"
             )
         for name, allowed in (
-            ("unet_fine", ("conv", "pointwise")),
+            ("unet_fine", ("conv", "pointwise", "encoder", "depthwise")),
             ("unet_upsample", ("trilinear", "nearest", "learned")),
             ("unet_skip", ("concat", "add")),
         ):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
-        if self.unet_upsample == "learned" and self.unet_fine != "pointwise":
-            raise ValueError("unet_upsample 'learned' needs unet_fine 'pointwise'")
+        if self.unet_upsample == "learned" and self.unet_fine == "conv":
+            raise ValueError("unet_upsample 'learned' needs a pointwise fine decoder (unet_fine not 'conv')")
         if self.stay_class and self.architecture != "unet":
             raise ValueError(f"stay_class needs the unet architecture, got {self.architecture!r}")
         if self.architecture == "unet" and self.voxel_size % 2:
@@ -302,21 +304,24 @@ _CPU_UNET = TrainConfig(
     augment=False,
     balance_keyframes=True,
 )
-# The U-Net without k3 convolutions at 25^3 (``unet_fine="pointwise"``), a learned k2 s2 upsampling
-# to 25^3 and an additive 13^3 skip: ~2x fewer CPU seconds per step than ``cpu-unet``
-# (benchmarks/bench_policy.py), otherwise the same run.
+# The U-Net with a pointwise decoder at 25^3 (``unet_fine="encoder"``: the k3 encoder block kept,
+# the k3 decoder block, ~a third of the network's CPU time, replaced by a learned k2 s2 upsampling
+# and a 1x1x1 mix), and an additive 13^3 skip; otherwise the same run as ``cpu-unet``.
 _CPU = dataclasses.replace(
     _CPU_UNET,
     name="cpu",
-    model=dataclasses.replace(
-        _CPU_UNET.model, unet_fine="pointwise", unet_upsample="learned", unet_skip="add"
-    ),
+    model=dataclasses.replace(_CPU_UNET.model, unet_fine="encoder", unet_upsample="learned", unet_skip="add"),
 )
 
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet): k3 blocks at 25^3.
     "cpu-unet": _CPU_UNET,
+    # No k3 convolution at 25^3 at all: ~2.2x fewer CPU seconds per step than cpu-unet, and worse
+    # (open_drawer: held-out acting translation within 3 voxels 0.52-0.63, test 3/25; docs/results.md).
+    "cpu-pointwise": dataclasses.replace(
+        _CPU, name="cpu-pointwise", model=dataclasses.replace(_CPU.model, unet_fine="pointwise")
+    ),
     # The cpu config until 2026-12-15 (the committed results before results/unet): a small
     # Perceiver over 5^3 patch tokens (feed-forward dropout 0.1), otherwise as cpu. AdamW 1e-3
     # instead of LAMB 5e-4: several times faster learning per step at this size (docs/policies.md,
@@ -341,7 +346,7 @@ CONFIGS: dict[str, TrainConfig] = {
             arm_input=True,
             architecture="unet",
             unet_channels=(8, 8, 16),
-            unet_fine="pointwise",
+            unet_fine="encoder",
             unet_upsample="learned",
             unet_skip="add",
         ),

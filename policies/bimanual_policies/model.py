@@ -371,7 +371,7 @@ class VoxelUNet(nn.Module):
         self.arm_channel = cfg.unet_arm_channel  # the config checks it has arm_input
         self.stem = _conv_block(in_channels + int(self.arm_channel), c0, kernel=2, stride=2)
         fine_conv = cfg.unet_fine == "conv"
-        self.enc0 = _conv_block(c0, c0) if fine_conv else None
+        self.enc0 = _conv_block(c0, c0) if cfg.unet_fine in ("conv", "encoder") else None
         self.down1, self.enc1 = _conv_block(c0, c1, stride=2), _conv_block(c1, c1)
         self.down2, self.enc2 = _conv_block(c1, c2, stride=2), _conv_block(c2, c2)
         self.proprio = nn.Linear(self.proprio_dim, c2)
@@ -395,6 +395,18 @@ class VoxelUNet(nn.Module):
             self.fine_coarse = nn.Conv3d(c1, c0 * (8 if cfg.unet_upsample == "learned" else 1), 1)
             self.fine_skip = nn.Conv3d(c0, c0, 1, bias=False)
             self.fine_norm = nn.Sequential(nn.GroupNorm(4, c0), nn.LeakyReLU(0.02))
+            # "depthwise": then a k3 depthwise conv (each channel its own 3^3 kernel) and a 1x1x1
+            # mix: the 25^3 neighbourhood at 1/c0 of a full k3 conv's multiply-adds.
+            self.fine_dw = (
+                nn.Sequential(
+                    nn.Conv3d(c0, c0, 3, padding=1, groups=c0),
+                    nn.Conv3d(c0, c0, 1),
+                    nn.GroupNorm(4, c0),
+                    nn.LeakyReLU(0.02),
+                )
+                if cfg.unet_fine == "depthwise"
+                else None
+            )
         self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
         #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
         self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
@@ -444,7 +456,7 @@ class VoxelUNet(nn.Module):
         mid = self.mid(e2 + self.context(glob)[:, :, None, None, None])
         up1 = self._up(self.reduce1(mid), e1.shape[2:])
         d1 = self.dec1(torch.cat([up1, e1], dim=1) if cfg.unet_skip == "concat" else up1 + e1)
-        if self.enc0 is not None:
+        if cfg.unet_fine == "conv":
             d0 = self.dec0(torch.cat([self._up(self.reduce0(d1), e0.shape[2:]), e0], dim=1))
         else:
             coarse = _pointwise(d1, self.fine_coarse)
@@ -455,6 +467,8 @@ class VoxelUNet(nn.Module):
             else:
                 coarse = self._up(coarse, e0.shape[2:])
             d0 = self.fine_norm(coarse + _pointwise(e0, self.fine_skip))
+            if self.fine_dw is not None:
+                d0 = d0 + self.fine_dw(d0)
         t = _pointwise(d0, self.trans_out)  # (B, 9, S/2, S/2, S/2)
         h = s // 2
         q = t[:, :1] + F.log_softmax(t[:, 1:], dim=1)

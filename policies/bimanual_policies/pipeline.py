@@ -2,7 +2,7 @@
 It lives in the learning package (which builds on the simulator, never the other way round);
 ``bimanual main-job`` reaches it through the ``bimanual.commands`` entry points.
 
-    bimanual main-job --out outputs/main        # ~30 min on 2 CPU cores
+    bimanual main-job --out outputs/main        # ~10 min on 2 CPU cores
 
 1. a scripted keyframe motion of both arms (pictures + JSON);
 2. expert demonstrations: ``train_demos`` of ``train_task`` (training data) and ``episodes`` of
@@ -12,10 +12,12 @@ It lives in the learning package (which builds on the simulator, never the other
    downloaded on the development machines, so unless ``--dinov2`` names real weights the
    attention uses the explicit ``random-init`` weights, and the report says so;
 4. training of the ``cpu`` policy (both roles, no saliency channel) on the ``train_task`` demos,
-   with its loss curves;
-5. evaluation of the trained run with the reference protocol (``eval_episodes`` on the test seed
-   88, Wilson interval) beside the scripted expert on the same episodes, and one episode's front
-   camera frames.
+   with its loss curves, and the checkpoint selection of the results (``bimanual ablate``): the
+   paper's two sweeps over the ``checkpoints`` saved, on ``val_episodes`` validation episodes
+   (seed 43, never a test seed);
+5. evaluation of the selected pair with the reference protocol (``eval_episodes`` on the test
+   seed 88, Wilson interval) beside the scripted expert on the same episodes, the committed full
+   runs of the task for comparison, and one episode's front camera frames.
 """
 
 from __future__ import annotations
@@ -32,9 +34,12 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    train_task: str = "open_drawer"
+    train_task: str = "open_jar"
     train_demos: int = 10
-    train_steps: int = 1000
+    train_steps: int = 600
+    #: Checkpoints saved (evenly over ``train_steps``) and swept on validation episodes.
+    checkpoints: int = 3
+    val_episodes: int = 10
     eval_episodes: int = 25
     eval_workers: int = 2
 
@@ -121,11 +126,15 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
         import shutil
 
         shutil.rmtree(run)
+    if cfg.checkpoints < 1 or cfg.train_steps % cfg.checkpoints:
+        raise ValueError(
+            f"checkpoints must be >= 1 and divide train_steps, got {cfg.checkpoints} and {cfg.train_steps}"
+        )
     tcfg = get_config("cpu").replace(
         steps=cfg.train_steps,
         log_every=max(1, min(20, cfg.train_steps // 10)),
         val_every=0,
-        checkpoint_every=cfg.train_steps,
+        checkpoint_every=cfg.train_steps // cfg.checkpoints,
         seed=cfg.seed,
     )
     t0 = time.perf_counter()
@@ -153,7 +162,66 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
             f"{float(last[f'train/{role}/loss']):.2f} | {float(last[f'train/{role}/trans_within3']):.2f} |"
         )
     lines += ["", "![loss](run/loss.png)", ""]
+    lines += _selection_section(cfg, run)
     return lines
+
+
+def _selection_section(cfg: MainJobConfig, run: Path) -> list[str]:
+    """The checkpoint pair, chosen as the results are (``ablate.select_checkpoints``) on
+    validation episodes: seed 43, never a test seed."""
+    from bimanual_policies.ablate import VAL_SEED, select_checkpoints
+
+    print(f"== 4/5 checkpoint selection ({cfg.val_episodes} validation episodes per pair, seed {VAL_SEED})")
+    t0 = time.perf_counter()
+    sel = select_checkpoints(
+        run, cfg.train_task, episodes=cfg.val_episodes, seed=VAL_SEED, workers=cfg.eval_workers, progress=True
+    )
+    wall = time.perf_counter() - t0
+    rows = [
+        f"| {e['acting']} | {e['stabilizing']} | {e['successes']}/{e['episodes']} |"
+        for sweep in ("acting", "stabilizing")
+        for e in sel["sweeps"][sweep]
+    ]
+    chosen = sel["chosen"]
+    return [
+        "### Checkpoint selection",
+        "",
+        f"As the results' runs (`bimanual ablate`): the acting checkpoints with the last stabilizing one, "
+        f"then the stabilizing ones with the best acting one, on {cfg.val_episodes} validation episodes "
+        f"(seed {VAL_SEED}; the test seed is never used to choose); {wall:.0f} s.",
+        "",
+        "| acting step | stabilizing step | validation success |",
+        "|---|---|---|",
+        *rows,
+        "",
+        f"Chosen: acting {chosen['acting']}, stabilizing {chosen['stabilizing']}.",
+        "",
+    ]
+
+
+def _committed(task: str) -> list[str]:
+    """The committed full runs of ``task`` (results/, 10 demos, no saliency), for comparison."""
+    from bimanual_policies.results import ResultsError, cells, fmt_rate, scan
+
+    root = Path(__file__).resolve().parents[2] / "results"
+    try:
+        found = [c for c in cells(scan(root)) if c.task == task and c.setting == "none" and c.demos == 10]
+    except (ResultsError, OSError):
+        found = []
+    found = [c for c in found if c.episodes]
+    if not found:
+        return [f"No committed full run of {task} was found under {root} to compare with.", ""]
+    lines = [
+        "The committed full runs of this task (`results/`, 10 demos, no saliency; `docs/results.md`):",
+        "",
+    ]
+    lines += ["| config | training seeds | test episodes | success (95 % Wilson) |", "|---|---|---|---|"]
+    for c in found:
+        lines.append(
+            f"| {c.config} | {len(c.tested)} | {c.episodes} (seeds {', '.join(map(str, c.test_seeds))}) "
+            f"| {fmt_rate(c.successes, c.episodes)} |"
+        )
+    return lines + [""]
 
 
 def _eval_section(cfg: MainJobConfig, out: Path) -> list[str]:
@@ -165,7 +233,10 @@ def _eval_section(cfg: MainJobConfig, out: Path) -> list[str]:
 
     print(f"== 5/5 evaluation ({cfg.eval_episodes} episodes of {cfg.train_task}, seed 88)")
     rows = []
-    for name, who in (("trained `cpu` policy (no saliency)", run), ("scripted expert", EXPERT)):
+    for name, who in (
+        ("trained `cpu` policy (no saliency), selected pair", run),
+        ("scripted expert", EXPERT),
+    ):
         s = evaluate(
             who,
             cfg.train_task,
@@ -196,9 +267,12 @@ def _eval_section(cfg: MainJobConfig, out: Path) -> list[str]:
     if strip is not None:
         lines += ["One test episode of the trained policy (front camera, one frame per step):", ""]
         lines += [f"![episode]({strip.relative_to(out).as_posix()})", ""]
+    lines += _committed(cfg.train_task)
     lines += [
-        "A run this size shows the whole pipeline working on a CPU; it is far from the paper's budget "
-        "(the README's Results table has the measured numbers per task and the command for each).",
+        f"This run trained {cfg.train_steps} steps on {cfg.train_demos} demos, on this machine; the "
+        "committed runs train more steps and are tested on more episodes (the README's results table and "
+        "`docs/results.md` have the commands). At 25 episodes an interval is about +-19 points wide, so "
+        "a difference smaller than that is not a difference.",
         "",
     ]
     return lines

@@ -71,13 +71,11 @@ def test_pointwise_is_the_1x1x1_convolution():
 
 def test_the_fast_unet_options_are_checked():
     small = get_config("cpu-small").model
-    with pytest.raises(ValueError, match="unet_upsample 'learned' needs unet_fine 'pointwise'"):
+    with pytest.raises(ValueError, match="unet_upsample 'learned' needs a pointwise fine decoder"):
         dataclasses.replace(small, unet_fine="conv", unet_upsample="learned")
     with pytest.raises(ValueError, match="unet_skip must be one of"):
         dataclasses.replace(small, unet_skip="mul")
-    assert (
-        get_config("cpu").model.unet_fine == "pointwise" and get_config("cpu-unet").model.unet_fine == "conv"
-    )
+    assert get_config("cpu").model.unet_fine == "encoder" and get_config("cpu-unet").model.unet_fine == "conv"
 
 
 def _dense_stem(voxels, occupied, weight, bias):
@@ -86,7 +84,13 @@ def _dense_stem(voxels, occupied, weight, bias):
 
 @pytest.mark.parametrize(
     "fine, up, skip",
-    [("conv", "trilinear", "concat"), ("pointwise", "learned", "add"), ("pointwise", "nearest", "concat")],
+    [
+        ("conv", "trilinear", "concat"),
+        ("encoder", "learned", "add"),
+        ("pointwise", "learned", "add"),
+        ("pointwise", "nearest", "concat"),
+        ("depthwise", "learned", "add"),
+    ],
 )
 def test_the_unet_step_equals_the_dense_reference_on_the_same_grid(monkeypatch, fine, up, skip):
     """One training step's loss and every gradient, with the stem on the occupied cells, against
@@ -114,8 +118,8 @@ def test_the_unet_step_equals_the_dense_reference_on_the_same_grid(monkeypatch, 
     assert grads.keys() == ref_grads.keys()
     for n in grads:
         assert torch.allclose(grads[n], ref_grads[n], rtol=1e-3, atol=1e-5), n
-    if fine == "pointwise":
-        assert not any(n.startswith(("enc0.", "dec0.")) for n in grads)  # no k3 conv at 25^3
+    assert not any(n.startswith("dec0.") for n in grads) or fine == "conv"  # k3 decoder only in conv
+    assert any(n.startswith("enc0.") for n in grads) == (fine in ("conv", "encoder"))
 
 
 def _dataset(path: Path, **kw) -> KeyframeDataset:
