@@ -1,42 +1,52 @@
 #!/usr/bin/env bash
-# The README's results table: for every task, 10 expert demos (seeds 11..), 5 held-out demos for
-# the validation loss (seeds 43000..), and `bimanual ablate` with the same budget and seeds for
-# each setting: no attention, the ORACLE saliency and the RANDOM-INIT DINOv2 control (1 head);
-# then the open_jar head ablation (0, 1, 3, 5 heads). Checkpoints are selected on 10 validation
-# episodes (seed 43) and tested on 25 (seed 88). Exported runs, tables and plots go to $OUT.
+# The README's results table: for every task, $DEMOS expert demos (seeds 11..), 5 held-out demos
+# for the validation loss (seeds 43000..), and `bimanual ablate` with the same budget for each
+# setting and each training seed in $SEEDS: no attention, the ORACLE saliency and the RANDOM-INIT
+# DINOv2 control (1 head); then the open_jar head ablation (0, 1, 3, 5 heads). Checkpoints are
+# selected on 10 validation episodes (seed 43) and tested on 25 per test seed ($TEST_SEEDS). The
+# exports go to results/$CONFIG/$DEMOS/TASK/SETTING/seedK (the layout `bimanual results` reads),
+# and the tables are regenerated at the end.
 #
 #   bash scripts/results.sh            # all four tasks, every setting, then the open_jar head ablation
 #   TASKS="open_drawer" bash scripts/results.sh
 #   CONTROL_TASKS="open_drawer" bash scripts/results.sh   # the random-init control on these tasks only (empty: none)
 #   ORACLE=0 CONTROL_TASKS= ABLATION=0 bash scripts/results.sh   # no attention only (the README's rows)
+#   SEEDS="0 1 2" DEMOS=100 bash scripts/results.sh
 #
-# Budget on a 2-core machine, per setting: ~11 min of training (1,000 steps of the U-Net `cpu`
-# config, both roles) and ~10 min of evaluation (8 checkpoint pairs x 10 validation episodes, 25
-# test episodes) on a Xeon with AMX; ~27-35 min per setting on a 2-core AMD EPYC with AVX2 only
-# (~17 min of training, ~10-15 of evaluation; a random-init DINOv2 setting's evaluation is slower).
-# Everything is resumable: a finished setting is reused, also from $OUT alone (a clone with results/).
+# Budget on a 2-core machine, per setting and training seed: training (1,000 steps, both roles;
+# docs/benchmarks.md has the rate per config) and ~2.5 s per evaluation episode on 2 workers (up to
+# 8 checkpoint pairs x 10 validation episodes, 25 test episodes per test seed).
+# Everything is resumable: a finished setting is reused, also from results/ alone (a fresh clone).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/env.sh
 TASKS=${TASKS:-"open_drawer open_jar put_item_in_drawer hand_over_item"}
 STEPS=${STEPS:-1000}
-OUT=${OUT:-results/unet}
+CONFIG=${CONFIG:-cpu}
+DEMOS=${DEMOS:-10}
+SEEDS=${SEEDS:-0}
+TEST_SEEDS=${TEST_SEEDS:-"88 89 90 91"}
+OUT=${OUT:-results/$CONFIG/$DEMOS}
 ORACLE_ARGS=(--saliency oracle)
 if [ "${ORACLE:-1}" = 0 ]; then ORACLE_ARGS=(); fi
-COMMON=(--config cpu --steps "$STEPS" --checkpoint-every $((STEPS / 4)) --val-every $((STEPS / 4)) --seed 0
-        --val-episodes 10 --episodes 25 --workers 2 --work "runs/$(basename "$OUT")" --out "$OUT" --no-progress)
 mkdir -p data
 for t in $TASKS; do
-  [ -f "data/${t}_10.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes 10 --seed 11 --out "data/${t}_10.h5" --no-progress
+  [ -f "data/${t}_${DEMOS}.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes "$DEMOS" --seed 11 --out "data/${t}_${DEMOS}.h5" --no-progress
   [ -f "data/${t}_val5.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes 5 --seed 43000 --out "data/${t}_val5.h5" --no-progress
   heads=(0)
   case " ${CONTROL_TASKS-$TASKS} " in *" $t "*) heads=(0 1) ;; esac  # with the random-init control
-  "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_10.h5" --val-data "data/${t}_val5.h5" \
-    --heads "${heads[@]}" --dinov2 random-init "${ORACLE_ARGS[@]}" "${COMMON[@]}"
+  for seed in $SEEDS; do
+    "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_${DEMOS}.h5" --val-data "data/${t}_val5.h5" \
+      --heads "${heads[@]}" --dinov2 random-init "${ORACLE_ARGS[@]}" --config "$CONFIG" --steps "$STEPS" \
+      --checkpoint-every $((STEPS / 4)) --val-every $((STEPS / 4)) --seed "$seed" --val-episodes 10 \
+      --episodes 25 --test-seeds $TEST_SEEDS --workers 2 --work "runs/results/$CONFIG/$DEMOS" --out "$OUT" --no-progress
+  done
 done
 if [ "${ABLATION:-1}" = 1 ]; then
   t=open_jar
-  "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_10.h5" --val-data "data/${t}_val5.h5" \
-    --heads 0 1 3 5 --dinov2 random-init "${ORACLE_ARGS[@]}" "${COMMON[@]}"
+  "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_${DEMOS}.h5" --val-data "data/${t}_val5.h5" \
+    --heads 0 1 3 5 --dinov2 random-init "${ORACLE_ARGS[@]}" --config "$CONFIG" --steps "$STEPS" \
+    --checkpoint-every $((STEPS / 4)) --val-every $((STEPS / 4)) --seed 0 --val-episodes 10 \
+    --episodes 25 --test-seeds $TEST_SEEDS --workers 2 --work "runs/results/$CONFIG/$DEMOS" --out "$OUT" --no-progress
 fi
-"$PY" -m bimanual_policies.ablate "$OUT"   # $OUT/table.md: every task beside the seed paper
+"$PY" -m bimanual.cli results   # the README's table and docs/results.md's, from results/

@@ -92,7 +92,8 @@ class ModelConfig:
     #: comes from the 13^3 and 7^3 levels' convolutions).
     #: ``encoder``: the k3 encoder block kept, the decoder pointwise. ``depthwise``: pointwise, then
     #: a residual k3 depthwise + 1x1x1 block on the fine features.
-    unet_fine: Literal["conv", "pointwise", "encoder", "depthwise"] = "conv"
+    #: ``decoder``: no encoder block, a k3 block after the pointwise merge.
+    unet_fine: Literal["conv", "pointwise", "encoder", "depthwise", "decoder"] = "conv"
     #: ``unet``: how decoder features go up a level: ``trilinear``, ``nearest`` (a copy) or, with
     #: ``unet_fine="pointwise"``, ``learned``: to 25^3 a k2 s2 transposed convolution (each of a
     #: 13^3 cell's 2^3 children its own linear map), to 13^3 a copy. With a copy to 25^3 and no k3
@@ -121,7 +122,7 @@ class ModelConfig:
                 f"got architecture {self.architecture!r}, arm_input {self.arm_input}"
             )
         for name, allowed in (
-            ("unet_fine", ("conv", "pointwise", "encoder", "depthwise")),
+            ("unet_fine", ("conv", "pointwise", "encoder", "depthwise", "decoder")),
             ("unet_upsample", ("trilinear", "nearest", "learned")),
             ("unet_skip", ("concat", "add")),
         ):
@@ -321,6 +322,12 @@ CONFIGS: dict[str, TrainConfig] = {
     # (open_drawer: held-out acting translation within 3 voxels 0.52-0.63, test 3/25; docs/results.md).
     "cpu-pointwise": dataclasses.replace(
         _CPU, name="cpu-pointwise", model=dataclasses.replace(_CPU.model, unet_fine="pointwise")
+    ),
+    "cpu-decoder": dataclasses.replace(
+        _CPU, name="cpu-decoder", model=dataclasses.replace(_CPU.model, unet_fine="decoder")
+    ),
+    "cpu-unet-add": dataclasses.replace(
+        _CPU_UNET, name="cpu-unet-add", model=dataclasses.replace(_CPU_UNET.model, unet_skip="add")
     ),
     # The cpu config until 2026-12-15 (the committed results before results/unet): a small
     # Perceiver over 5^3 patch tokens (feed-forward dropout 0.1), otherwise as cpu. AdamW 1e-3

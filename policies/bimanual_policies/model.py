@@ -407,6 +407,9 @@ class VoxelUNet(nn.Module):
                 if cfg.unet_fine == "depthwise"
                 else None
             )
+            # "decoder": then a k3 block on the fine features (16 -> 16 channels: half of the
+            # conv decoder's k3 over the 32-channel concatenation).
+            self.fine_conv = _conv_block(c0, c0) if cfg.unet_fine == "decoder" else None
         self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
         #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
         self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
@@ -469,6 +472,8 @@ class VoxelUNet(nn.Module):
             d0 = self.fine_norm(coarse + _pointwise(e0, self.fine_skip))
             if self.fine_dw is not None:
                 d0 = d0 + self.fine_dw(d0)
+            if self.fine_conv is not None:
+                d0 = self.fine_conv(d0)
         t = _pointwise(d0, self.trans_out)  # (B, 9, S/2, S/2, S/2)
         h = s // 2
         q = t[:, :1] + F.log_softmax(t[:, 1:], dim=1)

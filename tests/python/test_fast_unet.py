@@ -90,6 +90,7 @@ def _dense_stem(voxels, occupied, weight, bias):
         ("pointwise", "learned", "add"),
         ("pointwise", "nearest", "concat"),
         ("depthwise", "learned", "add"),
+        ("decoder", "learned", "add"),
     ],
 )
 def test_the_unet_step_equals_the_dense_reference_on_the_same_grid(monkeypatch, fine, up, skip):
