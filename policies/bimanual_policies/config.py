@@ -200,6 +200,12 @@ class TrainConfig:
     dinov2: str = "facebook/dinov2-small"
     attention_input_size: int = 224
     attention_precision: str = "auto"
+    #: The training step's arithmetic: ``float32``, ``bfloat16`` (autocast: convolutions and
+    #: matrix products in bfloat16, the weights, the optimiser and the losses in float32) or
+    #: ``auto``: bfloat16 where the CPU computes it natively (AMX or AVX-512 BF16), else float32,
+    #: where bfloat16 is emulated and slower. The resolved choice is in the run's ``run.json``.
+    #: Evaluation and acting run in float32 either way.
+    precision: Literal["float32", "bfloat16", "auto"] = "float32"
 
     def __post_init__(self) -> None:
         if self.batch_size <= 0 or self.steps < 0 or self.checkpoint_every <= 0:
@@ -213,6 +219,8 @@ class TrainConfig:
             )
         if self.saliency not in ("none", "dinov2", "oracle"):
             raise ValueError(f"saliency must be 'none', 'dinov2' or 'oracle', got {self.saliency!r}")
+        if self.precision not in ("float32", "bfloat16", "auto"):
+            raise ValueError(f"precision must be 'float32', 'bfloat16' or 'auto', got {self.precision!r}")
         if self.outside_crop not in ("skip", "drop"):
             raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
         heads = tuple(int(h) for h in self.attention_heads)
@@ -305,36 +313,37 @@ _CPU_UNET = TrainConfig(
     augment=False,
     balance_keyframes=True,
 )
-# The U-Net with a pointwise decoder at 25^3 (``unet_fine="encoder"``: the k3 encoder block kept,
-# the k3 decoder block, ~a third of the network's CPU time, replaced by a learned k2 s2 upsampling
-# and a 1x1x1 mix), and an additive 13^3 skip; otherwise the same run as ``cpu-unet``.
-_CPU = dataclasses.replace(
-    _CPU_UNET,
-    name="cpu",
-    model=dataclasses.replace(_CPU_UNET.model, unet_fine="encoder", unet_upsample="learned", unet_skip="add"),
-)
+# ``cpu-unet``'s network and run, trained in bfloat16 where the CPU computes it natively
+# (``precision="auto"``; float32 elsewhere). The faster networks below lost held-out accuracy.
+_CPU = dataclasses.replace(_CPU_UNET, name="cpu", precision="auto")
+# Cheaper 25^3 levels (docs/policies.md, "The networks"; measured in docs/results.md).
+_FINE = dict(unet_upsample="learned", unet_skip="add")
 
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
-    # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet): k3 blocks at 25^3.
+    # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
-    # No k3 convolution at 25^3 at all: ~2.2x fewer CPU seconds per step than cpu-unet, and worse
-    # (open_drawer: held-out acting translation within 3 voxels 0.52-0.63, test 3/25; docs/results.md).
+    # No k3 convolution at 25^3: ~2.2x fewer CPU seconds per step than cpu-unet, and worse
+    # (open_drawer: held-out acting translation within 3 voxels 0.52-0.63 against 0.70-0.76, test
+    # 3/25 against 8/25).
     "cpu-pointwise": dataclasses.replace(
-        _CPU, name="cpu-pointwise", model=dataclasses.replace(_CPU.model, unet_fine="pointwise")
+        _CPU_UNET,
+        name="cpu-pointwise",
+        model=dataclasses.replace(_CPU_UNET.model, unet_fine="pointwise", **_FINE),
     ),
-    "cpu-decoder": dataclasses.replace(
-        _CPU, name="cpu-decoder", model=dataclasses.replace(_CPU.model, unet_fine="decoder")
-    ),
-    "cpu-unet-add": dataclasses.replace(
-        _CPU_UNET, name="cpu-unet-add", model=dataclasses.replace(_CPU_UNET.model, unet_skip="add")
+    # The k3 encoder block kept, the decoder pointwise: ~1.8x cpu-unet's rate, held-out acting
+    # translation within 3 voxels 0.48-0.51 against 0.70-0.76.
+    "cpu-encoder": dataclasses.replace(
+        _CPU_UNET,
+        name="cpu-encoder",
+        model=dataclasses.replace(_CPU_UNET.model, unet_fine="encoder", **_FINE),
     ),
     # The cpu config until 2026-12-15 (the committed results before results/unet): a small
     # Perceiver over 5^3 patch tokens (feed-forward dropout 0.1), otherwise as cpu. AdamW 1e-3
     # instead of LAMB 5e-4: several times faster learning per step at this size (docs/policies.md,
     # "Optimiser").
     "cpu-patch": dataclasses.replace(
-        _CPU, name="cpu-patch", model=ModelConfig(attention_dropout=0.0, arm_input=True)
+        _CPU_UNET, name="cpu-patch", model=ModelConfig(attention_dropout=0.0, arm_input=True)
     ),
     "paper": TrainConfig(
         name="paper",
@@ -353,9 +362,6 @@ CONFIGS: dict[str, TrainConfig] = {
             arm_input=True,
             architecture="unet",
             unet_channels=(8, 8, 16),
-            unet_fine="encoder",
-            unet_upsample="learned",
-            unet_skip="add",
         ),
         # Balanced like cpu; the augmentation stays on so the training tests cover both paths.
         balance_keyframes=True,
@@ -432,6 +438,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="unet: hold keyframes are a 'stay' class beside the voxels (implies --hold-keyframes; off)",
     )
     p.add_argument(
+        "--precision",
+        choices=("float32", "bfloat16", "auto"),
+        default=None,
+        help="training arithmetic: float32, bfloat16 autocast, or auto (bfloat16 where the CPU has it "
+        "natively; default: the config's)",
+    )
+    p.add_argument(
         "--outside-crop",
         choices=("skip", "drop"),
         default=None,
@@ -453,6 +466,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
+    if getattr(args, "precision", None) is not None:
+        changes["precision"] = args.precision
     if args.augment_translation is not None:
         changes["augment_translation"] = args.augment_translation
     if args.augment_yaw is not None:

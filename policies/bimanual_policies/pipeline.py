@@ -34,11 +34,12 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    train_task: str = "open_jar"
-    train_demos: int = 10
-    train_steps: int = 600
+    train_task: str = "open_drawer"
+    #: Demos cost ~1 s each; 20 give each arm 10 demos as the acting one (10 demos: 5).
+    train_demos: int = 20
+    train_steps: int = 400
     #: Checkpoints saved (evenly over ``train_steps``) and swept on validation episodes.
-    checkpoints: int = 3
+    checkpoints: int = 2
     val_episodes: int = 10
     eval_episodes: int = 25
     eval_workers: int = 2

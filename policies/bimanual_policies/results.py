@@ -295,8 +295,9 @@ def _recency(folder: Path) -> float:
 
 
 def headline_config(all_cells: list[Cell], root: str | Path) -> tuple[str | None, str]:
-    """The config of the README's table and why: ``cpu`` when it has tested runs, else the most
-    recent config that has."""
+    """The config of the README's table and why: ``cpu`` when it has tested runs, else the config
+    with the most tasks tested in the headline setting (so a one-task experiment does not take the
+    table over), the most recent of those."""
     configs = sorted({c.config for c in all_cells if c.episodes})
     if not configs:
         return None, "no tested runs yet"
@@ -304,8 +305,18 @@ def headline_config(all_cells: list[Cell], root: str | Path) -> tuple[str | None
         return DEFAULT_CONFIG, "the default config"
     if len(configs) == 1:
         return configs[0], f"the `{DEFAULT_CONFIG}` config has no runs yet; the only config present"
-    best = max(configs, key=lambda c: (_recency(Path(root) / c), c))
-    return best, f"the `{DEFAULT_CONFIG}` config has no runs yet; the most recent config present"
+
+    def tasks(config: str) -> int:
+        return len(
+            {c.task for c in all_cells if c.config == config and c.episodes and c.setting == HEADLINE_SETTING}
+        )
+
+    most = max(tasks(c) for c in configs)
+    best = max((c for c in configs if tasks(c) == most), key=lambda c: (_recency(Path(root) / c), c))
+    return best, (
+        f"the `{DEFAULT_CONFIG}` config has no runs yet; the config with the most tasks tested, the most "
+        "recent of those"
+    )
 
 
 def fmt_rate(k: int, n: int) -> str:

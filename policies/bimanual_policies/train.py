@@ -35,6 +35,20 @@ from bimanual_policies.saliency import SaliencySource, make_saliency
 logger = logging.getLogger(__name__)
 
 
+def _float32(out):
+    """A network's outputs in float32 (the losses' precision, whatever autocast computed)."""
+    import dataclasses
+
+    return dataclasses.replace(
+        out,
+        **{
+            f.name: v.float()
+            for f in dataclasses.fields(out)
+            if isinstance(v := getattr(out, f.name), torch.Tensor)
+        },
+    )
+
+
 def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, torch.nn.Module]:
     in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
     return {role: build_model(cfg.model, in_ch, lang_dim) for role in ROLES}
@@ -112,6 +126,17 @@ class StepBatches(torch.utils.data.Dataset):
             )
             out[role] = collate([ds[k] for k in keys])
         return out
+
+
+def training_dtype(cfg: TrainConfig, device: torch.device) -> torch.dtype:
+    """The autocast dtype of ``cfg.precision`` on ``device`` (float32: no autocast)."""
+    if cfg.precision == "float32":
+        return torch.float32
+    if cfg.precision == "bfloat16" or device.type == "cuda":
+        return torch.bfloat16
+    from bimanual.perception.attention import native_bf16_supported
+
+    return torch.bfloat16 if native_bf16_supported() else torch.float32
 
 
 def default_workers(cfg: TrainConfig) -> int:
@@ -274,6 +299,7 @@ def train(
     models = build_models(cfg, language.dim)
     for m in models.values():
         m.to(env.device).train()
+    dtype = training_dtype(cfg, env.device)
     optim = make_optimizer(cfg, [p for m in models.values() for p in m.parameters()])
     start = 0
     rows: list[dict[str, Any]] = []
@@ -300,10 +326,12 @@ def train(
             "skipped": {r: ds.skipped for r, ds in datasets.items()},
             "dropped": {r: ds.dropped for r, ds in datasets.items()},  # outside_crop="drop"
             "parameters": {r: sum(p.numel() for p in m.parameters()) for r, m in models.items()},
+            "precision": {"config": cfg.precision, "used": str(dtype).removeprefix("torch.")},
         }
         (run / "run.json").write_text(json.dumps(info, indent=2) + "\n")
         logger.info("run %s: saliency %s; %s samples", run, saliency.describe(), info["samples"])
     nets = {r: DistributedDataParallel(m) if env.world > 1 else m for r, m in models.items()}
+    autocast = dtype != torch.float32
     writer = None
     if main:
         from torch.utils.tensorboard import SummaryWriter
@@ -327,7 +355,9 @@ def train(
         total = torch.zeros((), device=env.device)
         for role in ROLES:
             b = {k: v.to(env.device, non_blocking=True) for k, v in batches[role].items()}
-            out = forward(nets[role], b)
+            with torch.autocast(env.device.type, dtype=dtype, enabled=autocast):
+                out = forward(nets[role], b)
+            out = _float32(out)
             loss, terms = policy_loss(out, b)
             total = total + loss
             agg[f"train/{role}/loss"] = agg.get(f"train/{role}/loss", 0.0) + loss.item()

@@ -75,7 +75,10 @@ def test_the_fast_unet_options_are_checked():
         dataclasses.replace(small, unet_fine="conv", unet_upsample="learned")
     with pytest.raises(ValueError, match="unet_skip must be one of"):
         dataclasses.replace(small, unet_skip="mul")
-    assert get_config("cpu").model.unet_fine == "encoder" and get_config("cpu-unet").model.unet_fine == "conv"
+    assert (
+        get_config("cpu").model == get_config("cpu-unet").model
+        and get_config("cpu").model.unet_fine == "conv"
+    )
 
 
 def _dense_stem(voxels, occupied, weight, bias):

@@ -162,9 +162,13 @@ def test_headline_falls_back_to_the_most_recent_config(tree):
     touch(tree / "cpu-a", 1_000_000)
     touch(tree / "old", 2_000_000)
     config, why = R.headline_config(R.cells(R.scan(tree)), tree)
-    assert config == "old" and "most recent" in why
+    assert config == "old" and "most recent of those" in why
     touch(tree / "old", 500_000)
     assert R.headline_config(R.cells(R.scan(tree)), tree)[0] == "cpu-a"
+    # A config with more tasks tested wins however recent the other is.
+    _test(tree / "old" / "10" / "open_drawer" / "none" / "seed0", "open_drawer", 88, 3)
+    touch(tree / "old", 400_000)
+    assert R.headline_config(R.cells(R.scan(tree)), tree)[0] == "old"
 
 
 def test_inconsistent_folders_are_errors(tree, tmp_path, capsys):
