@@ -34,10 +34,13 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    train_task: str = "open_drawer"
-    #: Demos cost ~1 s each; 20 give each arm 10 demos as the acting one (10 demos: 5).
-    train_demos: int = 20
-    train_steps: int = 400
+    #: open_jar: the task the committed runs solve most often (docs/results.md); on 2026-12-21's
+    #: EPYC this job with open_drawer (20 demos, 400 steps) took 7 min 7 s and its policy scored
+    #: 3/25, validation 2/10.
+    train_task: str = "open_jar"
+    train_demos: int = 10
+    #: 500 steps: ~3 min of training where bfloat16 is native, ~8 where it is not (float32).
+    train_steps: int = 500
     #: Checkpoints saved (evenly over ``train_steps``) and swept on validation episodes.
     checkpoints: int = 2
     val_episodes: int = 10
@@ -178,11 +181,12 @@ def _selection_section(cfg: MainJobConfig, run: Path) -> list[str]:
         run, cfg.train_task, episodes=cfg.val_episodes, seed=VAL_SEED, workers=cfg.eval_workers, progress=True
     )
     wall = time.perf_counter() - t0
-    rows = [
-        f"| {e['acting']} | {e['stabilizing']} | {e['successes']}/{e['episodes']} |"
+    pairs = {
+        (e["acting"], e["stabilizing"]): e
         for sweep in ("acting", "stabilizing")
         for e in sel["sweeps"][sweep]
-    ]
+    }
+    rows = [f"| {a} | {s} | {e['successes']}/{e['episodes']} |" for (a, s), e in pairs.items()]
     chosen = sel["chosen"]
     return [
         "### Checkpoint selection",

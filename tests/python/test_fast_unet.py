@@ -151,3 +151,27 @@ def test_kept_grids_are_fresh_builds_bit_for_bit_and_empty_voxels_are_zero(demos
     aug = _dataset(demos, augment=True, saliency=saliency)
     aug[(0, 123)]
     assert aug.cached_grids == 0
+
+
+def test_precision_resolves_and_a_bfloat16_run_records_it(demos, tmp_path, monkeypatch):
+    import json
+
+    from bimanual.perception import attention
+    from bimanual_policies.train import train, training_dtype
+
+    cpu = torch.device("cpu")
+    small = get_config("cpu-small").replace(steps=2, log_every=1, checkpoint_every=2, val_every=0)
+    assert training_dtype(small, cpu) == torch.float32
+    assert training_dtype(small.replace(precision="bfloat16"), cpu) == torch.bfloat16
+    monkeypatch.setattr(attention, "native_bf16_supported", lambda: False)
+    assert training_dtype(small.replace(precision="auto"), cpu) == torch.float32  # emulated: slower
+    monkeypatch.setattr(attention, "native_bf16_supported", lambda: True)
+    assert training_dtype(small.replace(precision="auto"), cpu) == torch.bfloat16
+    with pytest.raises(ValueError, match="precision must be"):
+        small.replace(precision="float16")
+    cfg = small.replace(precision="bfloat16", language="learned")
+    metrics = train(cfg, demos, tmp_path / "run", progress=False)
+    assert np.isfinite(metrics["train/acting/loss"]) and np.isfinite(metrics["train/stabilizing/loss"])
+    run = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert run["precision"] == {"config": "bfloat16", "used": "bfloat16"}
+    assert get_config("cpu").precision == "auto" and get_config("cpu-unet").precision == "float32"

@@ -351,11 +351,11 @@ def test_the_unet_q_map_puts_each_cells_softmax_on_its_2x2x2_voxels():
     torch.manual_seed(0)
     net = build_model(small, 10, 8).eval()
     seen = {}
-    net.trans_out.register_forward_hook(lambda m, i, o: seen.update(t=o))
+    net.dec0.register_forward_hook(lambda m, i, o: seen.update(d0=o))  # the features trans_out reads
     b = random_batch(small, 10, 8, batch=1)
     with torch.no_grad():
         q = net(b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"]).translation[0]
-    t = seen["t"][0]
+        t = net.trans_out(seen["d0"])[0]
     within = torch.log_softmax(t[1:], dim=0)
     h = small.voxel_size // 2
     expected = torch.empty_like(q)

@@ -28,7 +28,7 @@ from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
 #: The entry-point group other packages declare their ``bimanual`` commands in.
 ENTRY_POINT_GROUP = "bimanual.commands"
 #: The commands the learning package declares there: only to say how to get them when it is missing.
-LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap", "main-job", "results")
+LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap", "moves", "main-job", "results")
 #: How to get them.
 INSTALL_HINT = "pip install -e policies (or bash scripts/install.sh)"
 #: The simulator's own commands.
