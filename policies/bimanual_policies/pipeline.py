@@ -34,11 +34,11 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    #: open_jar: the task the committed runs solve most often (docs/results.md); on 2026-12-21's
-    #: EPYC this job with open_drawer (20 demos, 400 steps) took 7 min 7 s and its policy scored
-    #: 3/25, validation 2/10.
+    #: open_jar: the task the committed runs solve most often (docs/results.md). 20 demos: on
+    #: 2026-12-21's EPYC the chosen pair's validation success was 6/10 with 20 demos against 3/10
+    #: with 10 (and 2/10 for open_drawer with 20 demos, 400 steps); demos cost ~1 s each.
     train_task: str = "open_jar"
-    train_demos: int = 10
+    train_demos: int = 20
     #: 500 steps: ~3 min of training where bfloat16 is native, ~8 where it is not (float32).
     train_steps: int = 500
     #: Checkpoints saved (evenly over ``train_steps``) and swept on validation episodes.
