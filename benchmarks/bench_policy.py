@@ -127,20 +127,19 @@ def heldout(runs: list[Path], val_data: Path) -> list[dict]:
     steps = sorted(set.intersection(*(set(ckpt.list_checkpoints(r)) for r in runs)))
     rows = []
     for run in runs:
+        val = None  # the run's held-out batches, built once for all its checkpoints
         for step in steps:
             policy = BimanualPolicy.load(run, step)
-            sets = {
-                role: KeyframeDataset(
-                    val_data,
-                    role,
-                    policy.cfg,
-                    policy.language,
-                    make_saliency(policy.cfg.saliency),
-                    augment=False,
-                )
-                for role in ROLES
-            }
-            m = evaluate(policy.models, validation_batches(sets, 8), torch.device("cpu"))
+            if val is None:
+                saliency = make_saliency(policy.cfg.saliency)
+                sets = {
+                    role: KeyframeDataset(
+                        val_data, role, policy.cfg, policy.language, saliency, augment=False
+                    )
+                    for role in ROLES
+                }
+                val = validation_batches(sets, 8)
+            m = evaluate(policy.models, val, torch.device("cpu"))
             row = {"run": str(run), "config": policy.cfg.name, "step": step, "samples": step * 16}
             for role in ROLES:
                 for k in ("trans_within3", "rot_within10", "rot_exact", "gripper_acc"):

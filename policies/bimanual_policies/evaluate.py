@@ -411,10 +411,10 @@ def evaluate_seeds(
     episodes and an interval half as wide."""
     if len(set(seeds)) != len(seeds) or not seeds:
         raise ValueError(f"seeds must be distinct and at least one, got {seeds}")
-    if out is not None:
-        per = [evaluate(run, task, seed=s, out=Path(out) / f"seed{s}", **kwargs) for s in seeds]
-    else:
-        per = [evaluate(run, task, seed=s, **kwargs) for s in seeds]
+    per = [
+        evaluate(run, task, seed=s, out=None if out is None else Path(out) / f"seed{s}", **kwargs)
+        for s in seeds
+    ]
     pooled = pool_summaries(per)
     folder = Path(out) if out is not None else Path(run) / f"eval_{task}_pooled_{min(seeds)}-{max(seeds)}"
     folder.mkdir(parents=True, exist_ok=True)

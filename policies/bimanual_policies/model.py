@@ -370,7 +370,7 @@ class VoxelUNet(nn.Module):
         self.proprio_dim = LOW_DIM + (1 if cfg.arm_input else 0)
         self.arm_channel = cfg.unet_arm_channel  # the config checks it has arm_input
         self.stem = _conv_block(in_channels + int(self.arm_channel), c0, kernel=2, stride=2)
-        fine_conv = cfg.unet_fine == "conv"
+        conv_decoder = cfg.unet_fine == "conv"
         self.enc0 = _conv_block(c0, c0) if cfg.unet_fine in ("conv", "encoder") else None
         self.down1, self.enc1 = _conv_block(c0, c1, stride=2), _conv_block(c1, c1)
         self.down2, self.enc2 = _conv_block(c1, c2, stride=2), _conv_block(c2, c2)
@@ -384,7 +384,7 @@ class VoxelUNet(nn.Module):
         )
         self.reduce1 = nn.Conv3d(c2, c1, 1)
         self.dec1 = _conv_block(2 * c1 if cfg.unet_skip == "concat" else c1, c1)
-        if fine_conv:
+        if conv_decoder:
             self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
         else:
             # d0 = act(norm(up(A d1) + B e0)): the 1x1 of the concatenation [up(d1), e0], with
