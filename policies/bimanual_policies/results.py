@@ -16,9 +16,10 @@ one 95 % Wilson interval, and the detail tables add the mean and min-max over tr
 row per run and test seed. ``episodes.jsonl`` beside a ``summary.json``, where present, gives how
 the episodes ended and must agree with the summary.
 
-The README's table has one row per task: ours with 10 and 100 demos (setting ``none``, the
-headline config: ``cpu`` if it has runs, else the most recently committed config present), then
-the seed paper's four columns (``PAPER``).
+The README's table has one row per task: ours with 10 and 100 demos (setting ``none``), each
+column from one config: ``cpu`` where it has as many tasks tested at those demos as any other
+config, else the config with the most (the most recently committed of those); then the seed
+paper's four columns (``PAPER``).
 """
 
 from __future__ import annotations
@@ -294,27 +295,30 @@ def _recency(folder: Path) -> float:
     return max((p.stat().st_mtime for p in folder.rglob("*") if p.is_file()), default=0.0)
 
 
-def headline_config(all_cells: list[Cell], root: str | Path) -> tuple[str | None, str]:
-    """The config of the README's table and why: ``cpu`` when it has tested runs, else the config
-    with the most tasks tested in the headline setting (so a one-task experiment does not take the
-    table over), the most recent of those."""
-    configs = sorted({c.config for c in all_cells if c.episodes})
+def headline_config(
+    all_cells: list[Cell], root: str | Path, demos: int | None = None
+) -> tuple[str | None, str]:
+    """The config of the README's table (of its ``demos`` column, when given) and why: ``cpu`` when
+    it has as many tasks tested in the headline setting as any other config, else the config with the
+    most tasks tested (so a one-task experiment does not take the table over), the most recent of
+    those."""
+    pool = [c for c in all_cells if c.episodes and (demos is None or c.demos == demos)]
+    configs = sorted({c.config for c in pool})
     if not configs:
         return None, "no tested runs yet"
-    if DEFAULT_CONFIG in configs:
+
+    def tasks(config: str) -> int:
+        return len({c.task for c in pool if c.config == config and c.setting == HEADLINE_SETTING})
+
+    most = max(tasks(c) for c in configs)
+    if DEFAULT_CONFIG in configs and tasks(DEFAULT_CONFIG) == most:
         return DEFAULT_CONFIG, "the default config"
     if len(configs) == 1:
         return configs[0], f"the `{DEFAULT_CONFIG}` config has no runs yet; the only config present"
-
-    def tasks(config: str) -> int:
-        return len(
-            {c.task for c in all_cells if c.config == config and c.episodes and c.setting == HEADLINE_SETTING}
-        )
-
-    most = max(tasks(c) for c in configs)
     best = max((c for c in configs if tasks(c) == most), key=lambda c: (_recency(Path(root) / c), c))
+    lacks = "has fewer tasks tested" if DEFAULT_CONFIG in configs else "has no runs yet"
     return best, (
-        f"the `{DEFAULT_CONFIG}` config has no runs yet; the config with the most tasks tested, the most "
+        f"the `{DEFAULT_CONFIG}` config {lacks}; the config with the most tasks tested, the most "
         "recent of those"
     )
 
@@ -346,18 +350,27 @@ def _paper(demos: int, task: str, setting: str) -> str:
 
 
 def readme_table(root: str | Path) -> str:
-    """The README's headline table (without its markers)."""
+    """The README's headline table (without its markers); each demos column shows one config
+    (:func:`headline_config`)."""
     all_cells = cells(scan(root))
-    config, why = headline_config(all_cells, root)
     by_key = {(c.config, c.demos, c.task, c.setting): c for c in all_cells}
-    if config is None:
+    column = {d: headline_config(all_cells, root, d) for d in HEADLINE_DEMOS}
+    if all(config is None for config, _ in column.values()):
         return "No tested runs in `results/` yet (`bimanual results` fills this table from them)."
-    shown = [by_key.get((config, d, t, HEADLINE_SETTING)) for d in HEADLINE_DEMOS for t in TASK_ORDER]
+    shown = [by_key.get((column[d][0], d, t, HEADLINE_SETTING)) for d in HEADLINE_DEMOS for t in TASK_ORDER]
     shown = [c for c in shown if c is not None and c.episodes]
     train_seeds = _seeds(r.seed for c in shown for r in c.tested)
     test_seeds = _seeds(s for c in shown for s in c.test_seeds)
+    used = [(d, config, why) for d, (config, why) in column.items() if config is not None]
+    if len({config for _, config, _ in used}) == 1:
+        _, config, why = used[0]
+        which = f"the `{config}` config ({why}; `results/{config}/`)"
+    else:
+        which = "; ".join(
+            f"{d} demos: the `{config}` config ({why}; `results/{config}/{d}/`)" for d, config, why in used
+        )
     caption = (
-        f"Ours: the `{config}` config ({why}; `results/{config}/`), setting `{HEADLINE_SETTING}` "
+        f"Ours: {which}, setting `{HEADLINE_SETTING}` "
         "(VoxAct-B's 10 channels, no attention): successes / test episodes pooled over the training "
         f"seeds (here {train_seeds}) and the test seeds present (here {test_seeds}; 25 episodes each), "
         "with the 95 % Wilson interval. Paper: the seed paper's Table 1 (%). Generated by "
@@ -373,7 +386,7 @@ def readme_table(root: str | Path) -> str:
     for task in TASK_ORDER:
         ours = []
         for d in HEADLINE_DEMOS:
-            c = by_key.get((config, d, task, HEADLINE_SETTING))
+            c = by_key.get((column[d][0], d, task, HEADLINE_SETTING))
             if c is None or not c.episodes:
                 ours.append("—")
                 continue
@@ -388,10 +401,16 @@ def detail_tables(root: str | Path) -> str:
     """``docs/results.md``'s generated part (without its markers): every cell, then every run and
     test seed."""
     all_cells = cells(scan(root))
-    config, why = headline_config(all_cells, root)
+    shows = ", ".join(
+        f"{d} demos: `{config}`"
+        for d in HEADLINE_DEMOS
+        for config in [headline_config(all_cells, root, d)[0]]
+        if config
+    )
     caption = (
-        f"Generated by `bimanual results` from `results/`. The README's table shows the `{config}` config "
-        f"({why}). Test seeds: {', '.join(map(str, TEST_SEEDS))} (25 episodes each where run); the "
+        "Generated by `bimanual results` from `results/`. The README's table shows, per column, "
+        f"{shows or 'nothing yet'} (the default config `cpu` where it has as many tasks tested as any "
+        f"other). Test seeds: {', '.join(map(str, TEST_SEEDS))} (25 episodes each where run); the "
         f"validation seed {VALIDATION_SEED} is never counted. ORACLE is the ground-truth task-object mask "
         "(an upper bound), RANDOM-INIT DINOv2 with random weights (a control)."
     )

@@ -202,3 +202,23 @@ def test_paper_numbers_agree_with_the_ablation_table():
 
     assert ABLATE_PAPER["voxact_b"] == R.PAPER[10]["voxact_b"]
     assert ABLATE_PAPER["attention_h1"] == R.PAPER[10]["attention"]
+
+
+def test_each_demos_column_picks_its_own_config(tree):
+    """A `cpu` column with fewer tasks than another config's does not take that column over, and
+    the other column stays `cpu`."""
+    _test(tree / "old" / "10" / "open_drawer" / "none" / "seed0", "open_drawer", 88, 3)
+    all_cells = R.cells(R.scan(tree))
+    config, why = R.headline_config(all_cells, tree, 10)
+    assert config == "old" and "fewer tasks tested" in why
+    assert R.headline_config(all_cells, tree, 100)[0] == "cpu"
+    table = R.readme_table(tree)
+    rows = {
+        line.split(" | ")[0].strip("| "): line.strip("| ").split(" | ")
+        for line in table.splitlines()
+        if line.startswith("| ")
+    }
+    assert rows["open_jar"][1] == R.fmt_rate(25, 25) and rows["open_jar"][2] == "—"
+    assert rows["open_drawer"][1] == R.fmt_rate(3, 25) and rows["open_drawer"][2] == R.fmt_rate(20, 25)
+    flat = " ".join(table.split())
+    assert "10 demos: the `old` config" in flat and "100 demos: the `cpu` config (the default config" in flat
