@@ -20,11 +20,22 @@ The README's table has one row per task: ours with 10 and 100 demos (setting ``n
 column from one config: ``cpu`` where it has as many tasks tested at those demos as any other
 config, else the config with the most (the most recently committed of those); then the seed
 paper's four columns (``PAPER``).
+
+Learning curves, also written by ``bimanual results``: tables in ``docs/results.md`` (checked by
+``--check`` with the rest) and pictures (``docs/figures/curve_demos.png``, ``curve_budget.png``).
+
+* **Demos**: for every (config, task, setting) tested at two or more demo counts, the pooled test
+  success (every training seed and test seed 88-91 present) with its 95 % Wilson interval.
+* **Budget**: for every run, at each checkpoint step, the held-out translation accuracy (within 3
+  voxels, the 5 held-out demos, ``log.csv``) of both roles, and the validation success (seed 43)
+  of that acting checkpoint beside the last stabilizing one (the selection's acting sweep). These
+  are validation figures, never test seeds: they are what the checkpoint selection saw.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import difflib
 import json
 import math
@@ -457,6 +468,7 @@ def detail_tables(root: str | Path) -> str:
                     f"| `{path.as_posix()}` | {chosen} | {val} | {t.seed} "
                     f"| {fmt_rate(t.successes, t.episodes)} | {median} | {_ended(t.outcomes)} |"
                 )
+    lines += ["", curves_markdown(all_cells)]
     return "\n".join(lines)
 
 
@@ -532,4 +544,201 @@ def results_command(args: argparse.Namespace) -> int:
         p.write_text(files[p][1])
     for p in files:
         print(f"{p}: {'updated' if p in stale else 'unchanged'}")
+    for p in plot_curves(cells(scan(args.results)), Path(args.docs).parent):
+        print(f"{p}: drawn")
     return 0
+
+
+# Learning curves
+
+#: Where ``bimanual results`` writes the two pictures (relative to the docs file's folder).
+FIGURES = ("figures/curve_demos.png", "figures/curve_budget.png")
+
+
+@dataclass(frozen=True)
+class DemosPoint:
+    demos: int
+    successes: int
+    episodes: int
+    training_seeds: int
+
+
+@dataclass(frozen=True)
+class BudgetPoint:
+    step: int
+    acting_within3: float | None
+    stabilizing_within3: float | None
+    #: Validation successes / episodes of (this acting checkpoint, the last stabilizing one).
+    validation: tuple[int, int] | None
+
+
+def demos_curves(all_cells: list[Cell]) -> dict[tuple[str, str, str], list[DemosPoint]]:
+    """(config, task, setting) -> points by demos, for the series tested at two or more demos."""
+    series: dict[tuple[str, str, str], list[DemosPoint]] = {}
+    for c in all_cells:
+        if c.episodes:
+            series.setdefault((c.config, c.task, c.setting), []).append(
+                DemosPoint(c.demos, c.successes, c.episodes, len(c.tested))
+            )
+    return {k: sorted(v, key=lambda p: p.demos) for k, v in series.items() if len(v) >= 2}
+
+
+def _float(x: str | None) -> float | None:
+    return float(x) if x not in (None, "") else None
+
+
+def budget_curve(run: Run) -> list[BudgetPoint]:
+    """The run's checkpoint steps with their held-out accuracy and validation success (empty when the
+    run has neither ``log.csv`` validation rows nor a selection)."""
+    held: dict[int, tuple[float | None, float | None]] = {}
+    log = run.path / "log.csv"
+    if log.is_file():
+        with log.open() as f:
+            for row in csv.DictReader(f):
+                a = _float(row.get("val/acting/trans_within3"))
+                s = _float(row.get("val/stabilizing/trans_within3"))
+                if a is not None or s is not None:
+                    held[int(row["step"])] = (a, s)
+    val: dict[int, tuple[int, int]] = {}
+    sel = run.path / "selection.json"
+    if sel.is_file():
+        for r in (json.loads(sel.read_text()).get("sweeps") or {}).get("acting", []):
+            val[int(r["acting"])] = (int(r["successes"]), int(r["episodes"]))
+    steps = sorted(set(held) | set(val))
+    return [BudgetPoint(k, *held.get(k, (None, None)), val.get(k)) for k in steps]
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.0f} %"
+
+
+def _order(key: tuple[str, str, str]) -> tuple:
+    config, task, setting = key
+    return (
+        config,
+        TASK_ORDER.index(task) if task in TASK_ORDER else 99,
+        task,
+        setting != HEADLINE_SETTING,
+        setting,
+    )
+
+
+def curves_markdown(all_cells: list[Cell]) -> str:
+    """The two curves as markdown tables (part of ``docs/results.md``'s generated section)."""
+    lines = [
+        "### Success against the number of demos",
+        "",
+        "Pooled test success (every training seed and test seed present) per number of training demos, "
+        f"for every config, task and setting tested at two or more. Picture: `{FIGURES[0]}`.",
+        "",
+    ]
+    curves = demos_curves(all_cells)
+    if not curves:
+        lines.append("No series is tested at two demo counts yet.")
+    else:
+        lines += ["| config | task | setting | demos | test success, pooled (95 % Wilson) | training seeds |"]
+        lines.append("|---|---|---|---|---|---|")
+        for key in sorted(curves, key=_order):
+            config, task, setting = key
+            for p in curves[key]:
+                lines.append(
+                    f"| {config} | {task} | {_label(setting)} | {p.demos} "
+                    f"| {fmt_rate(p.successes, p.episodes)} | {p.training_seeds} |"
+                )
+    lines += [
+        "",
+        "### What the checkpoints did against the training budget",
+        "",
+        "Per run (setting `none`) and checkpoint step: held-out translation within 3 voxels (the 5 "
+        "held-out demos; acting / stabilizing) and the validation success (seed 43) of that acting "
+        "checkpoint with the last stabilizing one, as the selection's acting sweep measured it. "
+        f"Validation figures only, never test seeds. Picture: `{FIGURES[1]}`.",
+        "",
+        "| run | step | held-out acting within 3 | held-out stabilizing within 3 | validation success |",
+        "|---|---|---|---|---|",
+    ]
+    for c in sorted(all_cells, key=lambda c: (c.config, c.task, c.demos)):
+        if c.setting != HEADLINE_SETTING:
+            continue
+        for r in c.runs:
+            for p in budget_curve(r):
+                v = f"{p.validation[0]}/{p.validation[1]}" if p.validation else "—"
+                lines.append(
+                    f"| {r.config}/{r.demos}/{r.task} seed{r.seed} | {p.step} | {_pct(p.acting_within3)} "
+                    f"| {_pct(p.stabilizing_within3)} | {v} |"
+                )
+    return "\n".join(lines)
+
+
+def plot_curves(all_cells: list[Cell], folder: str | Path) -> list[Path]:
+    """Writes the two pictures under ``folder`` (the docs folder); returns their paths."""
+    from matplotlib.figure import Figure  # the object API: no pyplot, no global backend
+
+    folder = Path(folder)
+    paths = [folder / f for f in FIGURES]
+    for p in paths:
+        p.parent.mkdir(parents=True, exist_ok=True)
+
+    fig = Figure(figsize=(6.5, 4.2), dpi=110)
+    ax = fig.add_subplot()
+    curves = demos_curves(all_cells)
+    for key in sorted(curves, key=_order):
+        config, task, setting = key
+        pts = curves[key]
+        x = [p.demos for p in pts]
+        y = [100 * p.successes / p.episodes for p in pts]
+        lo_hi = [wilson_interval(p.successes, p.episodes) for p in pts]
+        err = [
+            [yy - 100 * lo for yy, (lo, _) in zip(y, lo_hi, strict=True)],
+            [100 * hi - yy for yy, (_, hi) in zip(y, lo_hi, strict=True)],
+        ]
+        ax.errorbar(x, y, yerr=err, marker="o", capsize=3, label=f"{task} ({config}, {setting})")
+    ax.set_xscale("log")
+    ax.set_xlabel("training demos")
+    ax.set_ylabel("test success, % (95 % Wilson)")
+    ax.set_ylim(0, 100)
+    ax.set_title("Success against the number of demos")
+    if curves:
+        ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(paths[0])
+
+    runs = [
+        r
+        for c in sorted(all_cells, key=lambda c: (c.config, _order((c.config, c.task, c.setting)), c.demos))
+        if c.setting == HEADLINE_SETTING
+        for r in c.runs
+    ]
+    tasks = [t for t in TASK_ORDER if any(r.task == t for r in runs)]
+    fig = Figure(figsize=(4.0 * max(1, len(tasks)), 3.8), dpi=110)
+    for i, task in enumerate(tasks):
+        ax = fig.add_subplot(1, len(tasks), i + 1)
+        for r in (r for r in runs if r.task == task):
+            pts = budget_curve(r)
+            label = f"{r.config}/{r.demos} s{r.seed}"
+            held = [(p.step, p.acting_within3) for p in pts if p.acting_within3 is not None]
+            if held:
+                (line,) = ax.plot(
+                    *zip(*held, strict=True), marker=".", label=f"{label}: held-out acting within 3"
+                )
+                val = [(p.step, p.validation[0] / p.validation[1]) for p in pts if p.validation]
+                if val:
+                    ax.plot(
+                        *zip(*val, strict=True),
+                        ls="--",
+                        marker="x",
+                        color=line.get_color(),
+                        label=f"{label}: validation success",
+                    )
+        ax.set_title(task, fontsize=9)
+        ax.set_xlabel("training step (batch 8 per role)")
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.set_ylabel("fraction")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=5)
+    fig.tight_layout()
+    fig.savefig(paths[1])
+    return paths

@@ -222,3 +222,34 @@ def test_each_demos_column_picks_its_own_config(tree):
     assert rows["open_drawer"][1] == R.fmt_rate(3, 25) and rows["open_drawer"][2] == R.fmt_rate(20, 25)
     flat = " ".join(table.split())
     assert "10 demos: the `old` config" in flat and "100 demos: the `cpu` config (the default config" in flat
+
+
+def test_learning_curves(tree, tmp_path):
+    """The demos curve pools each demo count's cell; the budget curve joins log.csv's held-out rows
+    with the selection's acting sweep; `bimanual results` draws both pictures."""
+    C = R
+
+    all_cells = R.cells(R.scan(tree))
+    series = C.demos_curves(all_cells)
+    assert list(series) == [("cpu", "open_drawer", "none")]  # `old` has one demo count only
+    assert series[("cpu", "open_drawer", "none")] == [
+        C.DemosPoint(10, 30, 75, 2),
+        C.DemosPoint(100, 20, 25, 1),
+    ]
+    run = tree / "cpu" / "10" / "open_drawer" / "none" / "seed0"
+    (run / "log.csv").write_text(
+        "step,val/acting/trans_within3,val/stabilizing/trans_within3\n20,,\n250,0.5,0.75\n500,0.625,0.875\n"
+    )
+    r = next(r for c in all_cells for r in c.runs if r.path == run)
+    assert C.budget_curve(r) == [
+        C.BudgetPoint(250, 0.5, 0.75, None),
+        C.BudgetPoint(500, 0.625, 0.875, (4, 10)),
+    ]
+    md = C.curves_markdown(R.cells(R.scan(tree)))
+    assert "| cpu | open_drawer | none (no attention) | 100 | " + R.fmt_rate(20, 25) + " | 1 |" in md
+    assert "| cpu/10/open_drawer seed0 | 500 | 62 % | 88 % | 4/10 |" in md
+    readme, docs = _files(tmp_path)
+    assert _cli(tree, readme, docs) == 0
+    for f in C.FIGURES:
+        assert (tmp_path / f).read_bytes().startswith(b"\x89PNG")
+    assert "### Success against the number of demos" in docs.read_text()
