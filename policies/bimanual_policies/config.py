@@ -169,6 +169,16 @@ class TrainConfig:
     augment_translation: float = 0.125
     augment_yaw_max_deg: float = 45.0
     augment_yaw_step_deg: float = 5.0
+    #: Mirror augmentation: each draw is, with probability 1/2, the demo reflected through the
+    #: robots' midplane (world y -> -y): the grid flipped along y, the arms swapped (the arm input,
+    #: the proprio's per-arm entries, "left" and "right" in the instruction), the label voxel
+    #: flipped. The two arms are mirror images and so are the task layouts, so a right-acting demo
+    #: becomes a left-acting one: 10 demos give 10 per side instead of 5. The rotation label is
+    #: not mirrored (the reflected gripper frame has two equivalent poses, 180 degrees apart about
+    #: the approach axis, and which one the expert would take is its own rule), so mirrored draws
+    #: train translation, gripper, collision and arm only. Not for open_jar: the lid unscrews
+    #: anti-clockwise, and its mirror image turns the other way. A deviation from VoxAct-B.
+    mirror: bool = False
     #: Demo augmentation: every n-th frame is also a start observation.
     demo_augmentation_every: int = 10
     #: Draw samples so that every keyframe transition (a demo's label keyframe) has the same
@@ -438,6 +448,12 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="unet: hold keyframes are a 'stay' class beside the voxels (implies --hold-keyframes; off)",
     )
     p.add_argument(
+        "--mirror",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="half the draws reflected through the robots' midplane, the arms swapped (not open_jar; off)",
+    )
+    p.add_argument(
         "--precision",
         choices=("float32", "bfloat16", "auto"),
         default=None,
@@ -454,8 +470,8 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--[no-]arm-input``,
-    ``--[no-]unet-arm-channel`` and ``--[no-]stay-class`` (the last three
+    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--[no-]mirror``,
+    ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and ``--[no-]stay-class`` (the last three
     as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
@@ -466,6 +482,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
+    if getattr(args, "mirror", None) is not None:
+        changes["mirror"] = args.mirror
     if getattr(args, "precision", None) is not None:
         changes["precision"] = args.precision
     if args.augment_translation is not None:

@@ -67,6 +67,46 @@ def low_dim_at(gripper_open: np.ndarray, fingers: np.ndarray, i: int) -> np.ndar
     return low_dim_vector(gripper_open, fingers, time_feature(i))
 
 
+#: Tasks whose mirror image (world y -> -y, the arms swapped) is not the task (``TrainConfig.mirror``):
+#: open_jar's lid unscrews anti-clockwise, its mirror image clockwise.
+CHIRAL_TASKS: frozenset[str] = frozenset({"open_jar"})
+
+
+def mirror_instruction(text: str) -> str:
+    """The instruction of the mirrored episode: "left" and "right" swapped (the reference's
+    instructions name both hands, swapped when the other arm acts)."""
+    import re
+
+    return re.sub(r"\b(left|right)\b", lambda m: "right" if m.group(1) == "left" else "left", text)
+
+
+def mirror_grid(grid: np.ndarray, saliency_channels: int) -> np.ndarray:
+    """A voxel grid (C, S, S, S) reflected through the world's y = 0 plane: the crop's mirror image
+    (y bounds negated and swapped) seen from the same cameras' mirror images. The y axis of the
+    grid is flipped; in every occupied voxel the mean-y channel is negated and the grid-position-y
+    channel becomes the flipped index's (``(S - 1 - i) / S``); empty voxels stay zero."""
+    ch = _native.voxel_channels(saliency_channels)
+    size = grid.shape[2]
+    out = np.ascontiguousarray(grid[:, :, ::-1, :])
+    occupied = out[ch["occupancy"]] > 0
+    out[ch["xyz"] + 1] *= -1.0
+    gy = out[ch["grid_position"] + 1]
+    flipped = np.float32(size - 1) - np.rint(gy[occupied] * np.float32(size))  # the flipped index
+    gy[occupied] = flipped / np.float32(size)  # as the voxeliser writes it: index / size, in f32
+    return out
+
+
+def mirror_low_dim(low: np.ndarray) -> np.ndarray:
+    """The proprio vector (``_native.LOW_DIM_FIELDS``) with the two arms' entries swapped."""
+    fields = list(_native.LOW_DIM_FIELDS)
+    out = low.copy()
+    for i, name in enumerate(fields):
+        for a, b in (("left_", "right_"), ("right_", "left_")):
+            if name.startswith(a):
+                out[fields.index(b + name[len(a) :])] = low[i]
+    return out
+
+
 #: A hold keyframe needs the resting arm still (PerAct's stop speed) over this many frames before it.
 HOLD_STILL_FRAMES: int = 4
 
@@ -139,6 +179,9 @@ class KeyframeDataset(torch.utils.data.Dataset):
             raise ValueError(f"role must be one of {ROLES}, got {role!r}")
         self.path, self.role, self.cfg, self.language = Path(path), role, cfg, language
         self.augment = cfg.augment if augment is None else augment
+        #: Mirror draws (``TrainConfig.mirror``) where the SE(3) augmentation would be allowed: never
+        #: in a validation set (``augment=False``).
+        self.augment_mirror = augment is not False
         self.size = cfg.model.voxel_size
         self.samples: list[Sample] = []
         self.skipped: list[str] = []
@@ -160,8 +203,19 @@ class KeyframeDataset(torch.utils.data.Dataset):
             logger.warning("skipped %s", msg)
         for msg in self.dropped:
             logger.info("not a call: %s", msg)
+        if cfg.mirror:
+            with DemoDataset(self.path) as ds:
+                task = str(ds.attrs.get("task", ""))
+            if task in CHIRAL_TASKS:
+                raise ValueError(
+                    f"{self.path}: mirror augmentation is not for {task}: its mirror image is another task "
+                    "(the lid would unscrew the other way); train it without --mirror"
+                )
         # Language features once per instruction (the encoder itself stays out of worker processes).
-        self._lang = {ins: language.encode(ins) for ins in self.instructions()}
+        texts = self.instructions() + (
+            [mirror_instruction(t) for t in self.instructions()] if cfg.mirror else []
+        )
+        self._lang = {ins: language.encode(ins) for ins in texts}
         self._builder: _native.ObservationBuilder | None = None
         #: Un-augmented grids already built, per (demo, image row): the occupied voxels' flat
         #: indices and their channels (see :meth:`voxels`).
@@ -368,11 +422,19 @@ class KeyframeDataset(torch.utils.data.Dataset):
         position = None if s.stay else self.label(s)["position"]
         return self._transform(self.demos[s.demo], position, np.random.default_rng(seed))
 
+    def mirrored(self, seed: int | None) -> bool:
+        """Whether the draw with ``seed`` is mirrored (``TrainConfig.mirror``; None: never). Its
+        own stream, so turning mirroring on leaves the SE(3) draws as they were."""
+        if not self.cfg.mirror or seed is None or not self.augment_mirror:
+            return False
+        return bool(np.random.default_rng(np.random.SeedSequence([seed, 0x4D495252])).random() < 0.5)
+
     def __getitem__(self, key: int | tuple[int, int | None]) -> dict[str, torch.Tensor]:
         index, seed = key if isinstance(key, tuple) else (key, None)
         s = self.samples[index]
         demo = self.demos[s.demo]
         lab = self.label(s)
+        mirror = self.mirrored(seed)
         transform = self.augmentation(index, seed)
         position, quat = lab["position"], lab["quaternion"]
         if transform is not None:
@@ -389,8 +451,20 @@ class KeyframeDataset(torch.utils.data.Dataset):
         low = low_dim_at(
             a_frames["gripper_open"][s.frame], a_frames["finger_positions"][s.frame], s.keyframe_number
         )
-        lang, mask = self._lang[demo.instruction]
+        instruction, arm = demo.instruction, lab["arm"]
+        if mirror:
+            voxels = mirror_grid(voxels, self.cfg.saliency_channels)
+            low = mirror_low_dim(low)
+            instruction = mirror_instruction(instruction)
+            arm = np.int64(labels.ARM_IDS[ARMS[1 - ARMS.index(s.arm)]])
+            if not s.stay:
+                vox_idx = vox_idx.copy()
+                vox_idx[1] = self.size - 1 - vox_idx[1]
+                flat = labels.flat_voxel(vox_idx, self.size)
+        lang, mask = self._lang[instruction]
         extra = {"stay": torch.tensor(s.stay)} if self.cfg.model.stay_class else {}
+        if self.cfg.mirror:
+            extra["mirrored"] = torch.tensor(mirror)
         return {
             **extra,
             "voxels": torch.from_numpy(voxels),
@@ -402,7 +476,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
             "rotation": torch.from_numpy(labels.quaternion_to_bins(quat)),
             "gripper": torch.tensor(lab["gripper"]),
             "collision": torch.tensor(lab["collision"]),
-            "arm": torch.tensor(lab["arm"]),
+            "arm": torch.tensor(arm),
         }
 
 

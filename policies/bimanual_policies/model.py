@@ -539,31 +539,39 @@ def policy_loss(
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """Cross-entropy on every head, weight 1, summed (PerAct / VoxAct-B); means over the batch. With
     the stay class (``batch["stay"]``), translation is one (S^3 + 1)-way choice and the rotation,
-    gripper and collision terms are means over the samples that move (a stay has no target pose)."""
+    gripper and collision terms are means over the samples that move (a stay has no target pose).
+    Mirrored draws (``batch["mirrored"]``, ``TrainConfig.mirror``) leave the rotation term out: a
+    reflected gripper pose has two equivalent labels."""
     b = out.translation.shape[0]
-    if "stay" not in batch:
-        terms = {
-            "translation": F.cross_entropy(out.translation.reshape(b, -1), batch["translation_flat"]),
-            "rotation": F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1)) * 3,
-            "gripper": F.cross_entropy(out.gripper, batch["gripper"]),
-            "collision": F.cross_entropy(out.collision, batch["collision"]),
-            "arm": F.cross_entropy(out.arm, batch["arm"]),
-        }
-        return sum(terms.values()), terms  # type: ignore[return-value]
-    if out.stay is None:
+    stay = batch.get("stay")
+    if stay is not None and out.stay is None:
         raise ValueError("the batch has stay labels, the network no stay class (ModelConfig.stay_class)")
-    moves = (~batch["stay"].bool()).to(out.rotation.dtype)
-    n = moves.sum().clamp(min=1.0)
+    moves = None if stay is None else (~stay.bool()).to(out.rotation.dtype)
+    rotates = moves
+    if "mirrored" in batch:
+        real = (~batch["mirrored"].bool()).to(out.rotation.dtype)
+        rotates = real if rotates is None else rotates * real
 
-    def moving(ce: torch.Tensor) -> torch.Tensor:
-        return (ce * moves).sum() / n
+    def mean(ce: torch.Tensor, weight: torch.Tensor | None) -> torch.Tensor:
+        if weight is None:
+            return ce.mean()
+        return (ce * weight).sum() / weight.sum().clamp(min=1.0)
 
-    rot = F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1), reduction="none")
+    if rotates is None:  # the plain sum of PerAct's losses, as before the masks
+        rotation = F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1)) * 3
+    else:
+        rot = F.cross_entropy(
+            out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1), reduction="none"
+        )
+        rotation = mean(rot.reshape(b, 3).sum(1), rotates)
     terms = {
-        "translation": F.cross_entropy(translation_logits(out), batch["translation_flat"]),
-        "rotation": moving(rot.reshape(b, 3).sum(1)),
-        "gripper": moving(F.cross_entropy(out.gripper, batch["gripper"], reduction="none")),
-        "collision": moving(F.cross_entropy(out.collision, batch["collision"], reduction="none")),
+        "translation": F.cross_entropy(
+            out.translation.reshape(b, -1) if stay is None else translation_logits(out),
+            batch["translation_flat"],
+        ),
+        "rotation": rotation,
+        "gripper": mean(F.cross_entropy(out.gripper, batch["gripper"], reduction="none"), moves),
+        "collision": mean(F.cross_entropy(out.collision, batch["collision"], reduction="none"), moves),
         "arm": F.cross_entropy(out.arm, batch["arm"]),
     }
     return sum(terms.values()), terms  # type: ignore[return-value]
