@@ -331,6 +331,8 @@ _FINE = dict(unet_upsample="learned", unet_skip="add")
 
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
+    # cpu with the mirror augmentation (TrainConfig.mirror; not for open_jar).
+    "cpu-mirror": dataclasses.replace(_CPU, name="cpu-mirror", mirror=True),
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
     # No k3 convolution at 25^3: ~2.2x fewer CPU seconds per step than cpu-unet, and worse
