@@ -153,6 +153,13 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
         help="diagnostic, not the protocol: the scripted expert takes the first K env steps, the policy the "
         "rest",
     )
+    p.add_argument(
+        "--hold",
+        choices=("commanded", "current"),
+        default=None,
+        help="what the arm that does not move is sent: its last target (commanded, the experts' rule) or "
+        "its measured pose (current); default: bimanual_policies.policy.HOLD_DEFAULT",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -175,6 +182,7 @@ def eval_command(args: argparse.Namespace) -> int:
             stabilizing_step=args.stabilizing_step,
             progress=not args.no_progress,
             expert_steps=args.expert_steps,
+            hold=args.hold,
         )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)

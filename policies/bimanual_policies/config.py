@@ -179,6 +179,13 @@ class TrainConfig:
     #: train translation, gripper, collision and arm only. Not for open_jar: the lid unscrews
     #: anti-clockwise, and its mirror image turns the other way. A deviation from VoxAct-B.
     mirror: bool = False
+    #: The pose a keyframe's label aims at: ``achieved`` (PerAct: the gripper's pose at the
+    #: keyframe) or ``commanded`` (the target the expert's action of that step sent the arm to).
+    #: The two differ where a move is not reached by design: the stabilizing hand presses down on
+    #: the cabinet top and the acting hand pulls further than the drawer goes (~0.5 voxel in
+    #: open_drawer). A policy that sends the achieved pose hovers on the top instead of holding it
+    #: down; the ``expert-quantized`` ceiling already sends the commanded targets.
+    label_pose: Literal["achieved", "commanded"] = "achieved"
     #: Demo augmentation: every n-th frame is also a start observation.
     demo_augmentation_every: int = 10
     #: Draw samples so that every keyframe transition (a demo's label keyframe) has the same
@@ -231,6 +238,8 @@ class TrainConfig:
             raise ValueError(f"saliency must be 'none', 'dinov2' or 'oracle', got {self.saliency!r}")
         if self.precision not in ("float32", "bfloat16", "auto"):
             raise ValueError(f"precision must be 'float32', 'bfloat16' or 'auto', got {self.precision!r}")
+        if self.label_pose not in ("achieved", "commanded"):
+            raise ValueError(f"label_pose must be 'achieved' or 'commanded', got {self.label_pose!r}")
         if self.outside_crop not in ("skip", "drop"):
             raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
         heads = tuple(int(h) for h in self.attention_heads)
@@ -450,6 +459,12 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="unet: hold keyframes are a 'stay' class beside the voxels (implies --hold-keyframes; off)",
     )
     p.add_argument(
+        "--label-pose",
+        choices=("achieved", "commanded"),
+        default=None,
+        help="a label aims at the hand's pose at the keyframe (achieved) or the expert's target (commanded)",
+    )
+    p.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -484,6 +499,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
+    if getattr(args, "label_pose", None) is not None:
+        changes["label_pose"] = args.label_pose
     if getattr(args, "mirror", None) is not None:
         changes["mirror"] = args.mirror
     if getattr(args, "precision", None) is not None:

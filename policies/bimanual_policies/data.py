@@ -328,7 +328,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
                 k
                 for k in kfs
                 if k in holds
-                or labels.voxel_index(demo.frames["tcp_pose"][k, a, :3], bounds, self.size) is not None
+                or labels.voxel_index(self.label_pose(data, k, a)[:3], bounds, self.size) is not None
             ]
             if len(inside) < len(kfs):
                 out = sorted(set(kfs) - set(inside))
@@ -350,7 +350,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
             if k in holds:  # a stay: no voxel, so the crop does not matter
                 self.samples.append(Sample(d, f, rows[f], k, arm, i, stay=True))
                 continue
-            pos = demo.frames["tcp_pose"][k, a, :3]
+            pos = self.label_pose(data, k, a)[:3]
             if labels.voxel_index(pos, bounds, self.size) is None:
                 self.skipped.append(
                     f"{where}: {arm} keyframe {k} at {np.round(pos, 3).tolist()} lies outside the crop "
@@ -378,11 +378,21 @@ class KeyframeDataset(torch.utils.data.Dataset):
     def instructions(self) -> list[str]:
         return sorted({d.instruction for d in self.demos})
 
+    def label_pose(self, demo: _DemoData, keyframe: int, a: int) -> np.ndarray:
+        """(7,) the pose a label of arm ``a`` at ``keyframe`` aims at (``TrainConfig.label_pose``):
+        where the hand is at the keyframe (``achieved``), or the target the expert's action of that
+        step sent it to (``commanded``), which differs where the move was not reached: a hand
+        pressing down on the cabinet top, a pull the drawer resists."""
+        step = int(demo.frames["keyframe_index"][keyframe])
+        if self.cfg.label_pose == "commanded" and step >= 0:
+            return np.asarray(demo.actions[step, a * _ARM_ACTION : a * _ARM_ACTION + 7], np.float64)
+        return np.asarray(demo.frames["tcp_pose"][keyframe, a], np.float64)
+
     def label(self, s: Sample) -> dict[str, np.ndarray]:
         """The un-augmented label of sample ``s``: position (3,), quaternion (4,), classes."""
         demo = self.demos[s.demo]
         a = ARMS.index(s.arm)
-        pose = demo.frames["tcp_pose"][s.keyframe, a]
+        pose = self.label_pose(demo, s.keyframe, a)
         step = int(demo.frames["keyframe_index"][s.keyframe])
         ignore = bool(demo.actions[step, a * _ARM_ACTION + 8] > 0.5) if step >= 0 else False
         return {

@@ -145,7 +145,7 @@ class ExpertPolicy:
         return out.astype(np.float32)
 
 
-def _load(run: str, steps: dict[str, int | None]):
+def _load(run: str, steps: dict[str, int | None], hold: str | None = None):
     """The policy and the env kwargs it needs (a run folder, ``EXPERT`` or ``EXPERT_QUANTIZED``)."""
     if run == EXPERT:
         return ExpertPolicy(), {"obs_mode": "state"}
@@ -154,13 +154,22 @@ def _load(run: str, steps: dict[str, int | None]):
 
         size = CONFIGS["cpu"].model.voxel_size
         return ExpertPolicy(quantize_voxels=size), {"attention_heads": (), "voxel_size": size}
-    from bimanual_policies.policy import BimanualPolicy
+    from bimanual_policies.policy import HOLD_DEFAULT, BimanualPolicy
 
-    policy = BimanualPolicy.load(run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"])
+    policy = BimanualPolicy.load(
+        run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"], hold=hold or HOLD_DEFAULT
+    )
     return policy, _env_kwargs(policy.cfg)
 
 
-def _init(run: str, steps: dict[str, int | None], task: str, video: bool, expert_steps: int = 0) -> None:
+def _init(
+    run: str,
+    steps: dict[str, int | None],
+    task: str,
+    video: bool,
+    expert_steps: int = 0,
+    hold: str | None = None,
+) -> None:
     import gymnasium as gym
     import torch
 
@@ -168,7 +177,7 @@ def _init(run: str, steps: dict[str, int | None], task: str, video: bool, expert
     from bimanual.envs import TASKS
 
     torch.set_num_threads(1)
-    policy, kw = _load(run, steps)
+    policy, kw = _load(run, steps, hold)
     env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
     _WORKER.update(policy=policy, env=env, video=video, expert_steps=expert_steps)
 
@@ -281,9 +290,17 @@ def evaluate(
     stabilizing_step: int | None = None,
     progress: bool = True,
     expert_steps: int = 0,
+    hold: str | None = None,
 ) -> dict[str, Any]:
+    """``hold``: what the arm that does not move is sent (``policy.HOLD_RULES``; default
+    ``policy.HOLD_DEFAULT``); recorded in the summary."""
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
+    from bimanual_policies.policy import HOLD_DEFAULT, HOLD_RULES
+
+    hold = hold or HOLD_DEFAULT
+    if hold not in HOLD_RULES:
+        raise ValueError(f"hold must be one of {HOLD_RULES}, got {hold!r}")
 
     if expert_steps < 0:
         raise ValueError(f"expert_steps must be >= 0, got {expert_steps}")
@@ -317,14 +334,14 @@ def evaluate(
 
     bar = tqdm(total=episodes, disable=not progress, unit="episode")
     if workers <= 1:
-        _init(str(run), steps, task, video, expert_steps)
+        _init(str(run), steps, task, video, expert_steps, hold)
         done = map(_run_episode, jobs)
     else:
         pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init,
-            initargs=(str(run), steps, task, video, expert_steps),
+            initargs=(str(run), steps, task, video, expert_steps, hold),
         )
         done = pool.map(_run_episode, jobs)
     for res, frames in done:
@@ -360,6 +377,7 @@ def evaluate(
         "wall_s": time.perf_counter() - t0,
         "workers": workers,
         "expert_steps": expert_steps,
+        "hold": None if expert else hold,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

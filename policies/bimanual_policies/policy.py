@@ -28,6 +28,12 @@ from bimanual_policies.model import predicts_stay
 from bimanual_policies.train import build_models
 
 ARMS: tuple[str, ...] = tuple(_native.ARMS)
+#: What an arm that does not move this step is sent (``BimanualPolicy.hold``): ``commanded``, the
+#: last target it was sent (the experts' rule, ``Waypoint::action`` in env_core's tasks/common.rs:
+#: a hand pressing on something keeps pressing, as a position-controlled arm keeps its last goal),
+#: or ``current``, its measured pose (a hand pressing on the cabinet top lets go of it).
+HOLD_RULES: tuple[str, ...] = ("commanded", "current")
+HOLD_DEFAULT = "current"
 _ARM_ACTION = int(_native.ARM_ACTION_DIM)
 _LOW_DIM: tuple[str, ...] = tuple(_native.LOW_DIM_FIELDS)
 
@@ -58,8 +64,14 @@ class BimanualPolicy:
         run: Path,
         steps: dict[str, int],
         device: str = "cpu",
+        hold: str = HOLD_DEFAULT,
     ):
+        if hold not in HOLD_RULES:
+            raise ValueError(f"hold must be one of {HOLD_RULES}, got {hold!r}")
         self.cfg, self.models, self.language, self.run, self.steps = cfg, models, language, run, steps
+        self.hold = hold
+        #: Each arm's last target this episode (``hold="commanded"``).
+        self._commanded: dict[str, np.ndarray] = {}
         self.device = torch.device(device)
         for m in models.values():
             m.to(self.device).eval()
@@ -74,6 +86,7 @@ class BimanualPolicy:
         acting_step: int | None = None,
         stabilizing_step: int | None = None,
         device: str = "cpu",
+        hold: str = HOLD_DEFAULT,
     ) -> BimanualPolicy:
         """The run's networks at ``step`` (default: the run's ``selection.json``, else the last
         checkpoint); ``acting_step`` /
@@ -94,14 +107,15 @@ class BimanualPolicy:
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")
             ckpt.load_weights(ckpt.step_dir(run, steps[role]) / f"{role}.safetensors", m)
-        return cls(cfg, models, language, run, steps, device)
+        return cls(cfg, models, language, run, steps, device, hold)
 
     @property
     def saliency(self) -> str:
         return self.cfg.saliency
 
     def reset(self, env: Any = None) -> None:
-        """Start of an episode (the networks keep no state between steps)."""
+        """Start of an episode: the arms' last targets are forgotten (the networks keep no state)."""
+        self._commanded = {}
 
     def sb3(self, env: Any):
         """SB3's ``predict(observation, state, episode_start, deterministic)`` for this policy
@@ -176,10 +190,12 @@ class BimanualPolicy:
 
     def act(self, obs: dict[str, np.ndarray], info: dict[str, Any], role: str | None = None) -> np.ndarray:
         """The env action (``ACTION_DIM``,) float32: the role's arm to the predicted keyframe, the other arm
-        held at its current pose and gripper state, collisions ignored (a hold corrects in place, as the
-        experts'); both held when the role's network predicts a
-        hold (the stay class, or its own pose with ``hold_keyframes``)."""
+        held (``hold``: at its last target, or at its current pose) with its gripper as it is,
+        collisions ignored (a hold corrects in place, as the experts'); both held when the role's
+        network predicts a hold (the stay class, or its own pose with ``hold_keyframes``)."""
         step = int(info.get("episode_step", 0))
+        if step == 0:
+            self._commanded = {}
         if role is None:
             role = "stabilizing" if step % 2 == 0 else "acting"
         p = self.predict(obs, info, role, step // 2)
@@ -192,7 +208,8 @@ class BimanualPolicy:
                 part[:3], part[3:7] = p.position, p.quaternion
                 part[7], part[8] = float(p.gripper_open), float(p.ignore_collisions)
             else:
-                part[:7] = np.asarray(info["ee_pose"][arm], dtype=np.float32)
+                here = np.asarray(info["ee_pose"][arm], dtype=np.float32)
+                part[:7] = self._commanded.get(arm, here) if self.hold == "commanded" else here
                 part[7] = low[_LOW_DIM.index(f"{arm}_gripper_open")]  # its gripper stays as it is
                 # A hold ignores collisions, as the experts' holds (env_core tasks/common.rs,
                 # `Waypoint::action`): when the other arm's move has nudged it past the "already
@@ -200,4 +217,5 @@ class BimanualPolicy:
                 # refuse a goal where a hand touches what it holds. Checked, such a hold ended 7 to 10
                 # of the U-Net's failed test episodes per task ("goal configuration collides").
                 part[8] = 1.0
+            self._commanded[arm] = part[:7].copy()
         return action

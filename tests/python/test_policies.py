@@ -525,7 +525,7 @@ def test_validation_runs_at_every_val_step_not_only_log_steps(demos, tmp_path):
 def test_policy_acts_in_the_env(demos, tmp_path):
     run = tmp_path / "run"
     train(_small(2), demos, run, progress=False)
-    policy = BimanualPolicy.load(run)
+    policy = BimanualPolicy.load(run, hold="current")
     env = gym.make("BimanualOpenDrawer-v0", attention_heads=(), voxel_size=20)
     obs, info = env.reset(seed=3)
     for _ in range(2):
@@ -874,6 +874,44 @@ def _frames(n: int, moving: list[tuple[int, int]]) -> dict:
     for lo, hi in moving:
         vel[lo:hi, 0] = 1.0  # arm 0 moves in [lo, hi)
     return {"joint_velocities": vel, "gripper_open": np.ones((n, 2), bool)}
+
+
+def test_a_held_arm_is_sent_its_last_target(demos, tmp_path):
+    """``hold="commanded"`` (the experts' rule): the arm that does not move is sent the target it was
+    last sent, so a hand that pressed keeps pressing; before its first move, its pose. ``reset``
+    and a new episode forget the targets."""
+    run = tmp_path / "run"
+    train(_small(2), demos, run, progress=False)
+    policy = BimanualPolicy.load(run, hold="commanded")
+    with pytest.raises(ValueError, match="hold must be"):
+        BimanualPolicy.load(run, hold="loose")
+    env = gym.make("BimanualOpenDrawer-v0", attention_heads=(), voxel_size=20)
+    obs, info = env.reset(seed=3)
+    policy.reset(env)
+    stab = ("left", "right").index(role_arm("stabilizing", info["acting_arm"]))
+    act = 1 - stab
+    # The calls of steps 0, 1, 2 on the same observation (what the networks see does not matter
+    # here, only what the held arm is sent).
+    sent = [policy.act(obs, {**info, "episode_step": k}) for k in range(3)]
+    here = {arm: np.asarray(info["ee_pose"][arm], np.float32) for arm in ("left", "right")}
+    # Step 0: the acting arm has not been sent anything yet: its pose.
+    np.testing.assert_array_equal(sent[0][9 * act : 9 * act + 7], here[("left", "right")[act]])
+    # Step 1: the stabilizing arm is sent its step-0 target again, not its pose; collisions ignored.
+    np.testing.assert_array_equal(sent[1][9 * stab : 9 * stab + 7], sent[0][9 * stab : 9 * stab + 7])
+    assert not np.allclose(sent[1][9 * stab : 9 * stab + 3], here[("left", "right")[stab]][:3])
+    assert sent[1][9 * stab + 8] == 1.0
+    # Step 2: the acting arm is sent its step-1 target.
+    np.testing.assert_array_equal(sent[2][9 * act : 9 * act + 7], sent[1][9 * act : 9 * act + 7])
+    # A new episode (reset, or a call at step 0) forgets the targets.
+    policy.reset(env)
+    assert policy._commanded == {}
+    np.testing.assert_array_equal(policy.act(obs, info), sent[0])
+    current = BimanualPolicy.load(run, hold="current")
+    current.act(obs, info)
+    np.testing.assert_array_equal(
+        current.act(obs, {**info, "episode_step": 1})[9 * stab : 9 * stab + 7], here[("left", "right")[stab]]
+    )
+    env.close()
 
 
 def test_holds_are_the_calls_a_resting_arm_makes_between_two_moves_of_the_other():

@@ -1,0 +1,47 @@
+"""``TrainConfig.label_pose``: a ``commanded`` label is the target of the expert's action of the
+keyframe's step, an ``achieved`` one the hand's pose at the keyframe; on open_drawer the two
+differ where the stabilizing hand presses on the cabinet top."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("bimanual_policies")
+
+from bimanual import _native  # noqa: E402
+from bimanual.demos.dataset import DemoDataset  # noqa: E402
+from bimanual.demos.record import record_dataset  # noqa: E402
+from bimanual_policies import labels  # noqa: E402
+from bimanual_policies.config import get_config  # noqa: E402
+from bimanual_policies.data import ARMS, KeyframeDataset  # noqa: E402
+from bimanual_policies.language import LearnedWordEncoder  # noqa: E402
+from bimanual_policies.saliency import make_saliency  # noqa: E402
+
+
+def test_commanded_labels_are_the_experts_targets(tmp_path):
+    path = tmp_path / "drawer.h5"
+    record_dataset(path, "open_drawer", 1, seed=20, progress=False)
+    with DemoDataset(path) as ds:
+        lang = LearnedWordEncoder.from_instructions([d.instruction for d in ds], 16)
+    n = int(_native.ARM_ACTION_DIM)
+    cfgs = {p: get_config("cpu-small").replace(label_pose=p) for p in ("achieved", "commanded")}
+    sets = {p: KeyframeDataset(path, "stabilizing", c, lang, make_saliency("none")) for p, c in cfgs.items()}
+    assert sets["achieved"].samples == sets["commanded"].samples
+    demo = sets["commanded"].demos[0]
+    gap = 0.0
+    for s in sets["commanded"].samples:
+        a = ARMS.index(s.arm)
+        step = int(demo.frames["keyframe_index"][s.keyframe])
+        got = sets["commanded"].label(s)
+        np.testing.assert_allclose(got["position"], demo.actions[step, a * n : a * n + 3])
+        np.testing.assert_allclose(
+            got["quaternion"], labels.normalise_quaternion(demo.actions[step, a * n + 3 : a * n + 7])
+        )
+        ach = sets["achieved"].label(s)
+        np.testing.assert_allclose(ach["position"], demo.frames["tcp_pose"][s.keyframe, a, :3])
+        assert got["gripper"] == ach["gripper"] and got["collision"] == ach["collision"]
+        gap = max(gap, ach["position"][2] - got["position"][2])
+    assert gap > 0.004  # the press: the expert sends the hand below where the top stops it
+    with pytest.raises(ValueError, match="label_pose"):
+        get_config("cpu").replace(label_pose="wished")
