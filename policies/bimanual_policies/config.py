@@ -200,6 +200,12 @@ class TrainConfig:
     #: next real target at its first call (hand_over_item: the receiving hand to the hand-over
     #: pose before the item is picked). One hold per call is what the alternation asks.
     hold_keyframes: bool = False
+    #: With ``model.stay_class``: the roles whose networks have the stay class. A role left out
+    #: keeps its holds as its own voxel (``hold_keyframes``; a hold outside the crop is skipped).
+    #: ``("acting",)``: the receiving hand of hand_over_item waits at home (above the crop, so only
+    #: a stay can say "wait"), while the giving hand, whose holds are in the crop, cannot stop by a
+    #: false stay where it should grasp or lift.
+    stay_roles: tuple[str, ...] = ("acting", "stabilizing")
     #: A keyframe outside the crop has no voxel to label. ``skip`` (as before): its samples are left
     #: out, yet it still counts as one of the arm's calls, so the time feature of every later call
     #: counts a call the network never learns. ``drop``: it is not a call; the frames before it are
@@ -246,6 +252,10 @@ class TrainConfig:
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
             raise ValueError("saliency 'dinov2' needs attention_heads (e.g. (0,))")
+        roles = tuple(str(r) for r in self.stay_roles)
+        object.__setattr__(self, "stay_roles", roles)
+        if not roles or set(roles) - {"acting", "stabilizing"} or len(set(roles)) != len(roles):
+            raise ValueError(f"stay_roles must be distinct roles among 'acting', 'stabilizing', got {roles}")
         if self.model.stay_class and not self.hold_keyframes:
             raise ValueError("model.stay_class labels the hold keyframes: it needs hold_keyframes=True")
         if self.saliency == "none" and heads:
@@ -257,6 +267,17 @@ class TrainConfig:
         if self.saliency == "dinov2":
             return len(self.attention_heads)
         return 1 if self.saliency == "oracle" else 0
+
+    def role_model(self, role: str) -> ModelConfig:
+        """The network config of ``role``: ``model``, without the stay class where ``stay_roles``
+        leaves the role out."""
+        if self.model.stay_class and role not in self.stay_roles:
+            return dataclasses.replace(self.model, stay_class=False)
+        return self.model
+
+    def stays(self, role: str) -> bool:
+        """Whether ``role``'s holds are stay labels (its network has the stay class)."""
+        return self.role_model(role).stay_class
 
     def replace(self, **changes: Any) -> TrainConfig:
         model_changes = changes.pop("model", None)
@@ -278,6 +299,8 @@ class TrainConfig:
         model = ModelConfig(**d.pop("model", {}))
         if "attention_heads" in d:
             d["attention_heads"] = tuple(d["attention_heads"])
+        if "stay_roles" in d:
+            d["stay_roles"] = tuple(d["stay_roles"])
         return cls(model=model, **d)
 
     def save(self, path: str | Path) -> None:
@@ -471,6 +494,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="half the draws reflected through the robots' midplane, the arms swapped (not open_jar; off)",
     )
     p.add_argument(
+        "--stay-roles",
+        nargs="+",
+        choices=("acting", "stabilizing"),
+        default=None,
+        help="with --stay-class: the roles whose networks get it (default: both)",
+    )
+    p.add_argument(
         "--precision",
         choices=("float32", "bfloat16", "auto"),
         default=None,
@@ -499,6 +529,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
+    if getattr(args, "stay_roles", None) is not None:
+        changes["stay_roles"] = tuple(args.stay_roles)
     if getattr(args, "label_pose", None) is not None:
         changes["label_pose"] = args.label_pose
     if getattr(args, "mirror", None) is not None:

@@ -320,7 +320,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
             other = ARMS[1 - ARMS.index(arm)]
             own = set(kfs)
             kfs = with_holds(kfs, [int(k) for k in demo.keyframes[other]], demo.frames, ARMS.index(arm))
-            if self.cfg.model.stay_class:
+            if self.cfg.stays(self.role):
                 holds = set(kfs) - own
         a = ARMS.index(arm)
         if self.cfg.outside_crop == "drop":
@@ -472,7 +472,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
                 vox_idx[1] = self.size - 1 - vox_idx[1]
                 flat = labels.flat_voxel(vox_idx, self.size)
         lang, mask = self._lang[instruction]
-        extra = {"stay": torch.tensor(s.stay)} if self.cfg.model.stay_class else {}
+        extra = {"stay": torch.tensor(s.stay)} if self.cfg.stays(self.role) else {}
         if self.cfg.mirror:
             extra["mirrored"] = torch.tensor(mirror)
         return {

@@ -33,7 +33,7 @@ ARMS: tuple[str, ...] = tuple(_native.ARMS)
 #: a hand pressing on something keeps pressing, as a position-controlled arm keeps its last goal),
 #: or ``current``, its measured pose (a hand pressing on the cabinet top lets go of it).
 HOLD_RULES: tuple[str, ...] = ("commanded", "current")
-HOLD_DEFAULT = "current"
+HOLD_DEFAULT = "commanded"
 _ARM_ACTION = int(_native.ARM_ACTION_DIM)
 _LOW_DIM: tuple[str, ...] = tuple(_native.LOW_DIM_FIELDS)
 

@@ -51,7 +51,7 @@ def _float32(out):
 
 def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, torch.nn.Module]:
     in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
-    return {role: build_model(cfg.model, in_ch, lang_dim) for role in ROLES}
+    return {role: build_model(cfg.role_model(role), in_ch, lang_dim) for role in ROLES}
 
 
 def make_optimizer(cfg: TrainConfig, params) -> torch.optim.Optimizer:

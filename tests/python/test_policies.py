@@ -1070,6 +1070,32 @@ def test_stay_class_trains_and_a_predicted_stay_holds_both_arms(demos, tmp_path)
     env.close()
 
 
+def test_stay_roles_give_the_stay_class_to_some_roles_only(demos, tmp_path):
+    """``stay_roles=("acting",)``: the acting network has the stay class and its holds are stays;
+    the stabilizing network has none and keeps its holds as its own voxel."""
+    cfg = _small(2, **_stay(), stay_roles=("acting",))
+    assert cfg.stays("acting") and not cfg.stays("stabilizing")
+    assert not cfg.role_model("stabilizing").stay_class and cfg.role_model("acting").stay_class
+    lang = learned(demos, cfg.model.lang_tokens)
+    acting = KeyframeDataset(demos, "acting", cfg, lang, make_saliency("none"))
+    stab = KeyframeDataset(demos, "stabilizing", cfg, lang, make_saliency("none"))
+    both = KeyframeDataset(demos, "stabilizing", _small(2, **_stay()), lang, make_saliency("none"))
+    assert any(s.stay for s in acting.samples) and "stay" in acting[0]
+    assert not any(s.stay for s in stab.samples) and "stay" not in stab[0]
+    # the stabilizing holds are still there, as voxels (where in the crop)
+    assert {(s.demo, s.keyframe) for s in stab.samples} <= {(s.demo, s.keyframe) for s in both.samples}
+    assert len({s.keyframe for s in stab.samples}) >= len({s.keyframe for s in both.samples if not s.stay})
+    models = build_models(cfg, lang.dim)
+    assert models["acting"].stay_out is not None and models["stabilizing"].stay_out is None
+    run = tmp_path / "stay-acting"
+    train(cfg, demos, run, progress=False)
+    policy = BimanualPolicy.load(run)
+    assert policy.models["stabilizing"].stay_out is None
+    assert TrainConfig.load(run / "config.json").stay_roles == ("acting",)
+    with pytest.raises(ValueError, match="stay_roles"):
+        cfg.replace(stay_roles=("giving",))
+
+
 # -- keyframes outside the crop ------------------------------------------------------------------
 
 
