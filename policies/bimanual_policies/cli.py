@@ -160,6 +160,13 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
         help="what the arm that does not move is sent: its last target (commanded, the experts' rule) or "
         "its measured pose (current); default: bimanual_policies.policy.HOLD_DEFAULT",
     )
+    p.add_argument(
+        "--decode",
+        choices=("argmax", "local-mean"),
+        default=None,
+        help="where in the arg-max voxel a move goes: its centre (argmax, PerAct) or the softmax-weighted "
+        "mean of the 3^3 centres around it (local-mean); default: bimanual_policies.policy.DECODE_DEFAULT",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -183,6 +190,7 @@ def eval_command(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             expert_steps=args.expert_steps,
             hold=args.hold,
+            decode=args.decode,
         )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)

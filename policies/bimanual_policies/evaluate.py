@@ -145,7 +145,7 @@ class ExpertPolicy:
         return out.astype(np.float32)
 
 
-def _load(run: str, steps: dict[str, int | None], hold: str | None = None):
+def _load(run: str, steps: dict[str, int | None], hold: str | None = None, decode: str | None = None):
     """The policy and the env kwargs it needs (a run folder, ``EXPERT`` or ``EXPERT_QUANTIZED``)."""
     if run == EXPERT:
         return ExpertPolicy(), {"obs_mode": "state"}
@@ -154,10 +154,14 @@ def _load(run: str, steps: dict[str, int | None], hold: str | None = None):
 
         size = CONFIGS["cpu"].model.voxel_size
         return ExpertPolicy(quantize_voxels=size), {"attention_heads": (), "voxel_size": size}
-    from bimanual_policies.policy import HOLD_DEFAULT, BimanualPolicy
+    from bimanual_policies.policy import DECODE_DEFAULT, HOLD_DEFAULT, BimanualPolicy
 
     policy = BimanualPolicy.load(
-        run, acting_step=steps["acting"], stabilizing_step=steps["stabilizing"], hold=hold or HOLD_DEFAULT
+        run,
+        acting_step=steps["acting"],
+        stabilizing_step=steps["stabilizing"],
+        hold=hold or HOLD_DEFAULT,
+        decode=decode or DECODE_DEFAULT,
     )
     return policy, _env_kwargs(policy.cfg)
 
@@ -169,6 +173,7 @@ def _init(
     video: bool,
     expert_steps: int = 0,
     hold: str | None = None,
+    decode: str | None = None,
 ) -> None:
     import gymnasium as gym
     import torch
@@ -177,7 +182,7 @@ def _init(
     from bimanual.envs import TASKS
 
     torch.set_num_threads(1)
-    policy, kw = _load(run, steps, hold)
+    policy, kw = _load(run, steps, hold, decode)
     env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
     _WORKER.update(policy=policy, env=env, video=video, expert_steps=expert_steps)
 
@@ -291,16 +296,20 @@ def evaluate(
     progress: bool = True,
     expert_steps: int = 0,
     hold: str | None = None,
+    decode: str | None = None,
 ) -> dict[str, Any]:
     """``hold``: what the arm that does not move is sent (``policy.HOLD_RULES``; default
-    ``policy.HOLD_DEFAULT``); recorded in the summary."""
+    ``policy.HOLD_DEFAULT``); ``decode``: where in the arg-max voxel a move goes
+    (``policy.DECODE_RULES``); both recorded in the summary."""
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
-    from bimanual_policies.policy import HOLD_DEFAULT, HOLD_RULES
+    from bimanual_policies.policy import DECODE_DEFAULT, DECODE_RULES, HOLD_DEFAULT, HOLD_RULES
 
-    hold = hold or HOLD_DEFAULT
+    hold, decode = hold or HOLD_DEFAULT, decode or DECODE_DEFAULT
     if hold not in HOLD_RULES:
         raise ValueError(f"hold must be one of {HOLD_RULES}, got {hold!r}")
+    if decode not in DECODE_RULES:
+        raise ValueError(f"decode must be one of {DECODE_RULES}, got {decode!r}")
 
     if expert_steps < 0:
         raise ValueError(f"expert_steps must be >= 0, got {expert_steps}")
@@ -334,14 +343,14 @@ def evaluate(
 
     bar = tqdm(total=episodes, disable=not progress, unit="episode")
     if workers <= 1:
-        _init(str(run), steps, task, video, expert_steps, hold)
+        _init(str(run), steps, task, video, expert_steps, hold, decode)
         done = map(_run_episode, jobs)
     else:
         pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init,
-            initargs=(str(run), steps, task, video, expert_steps, hold),
+            initargs=(str(run), steps, task, video, expert_steps, hold, decode),
         )
         done = pool.map(_run_episode, jobs)
     for res, frames in done:
@@ -378,6 +387,7 @@ def evaluate(
         "workers": workers,
         "expert_steps": expert_steps,
         "hold": None if expert else hold,
+        "decode": None if expert else decode,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -34,6 +34,11 @@ ARMS: tuple[str, ...] = tuple(_native.ARMS)
 #: or ``current``, its measured pose (a hand pressing on the cabinet top lets go of it).
 HOLD_RULES: tuple[str, ...] = ("commanded", "current")
 HOLD_DEFAULT = "commanded"
+#: Where in the arg-max voxel the arm is sent (``BimanualPolicy.decode``): ``argmax``, its centre
+#: (PerAct), or ``local-mean``, the mean of the 3 x 3 x 3 voxel centres around it weighted by the
+#: Q-map's softmax over them (sub-voxel; a deviation).
+DECODE_RULES: tuple[str, ...] = ("argmax", "local-mean")
+DECODE_DEFAULT = "argmax"
 _ARM_ACTION = int(_native.ARM_ACTION_DIM)
 _LOW_DIM: tuple[str, ...] = tuple(_native.LOW_DIM_FIELDS)
 
@@ -65,9 +70,13 @@ class BimanualPolicy:
         steps: dict[str, int],
         device: str = "cpu",
         hold: str = HOLD_DEFAULT,
+        decode: str = DECODE_DEFAULT,
     ):
         if hold not in HOLD_RULES:
             raise ValueError(f"hold must be one of {HOLD_RULES}, got {hold!r}")
+        if decode not in DECODE_RULES:
+            raise ValueError(f"decode must be one of {DECODE_RULES}, got {decode!r}")
+        self.decode = decode
         self.cfg, self.models, self.language, self.run, self.steps = cfg, models, language, run, steps
         self.hold = hold
         #: Each arm's last target this episode (``hold="commanded"``).
@@ -87,6 +96,7 @@ class BimanualPolicy:
         stabilizing_step: int | None = None,
         device: str = "cpu",
         hold: str = HOLD_DEFAULT,
+        decode: str = DECODE_DEFAULT,
     ) -> BimanualPolicy:
         """The run's networks at ``step`` (default: the run's ``selection.json``, else the last
         checkpoint); ``acting_step`` /
@@ -107,7 +117,7 @@ class BimanualPolicy:
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")
             ckpt.load_weights(ckpt.step_dir(run, steps[role]) / f"{role}.safetensors", m)
-        return cls(cfg, models, language, run, steps, device, hold)
+        return cls(cfg, models, language, run, steps, device, hold, decode)
 
     @property
     def saliency(self) -> str:
@@ -161,11 +171,14 @@ class BimanualPolicy:
         bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
         arm_id = ARMS[int(out.arm[0].argmax())]
         arm = known if known is not None else arm_id
+        position = labels.voxel_centre(idx, bounds, s)
+        if self.decode == "local-mean":
+            position = self._local_mean(q.float().cpu().numpy(), idx, bounds, s)
         return Prediction(
             role=role,
             arm=arm,
             voxel=idx,
-            position=labels.voxel_centre(idx, bounds, s),
+            position=position,
             quaternion=labels.bins_to_quaternion(out.rotation[0].argmax(-1).cpu().numpy()),
             gripper_open=bool(out.gripper[0].argmax()),
             ignore_collisions=bool(out.collision[0].argmax()),
@@ -173,6 +186,19 @@ class BimanualPolicy:
             q_map=q.cpu().numpy(),
             stay=bool(predicts_stay(out)[0]),
         )
+
+    @staticmethod
+    def _local_mean(q: np.ndarray, idx: np.ndarray, bounds: np.ndarray, s: int) -> np.ndarray:
+        """The softmax-weighted mean of the voxel centres in the 3 x 3 x 3 block around ``idx``
+        (clipped at the grid's faces)."""
+        lo, hi = np.maximum(idx - 1, 0), np.minimum(idx + 2, s)
+        block = q[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].astype(np.float64)
+        w = np.exp(block - block.max())
+        w /= w.sum()
+        res = (bounds[1] - bounds[0]) / s
+        axes = [bounds[0][k] + (np.arange(lo[k], hi[k]) + 0.5) * res[k] for k in range(3)]
+        grid = np.meshgrid(*axes, indexing="ij")
+        return np.array([(w * g).sum() for g in grid])
 
     def _is_hold(self, p: Prediction, info: dict[str, Any], low: np.ndarray) -> bool:
         """Whether ``p`` is its arm's own pose as the labels encode it (same voxel, rotation bins and

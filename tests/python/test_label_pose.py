@@ -45,3 +45,24 @@ def test_commanded_labels_are_the_experts_targets(tmp_path):
     assert gap > 0.004  # the press: the expert sends the hand below where the top stops it
     with pytest.raises(ValueError, match="label_pose"):
         get_config("cpu").replace(label_pose="wished")
+
+
+def test_local_mean_decoding():
+    """``decode="local-mean"``: a sharp Q-map decodes to the arg-max voxel's centre, a flat block
+    to the block's centre (the same voxel's, inside the grid), a tie of two neighbours halfway."""
+    from bimanual_policies.policy import BimanualPolicy
+
+    s = 10
+    bounds = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    idx = np.array([4, 5, 6])
+    centre = labels.voxel_centre(idx, bounds, s)
+    q = np.full((s, s, s), -50.0)
+    q[4, 5, 6] = 50.0
+    np.testing.assert_allclose(BimanualPolicy._local_mean(q, idx, bounds, s), centre, atol=1e-9)
+    np.testing.assert_allclose(BimanualPolicy._local_mean(np.zeros((s, s, s)), idx, bounds, s), centre)
+    q[5, 5, 6] = 50.0
+    np.testing.assert_allclose(
+        BimanualPolicy._local_mean(q, idx, bounds, s), centre + [0.05, 0, 0], atol=1e-9
+    )
+    corner = np.array([0, 0, 0])  # clipped at the faces: the mean of the 2^3 centres there
+    np.testing.assert_allclose(BimanualPolicy._local_mean(np.zeros((s, s, s)), corner, bounds, s), [0.1] * 3)
