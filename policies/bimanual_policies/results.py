@@ -108,6 +108,9 @@ class Test:
     path: Path
     outcomes: Counter = field(default_factory=Counter)
     steps: list[int] = field(default_factory=list)
+    #: What the arm that does not move was sent (``policy.HOLD_RULES``); tests from before the rule
+    #: was recorded sent the measured pose, ``current``.
+    hold: str = "current"
 
 
 @dataclass
@@ -197,7 +200,7 @@ def _read_test(folder: Path, task: str, seed: int) -> Test:
     k, n = int(summary["successes"]), int(summary["episodes"])
     if not 0 <= k <= n:
         raise ResultsError(f"{folder}: {k} successes of {n} episodes")
-    test = Test(seed=seed, successes=k, episodes=n, path=folder)
+    test = Test(seed=seed, successes=k, episodes=n, path=folder, hold=str(summary.get("hold") or "current"))
     episodes = folder / "episodes.jsonl"
     if episodes.is_file():
         rows = [json.loads(line) for line in episodes.read_text().splitlines() if line.strip()]
@@ -423,7 +426,9 @@ def detail_tables(root: str | Path) -> str:
         f"{shows or 'nothing yet'} (the default config `cpu` where it has as many tasks tested as any "
         f"other). Test seeds: {', '.join(map(str, TEST_SEEDS))} (25 episodes each where run); the "
         f"validation seed {VALIDATION_SEED} is never counted. ORACLE is the ground-truth task-object mask "
-        "(an upper bound), RANDOM-INIT DINOv2 with random weights (a control)."
+        "(an upper bound), RANDOM-INIT DINOv2 with random weights (a control). Hold: what the arm that "
+        "does not move was sent in the test episodes, `commanded` its last target (the experts' rule, the "
+        "default since 2026-12-24) or `current` its measured pose (the rule before)."
     )
     lines = [
         textwrap.fill(caption, 100, break_long_words=False, break_on_hyphens=False),
@@ -452,8 +457,8 @@ def detail_tables(root: str | Path) -> str:
         "### Every run and test seed",
         "",
         "| run | checkpoints (acting, stabilizing) | validation, chosen pair | test seed | success "
-        "| median steps | how the episodes ended |",
-        "|---|---|---|---|---|---|---|",
+        "| median steps | how the episodes ended | hold |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in all_cells:
         for r in c.runs:
@@ -461,12 +466,12 @@ def detail_tables(root: str | Path) -> str:
             chosen = f"{r.chosen[0]}, {r.chosen[1]}" if r.chosen else "—"
             val = f"{r.validation[0]}/{r.validation[1]}" if r.validation else "—"
             if not r.tests:
-                lines.append(f"| `{path.as_posix()}` | {chosen} | {val} | — | not tested | — | — |")
+                lines.append(f"| `{path.as_posix()}` | {chosen} | {val} | — | not tested | — | — | — |")
             for t in r.tests:
                 median = str(t.steps[len(t.steps) // 2]) if t.steps else "—"
                 lines.append(
                     f"| `{path.as_posix()}` | {chosen} | {val} | {t.seed} "
-                    f"| {fmt_rate(t.successes, t.episodes)} | {median} | {_ended(t.outcomes)} |"
+                    f"| {fmt_rate(t.successes, t.episodes)} | {median} | {_ended(t.outcomes)} | {t.hold} |"
                 )
     lines += ["", curves_markdown(all_cells)]
     return "\n".join(lines)
