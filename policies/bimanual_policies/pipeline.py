@@ -34,11 +34,12 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    #: open_jar: the task the committed runs solve most often (docs/results.md). 20 demos: on
-    #: 2026-12-21's EPYC the chosen pair's validation success was 6/10 with 20 demos against 3/10
-    #: with 10 (and 2/10 for open_drawer with 20 demos, 400 steps); demos cost ~1 s each.
+    #: open_jar: the task the committed runs solve most often (docs/results.md). 100 demos (~40 s
+    #: to record): the committed `cpu` run with 100 open_jar demos reached 7/10 validation
+    #: episodes (seed 43) at step 500 and 8/10 at 1,000, the 10-demo run at most 2/10; the main
+    #: job with 20 demos reached 6/10 (2026-12-21).
     train_task: str = "open_jar"
-    train_demos: int = 20
+    train_demos: int = 100
     #: 500 steps: ~3 min of training where bfloat16 is native, ~8 where it is not (float32).
     train_steps: int = 500
     #: Checkpoints saved (evenly over ``train_steps``) and swept on validation episodes.
