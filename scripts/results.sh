@@ -12,6 +12,8 @@
 #   CONTROL_TASKS="open_drawer" bash scripts/results.sh   # the random-init control on these tasks only (empty: none)
 #   ORACLE=0 CONTROL_TASKS= ABLATION=0 bash scripts/results.sh   # no attention only (the README's rows)
 #   SEEDS="0 1 2" DEMOS=100 bash scripts/results.sh
+#   EXTRA="--label-pose commanded" OUT=runs/exp/labels WORK=runs/exp/labels-work bash scripts/results.sh
+#                                      # an experiment: more training switches, outside results/
 #
 # Budget on a 2-core machine, per setting and training seed: training (1,000 steps, both roles;
 # docs/benchmarks.md has the rate per config) and ~2.5 s per evaluation episode on 2 workers (up to
@@ -27,6 +29,8 @@ DEMOS=${DEMOS:-10}
 SEEDS=${SEEDS:-0}
 TEST_SEEDS=${TEST_SEEDS:-"88 89 90 91"}
 OUT=${OUT:-results/$CONFIG/$DEMOS}
+WORK=${WORK:-runs/results/$CONFIG/$DEMOS}
+read -r -a EXTRA_ARGS <<< "${EXTRA:-}"
 ORACLE_ARGS=(--saliency oracle)
 if [ "${ORACLE:-1}" = 0 ]; then ORACLE_ARGS=(); fi
 mkdir -p data
@@ -39,7 +43,7 @@ for t in $TASKS; do
     "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_${DEMOS}.h5" --val-data "data/${t}_val5.h5" \
       --heads "${heads[@]}" --dinov2 random-init "${ORACLE_ARGS[@]}" --config "$CONFIG" --steps "$STEPS" \
       --checkpoint-every $((STEPS / 4)) --val-every $((STEPS / 4)) --seed "$seed" --val-episodes 10 \
-      --episodes 25 --test-seeds $TEST_SEEDS --workers 2 --work "runs/results/$CONFIG/$DEMOS" --out "$OUT" --no-progress
+      --episodes 25 --test-seeds $TEST_SEEDS --workers 2 --work "$WORK" --out "$OUT" --no-progress "${EXTRA_ARGS[@]}"
   done
 done
 if [ "${ABLATION:-1}" = 1 ]; then
