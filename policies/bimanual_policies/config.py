@@ -363,7 +363,8 @@ _FINE = dict(unet_upsample="learned", unet_skip="add")
 
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
-    # cpu with the mirror augmentation (TrainConfig.mirror; not for open_jar).
+    # cpu with the mirror augmentation (TrainConfig.mirror; not for open_jar). Measured worse:
+    # open_drawer 15/100 against cpu's 29/100 (docs/results.md).
     "cpu-mirror": dataclasses.replace(_CPU, name="cpu-mirror", mirror=True),
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
