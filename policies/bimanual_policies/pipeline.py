@@ -206,25 +206,30 @@ def _selection_section(cfg: MainJobConfig, run: Path) -> list[str]:
 
 
 def _committed(task: str) -> list[str]:
-    """The committed full runs of ``task`` (results/, 10 demos, no saliency), for comparison."""
+    """The committed full runs of ``task`` (results/, every number of demos, no saliency), for
+    comparison."""
     from bimanual_policies.results import ResultsError, cells, fmt_rate, scan
 
     root = Path(__file__).resolve().parents[2] / "results"
     try:
-        found = [c for c in cells(scan(root)) if c.task == task and c.setting == "none" and c.demos == 10]
+        found = [c for c in cells(scan(root)) if c.task == task and c.setting == "none"]
     except (ResultsError, OSError):
         found = []
     found = [c for c in found if c.episodes]
     if not found:
         return [f"No committed full run of {task} was found under {root} to compare with.", ""]
     lines = [
-        "The committed full runs of this task (`results/`, 10 demos, no saliency; `docs/results.md`):",
+        "The committed full runs of this task (`results/`, no saliency, 1,000 steps; `docs/results.md`):",
         "",
     ]
-    lines += ["| config | training seeds | test episodes | success (95 % Wilson) |", "|---|---|---|---|"]
-    for c in found:
+    lines += [
+        "| config | demos | training seeds | test episodes | success (95 % Wilson) |",
+        "|---|---|---|---|---|",
+    ]
+    for c in sorted(found, key=lambda c: (c.demos, c.config)):
         lines.append(
-            f"| {c.config} | {len(c.tested)} | {c.episodes} (seeds {', '.join(map(str, c.test_seeds))}) "
+            f"| {c.config} | {c.demos} | {len(c.tested)} "
+            f"| {c.episodes} (seeds {', '.join(map(str, c.test_seeds))}) "
             f"| {fmt_rate(c.successes, c.episodes)} |"
         )
     return lines + [""]
