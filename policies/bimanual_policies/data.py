@@ -28,6 +28,7 @@ without a data-loader state.
 from __future__ import annotations
 
 import logging
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,8 +76,6 @@ CHIRAL_TASKS: frozenset[str] = frozenset({"open_jar"})
 def mirror_instruction(text: str) -> str:
     """The instruction of the mirrored episode: "left" and "right" swapped (the reference's
     instructions name both hands, swapped when the other arm acts)."""
-    import re
-
     return re.sub(r"\b(left|right)\b", lambda m: "right" if m.group(1) == "left" else "left", text)
 
 
@@ -193,6 +192,12 @@ class KeyframeDataset(torch.utils.data.Dataset):
                 raise DatasetError(f"{self.path}: the file holds no demos")
             #: How the file's keyframes were found (``bimanual.demos.keyframes.KEYFRAME_RULES``).
             self.keyframe_rule = str(ds.attrs["keyframe_rule"])
+            task = str(ds.attrs.get("task", ""))
+            if cfg.mirror and task in CHIRAL_TASKS:
+                raise ValueError(
+                    f"{self.path}: mirror augmentation is not for {task}: its mirror image is another task "
+                    "(the lid would unscrew the other way); train it without --mirror"
+                )
             for d, demo in enumerate(ds):
                 self.demos.append(self._load_demo(ds, d, demo, saliency))
         if not self.samples:
@@ -203,14 +208,6 @@ class KeyframeDataset(torch.utils.data.Dataset):
             logger.warning("skipped %s", msg)
         for msg in self.dropped:
             logger.info("not a call: %s", msg)
-        if cfg.mirror:
-            with DemoDataset(self.path) as ds:
-                task = str(ds.attrs.get("task", ""))
-            if task in CHIRAL_TASKS:
-                raise ValueError(
-                    f"{self.path}: mirror augmentation is not for {task}: its mirror image is another task "
-                    "(the lid would unscrew the other way); train it without --mirror"
-                )
         # Language features once per instruction (the encoder itself stays out of worker processes).
         texts = self.instructions() + (
             [mirror_instruction(t) for t in self.instructions()] if cfg.mirror else []

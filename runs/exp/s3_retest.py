@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bimanual_policies.results import TEST_SEEDS, scan
+from bimanual_policies.results import scan
 
 root = Path("results")
 for run in scan(root):
@@ -34,4 +34,3 @@ for run in scan(root):
     if (run.path / f"moves_{run.task}.md").is_file() and 88 in seeds:
         subprocess.call(["bimanual", "moves", "--run", str(run.path), "--task", run.task, "--seeds", "88",
                          "--workers", "2", "--no-progress"])
-assert set(TEST_SEEDS) >= {88}
