@@ -590,6 +590,9 @@ def _ddp_worker(rank: int, world: int, port: int, path: str, out: str) -> None:
     loss.backward()
     if rank == 0:
         torch.save({n: p.grad for n, p in model.named_parameters()}, out)
+    # Both ranks reach the teardown together: a rank that destroys its group while the other still
+    # works aborted once in a fresh-clone CI run ("terminate called without an active exception").
+    torch.distributed.barrier()
     torch.distributed.destroy_process_group()
 
 
