@@ -212,6 +212,17 @@ class TrainConfig:
     #: labelled with the arm's next keyframe in the crop, and calls are counted without it. (Only
     #: open_jar has such keyframes: each arm's first move, to a rest pose above the crop.)
     outside_crop: Literal["skip", "drop"] = "skip"
+    #: An arm's keyframe whose label repeats its previous keyframe's (the same voxel, rotation bins
+    #: and gripper state) with no keyframe of the other arm between them: PerAct's heuristic makes
+    #: one wherever a gripper change is followed by a stop in place (the fingers close, then the arm
+    #: is still), 19-47 % of the consecutive keyframe pairs in the four tasks' demos. ``keep`` (PerAct):
+    #: it is a call whose label is "stay where you are", from a state that, closed loop, looks like
+    #: the one whose label is the next real move, so a policy can repeat that no-op forever
+    #: (hand_over_item: the giving hand grasps, then re-sends the grasp pose instead of lifting).
+    #: ``drop`` (VoxAct-B's ``keypoint_discovery_no_duplicate``, in label space): it is not a call.
+    #: A repeat with a keyframe of the other arm after the previous one and up to it stays: it is a
+    #: hold of the alternation (the other arm moves meanwhile).
+    repeats: Literal["keep", "drop"] = "keep"
     #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
     #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).
     language: str = "minilm"
@@ -248,6 +259,8 @@ class TrainConfig:
             raise ValueError(f"label_pose must be 'achieved' or 'commanded', got {self.label_pose!r}")
         if self.outside_crop not in ("skip", "drop"):
             raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
+        if self.repeats not in ("keep", "drop"):
+            raise ValueError(f"repeats must be 'keep' or 'drop', got {self.repeats!r}")
         heads = tuple(int(h) for h in self.attention_heads)
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
@@ -514,13 +527,20 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         default=None,
         help="a keyframe outside the crop: skip its samples but count the call (default), or drop the call",
     )
+    p.add_argument(
+        "--repeats",
+        choices=("keep", "drop"),
+        default=None,
+        help="a keyframe that repeats the arm's previous one in place (no other-arm keyframe between): "
+        "keep it as a call (PerAct, default) or drop it",
+    )
 
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--[no-]mirror``,
-    ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and ``--[no-]stay-class`` (the last three
-    as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
+    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--repeats``,
+    ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and ``--[no-]stay-class``
+    (the last three as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
         changes["augment"] = args.augment
@@ -530,6 +550,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
+    if getattr(args, "repeats", None) is not None:
+        changes["repeats"] = args.repeats
     if getattr(args, "stay_roles", None) is not None:
         changes["stay_roles"] = tuple(args.stay_roles)
     if getattr(args, "label_pose", None) is not None:

@@ -4,7 +4,8 @@ For each demo and role (``acting`` / ``stabilizing``), the role's physical arm i
 acting or stabilizing arm. Start observations are frame 0, every keyframe of that arm but its
 last, and every ``demo_augmentation_every``-th frame before its last keyframe (VoxAct-B's demo
 augmentation; with ``hold_keyframes`` the arm's keyframes include its holds, ``with_holds``;
-with ``outside_crop="drop"`` they leave out those outside the crop);
+with ``outside_crop="drop"`` they leave out those outside the crop, with ``repeats="drop"`` those
+that repeat the previous one in place, ``without_repeats``);
 the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
 the episode's crop), rotation (3 x 72 Euler bins), gripper open, ignore_collisions (of the env
 step that produced the keyframe), and the physical arm. A label outside the crop is reported
@@ -131,6 +132,25 @@ def with_holds(own: list[int], other: list[int], frames: dict, arm: int) -> list
     return sorted(mine | set(holds))
 
 
+def without_repeats(own: list[int], other: list[int], same) -> list[int]:
+    """``own`` keyframes without those that repeat the arm's previous kept keyframe in place
+    (``same(prev, k)``: their labels are equal) with no keyframe of the other arm after the
+    previous one and up to ``k`` (``TrainConfig.repeats == "drop"``). A repeat with an other-arm
+    keyframe in that span is a hold of the alternation (the other arm moves meanwhile, as at the
+    episode's last frame) and stays; so does the first keyframe."""
+    others = sorted(other)
+    kept: list[int] = []
+    for k in own:
+        if kept:
+            p = kept[-1]
+            j = int(np.searchsorted(others, p, side="right"))
+            between = j < len(others) and others[j] <= k
+            if not between and same(p, k):
+                continue
+        kept.append(k)
+    return kept
+
+
 @dataclass(frozen=True)
 class Sample:
     demo: int
@@ -184,7 +204,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
         self.size = cfg.model.voxel_size
         self.samples: list[Sample] = []
         self.skipped: list[str] = []
-        #: Keyframes that are not calls (``TrainConfig.outside_crop == "drop"``), one line per demo.
+        #: Keyframes that are not calls (``TrainConfig.outside_crop`` or ``repeats`` "drop"), one line each.
         self.dropped: list[str] = []
         self.demos: list[_DemoData] = []
         with DemoDataset(self.path) as ds:
@@ -312,11 +332,19 @@ class KeyframeDataset(torch.utils.data.Dataset):
         if not kfs:
             self.skipped.append(f"{where}: the {arm} arm has no keyframes")
             return data
+        a = ARMS.index(arm)
+        other_kfs = [int(k) for k in demo.keyframes[ARMS[1 - a]]]
+        if self.cfg.repeats == "drop":
+            kept = without_repeats(kfs, other_kfs, lambda p, k: self._same_label(data, p, k, a))
+            if len(kept) < len(kfs):
+                self.dropped.append(f"{where}: {arm} keyframes {sorted(set(kfs) - set(kept))} (repeats)")
+            # The other arm's calls, for its holds: its repeats are not calls either.
+            other_kfs = without_repeats(other_kfs, kfs, lambda p, k: self._same_label(data, p, k, 1 - a))
+            kfs = kept
         holds: set[int] = set()
         if self.cfg.hold_keyframes:
-            other = ARMS[1 - ARMS.index(arm)]
             own = set(kfs)
-            kfs = with_holds(kfs, [int(k) for k in demo.keyframes[other]], demo.frames, ARMS.index(arm))
+            kfs = with_holds(kfs, other_kfs, demo.frames, a)
             if self.cfg.stays(self.role):
                 holds = set(kfs) - own
         a = ARMS.index(arm)
@@ -384,6 +412,22 @@ class KeyframeDataset(torch.utils.data.Dataset):
         if self.cfg.label_pose == "commanded" and step >= 0:
             return np.asarray(demo.actions[step, a * _ARM_ACTION : a * _ARM_ACTION + 7], np.float64)
         return np.asarray(demo.frames["tcp_pose"][keyframe, a], np.float64)
+
+    def _same_label(self, demo: _DemoData, p: int, k: int, a: int) -> bool:
+        """Whether arm ``a``'s labels at keyframes ``p`` and ``k`` are one: the same voxel of the
+        crop, rotation bins and gripper state (a call from ``p`` to ``k`` would send it nowhere)."""
+        grip = demo.frames["gripper_open"][:, a]
+        if bool(grip[p]) != bool(grip[k]):
+            return False
+        pp, pk = self.label_pose(demo, p, a), self.label_pose(demo, k, a)
+        vp = labels.voxel_index(pp[:3], demo.bounds, self.size)
+        vk = labels.voxel_index(pk[:3], demo.bounds, self.size)
+        return (
+            vp is not None
+            and vk is not None
+            and np.array_equal(vp, vk)
+            and np.array_equal(labels.quaternion_to_bins(pp[3:7]), labels.quaternion_to_bins(pk[3:7]))
+        )
 
     def label(self, s: Sample) -> dict[str, np.ndarray]:
         """The un-augmented label of sample ``s``: position (3,), quaternion (4,), classes."""

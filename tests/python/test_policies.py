@@ -867,6 +867,10 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     assert config_from_args(p.parse_args([*base, "--outside-crop", "drop"])).outside_crop == "drop"
     drop = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--outside-crop", "drop"])
     assert training_switch_changes(drop) == {"outside_crop": "drop"}
+    assert default.repeats == "keep"
+    assert config_from_args(p.parse_args([*base, "--repeats", "drop"])).repeats == "drop"
+    rep = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--repeats", "drop"])
+    assert training_switch_changes(rep) == {"repeats": "drop"}
 
 
 # -- hold keyframes ------------------------------------------------------------------------------
@@ -932,6 +936,44 @@ def test_holds_are_the_calls_a_resting_arm_makes_between_two_moves_of_the_other(
     frames = _frames(50, [(6, 10), (26, 30)])
     frames["gripper_open"][18:, 0] = False
     assert with_holds([10, 30], [5, 15, 20, 25, 40], frames, 0) == [10, 25, 30]
+
+
+def test_a_repeat_is_dropped_only_without_an_other_arm_keyframe_since_the_last_call():
+    from bimanual_policies.data import without_repeats
+
+    same = lambda p, k: True  # noqa: E731
+    # 14 repeats 10 with nothing of the other arm between: dropped; 40 repeats 10 but the other arm
+    # moved at 30: a hold, kept; 60 ties with the other arm's 60 (the episode's last frame): kept
+    assert without_repeats([10, 14, 40, 60], [30, 60], same) == [10, 40, 60]
+    assert without_repeats([10, 14, 40, 60], [30, 60], lambda p, k: False) == [10, 14, 40, 60]
+    # the comparison is with the last call kept: 12 and 14 both repeat 10
+    assert without_repeats([10, 12, 14], [], same) == [10]
+    assert without_repeats([], [5], same) == []
+
+
+def test_repeats_drop_leaves_no_call_that_sends_the_arm_where_it_is(demos):
+    with DemoDataset(demos) as ds:
+        demo_list = list(ds)
+    dropped_any = False
+    for role in ROLES:
+        keep, drop = dataset(demos, role), dataset(demos, role, repeats="drop")
+        assert not keep.dropped
+        dropped_any |= any("(repeats)" in m for m in drop.dropped)
+        for s in drop.samples:
+            demo, d = demo_list[s.demo], drop.demos[s.demo]
+            a = ("left", "right").index(s.arm)
+            other = [int(k) for k in demo.keyframes[("left", "right")[1 - a]]]
+            calls = sorted({x.keyframe for x in drop.samples if x.demo == s.demo})
+            # the call count is over the kept keyframes
+            assert s.keyframe_number == sum(1 for k in calls if k <= s.frame)
+            prev = [k for k in calls if k < s.keyframe]
+            if prev and not any(prev[-1] < o <= s.keyframe for o in other):
+                assert not drop._same_label(d, prev[-1], s.keyframe, a), (role, prev[-1], s.keyframe)
+        # every keyframe of the plain set is still a label, unless it repeated its previous call
+        assert {x.keyframe for x in drop.samples} <= {x.keyframe for x in keep.samples}
+    assert dropped_any  # the demos have a gripper change followed by a stop in place
+    with pytest.raises(ValueError, match="repeats"):
+        get_config("cpu").replace(repeats="merge")
 
 
 def test_hold_keyframes_add_stay_labels_and_keep_the_call_count(demos):
