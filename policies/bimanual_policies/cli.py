@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 from bimanual_policies.ablate import ablate_command, add_ablate_arguments
 from bimanual_policies.config import CONFIGS, add_training_switches, get_config, training_switch_changes
+from bimanual_policies.encoded import add_encoded_demos_arguments, encoded_demos_command
 from bimanual_policies.moves import add_moves_arguments, moves_command
 from bimanual_policies.qmap import add_qmap_arguments, qmap_command
 from bimanual_policies.results import add_results_arguments, results_command
@@ -254,6 +255,11 @@ RESULTS = Command(
     add_results_arguments,
     results_command,
 )
+ENCODED_DEMOS = Command(
+    "record expert demos with every target through the policies' action encoding (voxel centres, bins)",
+    add_encoded_demos_arguments,
+    encoded_demos_command,
+)
 
 #: name -> Command: what ``bimanual`` finds through the entry points (policies/pyproject.toml).
 COMMANDS = {
@@ -264,6 +270,7 @@ COMMANDS = {
     "main-job": MAIN_JOB,
     "results": RESULTS,
     "moves": MOVES,
+    "encoded-demos": ENCODED_DEMOS,
 }
 
 

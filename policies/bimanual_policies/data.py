@@ -212,6 +212,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
                 raise DatasetError(f"{self.path}: the file holds no demos")
             #: How the file's keyframes were found (``bimanual.demos.keyframes.KEYFRAME_RULES``).
             self.keyframe_rule = str(ds.attrs["keyframe_rule"])
+            #: Who recorded the demos: ``scripted`` or ``encoded-<voxels>`` (``bimanual_policies.encoded``).
+            self.demo_expert = str(ds.attrs.get("expert", "scripted"))
             task = str(ds.attrs.get("task", ""))
             if cfg.mirror and task in CHIRAL_TASKS:
                 raise ValueError(

@@ -123,26 +123,9 @@ class ExpertPolicy:
 
     def _quantize(self, action: np.ndarray, info: dict[str, Any], arms) -> np.ndarray:
         """Each arm whose target is not its current pose, through the label encoding."""
-        from bimanual_policies import labels
+        from bimanual_policies.encoded import quantize_action
 
-        size = int(self.quantize_voxels)
-        out = np.array(action, dtype=np.float64)
-        bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
-        per_arm = len(out) // len(arms)
-        for k, arm in enumerate(arms):
-            part = out[k * per_arm : (k + 1) * per_arm]
-            here = np.asarray(info["ee_pose"][arm], dtype=np.float64)
-            held = (
-                np.allclose(part[:3], here[:3], atol=1e-6)
-                and labels.rotation_angle_between(part[3:7], here[3:7]) < 1e-3
-            )
-            if held:
-                continue
-            idx = labels.voxel_index(part[:3], bounds, size)
-            if idx is not None:  # a target outside the crop has no label: it stays as it is
-                part[:3] = labels.voxel_centre(idx, bounds, size)
-            part[3:7] = labels.bins_to_quaternion(labels.quaternion_to_bins(part[3:7]))
-        return out.astype(np.float32)
+        return quantize_action(action, info, int(self.quantize_voxels))
 
 
 def _load(run: str, steps: dict[str, int | None], hold: str | None = None, decode: str | None = None):

@@ -322,6 +322,7 @@ def train(
             "language": language.name,
             "world_size": env.world,
             "keyframe_rule": next(iter(datasets.values())).keyframe_rule,
+            "demo_expert": next(iter(datasets.values())).demo_expert,
             "samples": {r: len(ds) for r, ds in datasets.items()},
             "skipped": {r: ds.skipped for r, ds in datasets.items()},
             "dropped": {r: ds.dropped for r, ds in datasets.items()},  # outside_crop="drop"

@@ -9,3 +9,4 @@ run() { echo "=== $(date -u +%H:%M:%S) $*"; env "$@" bash scripts/results.sh; ec
 run CONFIG=cpu DEMOS=10 TASKS=hand_over_item EXTRA="--repeats drop --stay-class --stay-roles acting" OUT=runs/exp/s4/repeats-stay-acting/10 WORK=runs/exp/s4/repeats-stay-acting-work
 run CONFIG=cpu DEMOS=10 TASKS=open_drawer EXTRA="--repeats drop" OUT=runs/exp/s4/repeats/10 WORK=runs/exp/s4/repeats-work
 run CONFIG=cpu DEMOS=10 TASKS=put_item_in_drawer EXTRA="--repeats drop --stay-class --stay-roles acting" OUT=runs/exp/s4/repeats-stay-acting/10 WORK=runs/exp/s4/repeats-stay-acting-work
+# (put_item_in_drawer line above not run: the queue was stopped after open_drawer for s4_queue2.sh)

@@ -12,7 +12,7 @@ none of which imports this one.
 Other packages add commands through the entry-point group ``bimanual.commands`` (each entry
 point names a (help, add_arguments, run) triple); this module never imports them by name. The
 learning package (``policies/``, ``bimanual_policies``) adds ``train``, ``eval``, ``ablate``,
-``qmap``, ``main-job`` and ``results``.
+``qmap``, ``moves``, ``main-job``, ``results`` and ``encoded-demos``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
 #: The entry-point group other packages declare their ``bimanual`` commands in.
 ENTRY_POINT_GROUP = "bimanual.commands"
 #: The commands the learning package declares there: only to say how to get them when it is missing.
-LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap", "moves", "main-job", "results")
+LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap", "moves", "main-job", "results", "encoded-demos")
 #: How to get them.
 INSTALL_HINT = "pip install -e policies (or bash scripts/install.sh)"
 #: The simulator's own commands.

@@ -397,6 +397,7 @@ def record_dataset(
     images: bool = True,
     shard: tuple[int, int] | None = None,
     keyframe_rule: str = "peract",
+    expert: str = "scripted",
 ) -> RecordSummary:
     """Records ``episodes`` successful demos of ``task`` into ``out`` (HDF5).
 
@@ -416,6 +417,10 @@ def record_dataset(
 
     ``keyframe_rule`` (``keyframes.KEYFRAME_RULES``) is the file's ``keyframe_rule``; a file
     recorded with another rule is not resumed (an error says so).
+
+    ``expert`` names what ``policy`` is when it is not the scripted expert itself (for example
+    ``encoded-50``: the expert's targets through a learner's action encoding); it is the file's
+    ``expert`` attribute (absent: ``scripted``), and a file recorded by another is not resumed.
 
     ``episode_fn(seed) -> Demo`` replaces the env + ``policy`` recording (for tests).
     """
@@ -460,6 +465,7 @@ def record_dataset(
         "start_seed": int(seed),
         "record_every": int(record_every),
         "keyframe_rule": keyframe_rule,
+        **({"expert": expert} if expert != "scripted" else {}),
         **({"shard": f"{index}/{count}"} if shard is not None else {}),
         "next_seed": int(seed) + index,
         "failed_attempts": 0,
@@ -477,6 +483,12 @@ def record_dataset(
         with writer:
             existing = writer.num_demos
             prev = writer.existing_attrs
+            had = str(prev.get("expert", "scripted")) if prev else expert
+            if had != expert:
+                raise DatasetError(
+                    f"{out}: cannot append, its demos were recorded by expert={had!r} but this run's "
+                    f"expert is {expert!r}; use another output file"
+                )
             next_seed = int(prev.get("next_seed", seed + index)) if prev else int(seed) + index
             prior_failed = int(prev.get("failed_attempts", 0)) if prev else 0
             prior_seeds = json.loads(prev.get("failed_seeds", "[]")) if prev else []
