@@ -33,14 +33,21 @@ WORK=${WORK:-runs/results/$CONFIG/$DEMOS}
 read -r -a EXTRA_ARGS <<< "${EXTRA:-}"
 ORACLE_ARGS=(--saliency oracle)
 if [ "${ORACLE:-1}" = 0 ]; then ORACLE_ARGS=(); fi
+# A config that trains on demos through the action encoding (TrainConfig.demo_expert) gets them
+# from `bimanual encoded-demos`, in files of their own.
+EXPERT=$("$PY" -c "from bimanual_policies.config import get_config; print(get_config('$CONFIG').demo_expert or '')")
+RECORD=(demos)
+SUFFIX=""
+if [ -n "$EXPERT" ]; then RECORD=(encoded-demos); SUFFIX="_${EXPERT}"; fi
 mkdir -p data
 for t in $TASKS; do
-  [ -f "data/${t}_${DEMOS}.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes "$DEMOS" --seed 11 --out "data/${t}_${DEMOS}.h5" --no-progress
-  [ -f "data/${t}_val5.h5" ] || "$PY" -m bimanual.cli demos --task "$t" --episodes 5 --seed 43000 --out "data/${t}_val5.h5" --no-progress
+  data="data/${t}_${DEMOS}${SUFFIX}.h5" val="data/${t}_val5${SUFFIX}.h5"
+  [ -f "$data" ] || "$PY" -m bimanual.cli "${RECORD[@]}" --task "$t" --episodes "$DEMOS" --seed 11 --out "$data" --no-progress
+  [ -f "$val" ] || "$PY" -m bimanual.cli "${RECORD[@]}" --task "$t" --episodes 5 --seed 43000 --out "$val" --no-progress
   heads=(0)
   case " ${CONTROL_TASKS-$TASKS} " in *" $t "*) heads=(0 1) ;; esac  # with the random-init control
   for seed in $SEEDS; do
-    "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_${DEMOS}.h5" --val-data "data/${t}_val5.h5" \
+    "$PY" -m bimanual.cli ablate --task "$t" --data "$data" --val-data "$val" \
       --heads "${heads[@]}" --dinov2 random-init "${ORACLE_ARGS[@]}" --config "$CONFIG" --steps "$STEPS" \
       --checkpoint-every $((STEPS / 4)) --val-every $((STEPS / 4)) --seed "$seed" --val-episodes 10 \
       --episodes 25 --test-seeds $TEST_SEEDS --workers 2 --work "$WORK" --out "$OUT" --no-progress "${EXTRA_ARGS[@]}"
@@ -48,7 +55,7 @@ for t in $TASKS; do
 done
 if [ "${ABLATION:-1}" = 1 ]; then
   t=open_jar
-  "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_${DEMOS}.h5" --val-data "data/${t}_val5.h5" \
+  "$PY" -m bimanual.cli ablate --task "$t" --data "data/${t}_${DEMOS}${SUFFIX}.h5" --val-data "data/${t}_val5${SUFFIX}.h5" \
     --heads 0 1 3 5 --dinov2 random-init "${ORACLE_ARGS[@]}" --config "$CONFIG" --steps "$STEPS" \
     --checkpoint-every $((STEPS / 4)) --val-every $((STEPS / 4)) --seed 0 --val-episodes 10 \
     --episodes 25 --test-seeds $TEST_SEEDS --workers 2 --work "runs/results/$CONFIG/$DEMOS" --out "$OUT" --no-progress

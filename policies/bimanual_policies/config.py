@@ -223,6 +223,10 @@ class TrainConfig:
     #: A repeat with a keyframe of the other arm after the previous one and up to it stays: it is a
     #: hold of the alternation (the other arm moves meanwhile).
     repeats: Literal["keep", "drop"] = "keep"
+    #: Who must have recorded the training and validation demos (the file's ``expert`` attribute):
+    #: None, any; ``encoded-50``, the expert through the policies' action encoding
+    #: (``bimanual encoded-demos``, ``bimanual_policies.encoded``). A file of another is refused.
+    demo_expert: str | None = None
     #: ``minilm`` (all-MiniLM-L6-v2 from the vetted wheel), ``learned`` (a trained embedding of
     #: the instruction words; a named deviation), or ``clip:/path/RN50.pt`` (VoxAct-B's CLIP).
     language: str = "minilm"
@@ -379,6 +383,19 @@ CONFIGS: dict[str, TrainConfig] = {
     # cpu with the mirror augmentation (TrainConfig.mirror; not for open_jar). Measured worse:
     # open_drawer 15/100 against cpu's 29/100 (docs/results.md).
     "cpu-mirror": dataclasses.replace(_CPU, name="cpu-mirror", mirror=True),
+    # cpu on demos through the action encoding (``bimanual encoded-demos``: the states a right move
+    # of a policy reaches), with the calls of a waiting hand (hold keyframes; the acting network's
+    # as a stay class) and no call that repeats the last in place. hand_over_item, 10 demos:
+    # 48/100 against 0/100 (docs/results.md, "Demos through the encoding").
+    "cpu-encoded": dataclasses.replace(
+        _CPU,
+        name="cpu-encoded",
+        demo_expert="encoded-50",
+        repeats="drop",
+        hold_keyframes=True,
+        stay_roles=("acting",),
+        model=dataclasses.replace(_CPU.model, stay_class=True),
+    ),
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
     # No k3 convolution at 25^3: ~2.2x fewer CPU seconds per step than cpu-unet, and worse

@@ -214,6 +214,12 @@ class KeyframeDataset(torch.utils.data.Dataset):
             self.keyframe_rule = str(ds.attrs["keyframe_rule"])
             #: Who recorded the demos: ``scripted`` or ``encoded-<voxels>`` (``bimanual_policies.encoded``).
             self.demo_expert = str(ds.attrs.get("expert", "scripted"))
+            if cfg.demo_expert is not None and self.demo_expert != cfg.demo_expert:
+                raise DatasetError(
+                    f"{self.path}: its demos were recorded by expert {self.demo_expert!r}, and config "
+                    f"{cfg.name!r} trains on demos of {cfg.demo_expert!r} "
+                    "(record them with `bimanual encoded-demos`)"
+                )
             task = str(ds.attrs.get("task", ""))
             if cfg.mirror and task in CHIRAL_TASKS:
                 raise ValueError(

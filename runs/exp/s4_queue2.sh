@@ -16,3 +16,10 @@ cell() {  # task extra-switches... ; OUT/WORK from the caller
   echo "=== $(date -u +%H:%M:%S) done rc=$?"
 }
 OUT=runs/exp/s4/encoded-repeats-stay-acting/10 WORK=runs/exp/s4/encoded-repeats-stay-acting-work cell hand_over_item --repeats drop --stay-class --stay-roles acting
+OUT=runs/exp/s4/encoded/10 WORK=runs/exp/s4/encoded-work cell open_drawer
+OUT=runs/exp/s4/encoded-repeats-stay-acting/10 WORK=runs/exp/s4/encoded-repeats-stay-acting-work cell put_item_in_drawer --repeats drop --stay-class --stay-roles acting
+echo "=== $(date -u +%H:%M:%S) open_jar scripted baseline (results/cpu/10)"
+TASKS=open_jar ORACLE=0 CONTROL_TASKS= ABLATION=0 bash scripts/results.sh
+echo "=== $(date -u +%H:%M:%S) done rc=$?"
+OUT=runs/exp/s4/encoded/10 WORK=runs/exp/s4/encoded-work cell open_jar
+# (stopped after the open_drawer cell: the rest moved to s4_queue3.sh)

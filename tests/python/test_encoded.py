@@ -85,6 +85,12 @@ def test_encoded_demos_move_on_voxel_centres_and_say_so(tmp_path):
     record_dataset(plain, "hand_over_item", 1, 11, progress=False, images=False)
     with DemoDataset(plain) as ds:
         assert "expert" not in ds.attrs
+    # a config that trains on encoded demos (cpu-encoded) refuses the scripted expert's
+    assert get_config("cpu-encoded").demo_expert == "encoded-50"
+    wants = cfg.replace(demo_expert="encoded-50")
+    with pytest.raises(DatasetError, match="encoded-demos"):
+        KeyframeDataset(plain, "acting", wants, lang, make_saliency("none"))
+    assert KeyframeDataset(path, "acting", wants, lang, make_saliency("none")).demo_expert == "encoded-50"
     with pytest.raises(DatasetError, match="expert"):
         record_dataset(
             plain, "hand_over_item", 2, 11, progress=False, images=False,
