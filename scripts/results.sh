@@ -14,6 +14,7 @@
 #   SEEDS="0 1 2" DEMOS=100 bash scripts/results.sh
 #   EXTRA="--label-pose commanded" OUT=runs/exp/labels WORK=runs/exp/labels-work bash scripts/results.sh
 #                                      # an experiment: more training switches, outside results/
+#   CONFIG=cpu-encoded bash scripts/results.sh   # records its demos with `bimanual encoded-demos`
 #
 # Budget on a 2-core machine, per setting and training seed: training (1,000 steps, both roles;
 # docs/benchmarks.md has the rate per config) and ~2.5 s per evaluation episode on 2 workers (up to
@@ -34,8 +35,8 @@ read -r -a EXTRA_ARGS <<< "${EXTRA:-}"
 ORACLE_ARGS=(--saliency oracle)
 if [ "${ORACLE:-1}" = 0 ]; then ORACLE_ARGS=(); fi
 # A config that trains on demos through the action encoding (TrainConfig.demo_expert) gets them
-# from `bimanual encoded-demos`, in files of their own.
-EXPERT=$("$PY" -c "from bimanual_policies.config import get_config; print(get_config('$CONFIG').demo_expert or '')")
+# from `bimanual encoded-demos`, in files of their own; DATA_EXPERT=encoded-50 gives any config those.
+EXPERT=${DATA_EXPERT:-$("$PY" -c "from bimanual_policies.config import get_config; print(get_config('$CONFIG').demo_expert or '')")}
 RECORD=(demos)
 SUFFIX=""
 if [ -n "$EXPERT" ]; then RECORD=(encoded-demos); SUFFIX="_${EXPERT}"; fi

@@ -23,3 +23,4 @@ OUT=runs/exp/s4/encoded-stay-acting/10 WORK=runs/exp/s4/encoded-stay-acting-work
 echo "=== $(date -u +%H:%M:%S) open_jar scripted baseline (results/cpu/10)"
 TASKS=open_jar ORACLE=0 CONTROL_TASKS= ABLATION=0 bash scripts/results.sh
 echo "=== $(date -u +%H:%M:%S) done rc=$?"
+# (stopped at 06:16 during the put_item_in_drawer cell: the rest run under the cpu-encoded config, s4_queue4.sh)
