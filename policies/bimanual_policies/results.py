@@ -309,32 +309,49 @@ def _recency(folder: Path) -> float:
     return max((p.stat().st_mtime for p in folder.rglob("*") if p.is_file()), default=0.0)
 
 
-def headline_config(
-    all_cells: list[Cell], root: str | Path, demos: int | None = None
-) -> tuple[str | None, str]:
-    """The config of the README's table (of its ``demos`` column, when given) and why: ``cpu`` when
-    it has as many tasks tested in the headline setting as any other config, else the config with the
-    most tasks tested (so a one-task experiment does not take the table over), the most recent of
-    those."""
-    pool = [c for c in all_cells if c.episodes and (demos is None or c.demos == demos)]
-    configs = sorted({c.config for c in pool})
-    if not configs:
-        return None, "no tested runs yet"
+def validation_rate(cell: Cell) -> tuple[int, int] | None:
+    """The validation successes / episodes of the cell's chosen checkpoints, pooled over its tested
+    runs that recorded them (``selection.json``); None when none did."""
+    vals = [r.validation for r in cell.tested if r.validation]
+    if not vals:
+        return None
+    return sum(k for k, _ in vals), sum(n for _, n in vals)
 
-    def tasks(config: str) -> int:
-        return len({c.task for c in pool if c.config == config and c.setting == HEADLINE_SETTING})
 
-    most = max(tasks(c) for c in configs)
-    if DEFAULT_CONFIG in configs and tasks(DEFAULT_CONFIG) == most:
-        return DEFAULT_CONFIG, "the default config"
-    if len(configs) == 1:
-        return configs[0], f"the `{DEFAULT_CONFIG}` config has no runs yet; the only config present"
-    best = max((c for c in configs if tasks(c) == most), key=lambda c: (_recency(Path(root) / c), c))
-    lacks = "has fewer tasks tested" if DEFAULT_CONFIG in configs else "has no runs yet"
-    return best, (
-        f"the `{DEFAULT_CONFIG}` config {lacks}; the config with the most tasks tested, the most "
-        "recent of those"
-    )
+def headline_cells(all_cells: list[Cell], root: str | Path, demos: int) -> dict[str, Cell]:
+    """Per task, the cell of the README's ``demos`` column: among the configs with a tested
+    ``HEADLINE_SETTING`` cell whose checkpoints were chosen on validation, the one whose chosen
+    checkpoints did best there (pooled over its training seeds). Ties: the default config, then
+    more training seeds, then the most recent. Test episodes choose nothing; a cell without a
+    validation record is never shown."""
+    out: dict[str, Cell] = {}
+    for task in {c.task for c in all_cells}:
+        pool = [
+            c
+            for c in all_cells
+            if c.demos == demos
+            and c.task == task
+            and c.setting == HEADLINE_SETTING
+            and c.episodes
+            and validation_rate(c)
+        ]
+        if not pool:
+            continue
+
+        def rank(c: Cell) -> tuple:
+            k, n = validation_rate(c) or (0, 1)
+            recency = _recency(Path(root) / c.config)
+            return (k / n, c.config == DEFAULT_CONFIG, len(c.tested), recency, c.config)
+
+        out[task] = max(pool, key=rank)
+    return out
+
+
+HEADLINE_RULE = (
+    "per task, the config whose chosen checkpoints did best on the validation episodes (pooled over "
+    f"its training seeds; ties: the default config `{DEFAULT_CONFIG}`, then more training seeds, then "
+    "the most recent); test episodes choose nothing"
+)
 
 
 def fmt_rate(k: int, n: int) -> str:
@@ -364,31 +381,22 @@ def _paper(demos: int, task: str, setting: str) -> str:
 
 
 def readme_table(root: str | Path) -> str:
-    """The README's headline table (without its markers); each demos column shows one config
-    (:func:`headline_config`)."""
+    """The README's headline table (without its markers); each cell names its config
+    (:func:`headline_cells`)."""
     all_cells = cells(scan(root))
-    by_key = {(c.config, c.demos, c.task, c.setting): c for c in all_cells}
-    column = {d: headline_config(all_cells, root, d) for d in HEADLINE_DEMOS}
-    if all(config is None for config, _ in column.values()):
+    column = {d: headline_cells(all_cells, root, d) for d in HEADLINE_DEMOS}
+    if not any(column.values()):
         return "No tested runs in `results/` yet (`bimanual results` fills this table from them)."
-    shown = [by_key.get((column[d][0], d, t, HEADLINE_SETTING)) for d in HEADLINE_DEMOS for t in TASK_ORDER]
-    shown = [c for c in shown if c is not None and c.episodes]
+    shown = [c for d in HEADLINE_DEMOS for c in column[d].values()]
     train_seeds = _seeds(r.seed for c in shown for r in c.tested)
     test_seeds = _seeds(s for c in shown for s in c.test_seeds)
-    used = [(d, config, why) for d, (config, why) in column.items() if config is not None]
-    if len({config for _, config, _ in used}) == 1:
-        _, config, why = used[0]
-        which = f"the `{config}` config ({why}; `results/{config}/`)"
-    else:
-        which = "; ".join(
-            f"{d} demos: the `{config}` config ({why}; `results/{config}/{d}/`)" for d, config, why in used
-        )
     caption = (
-        f"Ours: {which}, setting `{HEADLINE_SETTING}` "
+        f"Ours: {HEADLINE_RULE}; setting `{HEADLINE_SETTING}` "
         "(VoxAct-B's 10 channels, no attention): successes / test episodes pooled over the training "
         f"seeds (here {train_seeds}) and the test seeds present (here {test_seeds}; 25 episodes each), "
-        "with the 95 % Wilson interval. Paper: the seed paper's Table 1 (%). Generated by "
-        "`bimanual results` from `results/`; every cell and run is in `docs/results.md`."
+        "with the 95 % Wilson interval, and the config (`results/<config>/<demos>/`). Paper: the seed "
+        "paper's Table 1 (%). Generated by `bimanual results` from `results/`; every cell and run is "
+        "in `docs/results.md`."
     )
     lines = [
         textwrap.fill(caption, 100, break_long_words=False, break_on_hyphens=False),
@@ -400,12 +408,13 @@ def readme_table(root: str | Path) -> str:
     for task in TASK_ORDER:
         ours = []
         for d in HEADLINE_DEMOS:
-            c = by_key.get((column[d][0], d, task, HEADLINE_SETTING))
-            if c is None or not c.episodes:
+            c = column[d].get(task)
+            if c is None:
                 ours.append("—")
                 continue
             n_seeds = len(c.tested)
-            ours.append(fmt_rate(c.successes, c.episodes) + (f", {n_seeds} seeds" if n_seeds > 1 else ""))
+            seeds = f", {n_seeds} seeds" if n_seeds > 1 else ""
+            ours.append(f"{fmt_rate(c.successes, c.episodes)}{seeds}, `{c.config}`")
         paper = [f"{PAPER[d][col][task]:.1f} %" for d in HEADLINE_DEMOS for col in ("voxact_b", "attention")]
         lines.append(f"| {task} | " + " | ".join(ours + paper) + " |")
     return "\n".join(lines)
@@ -415,16 +424,9 @@ def detail_tables(root: str | Path) -> str:
     """``docs/results.md``'s generated part (without its markers): every cell, then every run and
     test seed."""
     all_cells = cells(scan(root))
-    shows = ", ".join(
-        f"{d} demos: `{config}`"
-        for d in HEADLINE_DEMOS
-        for config in [headline_config(all_cells, root, d)[0]]
-        if config
-    )
     caption = (
-        "Generated by `bimanual results` from `results/`. The README's table shows, per column, "
-        f"{shows or 'nothing yet'} (the default config `cpu` where it has as many tasks tested as any "
-        f"other). Test seeds: {', '.join(map(str, TEST_SEEDS))} (25 episodes each where run); the "
+        f"Generated by `bimanual results` from `results/`. The README's table shows, {HEADLINE_RULE}. "
+        f"Test seeds: {', '.join(map(str, TEST_SEEDS))} (25 episodes each where run); the "
         f"validation seed {VALIDATION_SEED} is never counted. ORACLE is the ground-truth task-object mask "
         "(an upper bound), RANDOM-INIT DINOv2 with random weights (a control). Hold: what the arm that "
         "does not move was sent in the test episodes, `commanded` its last target (the experts' rule, the "

@@ -71,12 +71,20 @@ def _files(tmp_path: Path) -> tuple[Path, Path]:
     return readme, docs
 
 
+def _select(run: Path, wins: int, n: int = 10) -> None:
+    """A selection.json whose chosen pair scored ``wins`` of ``n`` validation episodes."""
+    row = {"acting": 500, "stabilizing": 1000, "successes": wins, "episodes": n}
+    (run / "selection.json").write_text(
+        json.dumps({"chosen": {"acting": 500, "stabilizing": 1000}, "sweeps": {"acting": [row]}})
+    )
+
+
 @pytest.fixture
 def tree(tmp_path, monkeypatch):
     """cpu/10/open_drawer/none: seed0 tested on 88 (10/25) and 89 (15/25), plus a validation
     folder (seed 43, 25/25), a suffixed old test and a seed-92 folder, none of which count; seed1
     on 88 (5/25). cpu/100/open_drawer/none/seed0 on 88 (20/25). An older config, ``old``, with a
-    perfect open_jar cell the headline must not show."""
+    perfect open_jar cell and no validation record, which the headline must not show."""
     monkeypatch.setenv("GIT_DIR", str(tmp_path / "no-git"))  # recency from file times, not a repo
     root = tmp_path / "results"
     cell = root / "cpu" / "10" / "open_drawer" / "none"
@@ -95,6 +103,7 @@ def tree(tmp_path, monkeypatch):
         )
     )
     _test(root / "cpu" / "100" / "open_drawer" / "none" / "seed0", "open_drawer", 88, 20)
+    _select(root / "cpu" / "100" / "open_drawer" / "none" / "seed0", 6)
     _test(root / "old" / "10" / "open_jar" / "none" / "seed0", "open_jar", 88, 25)
     (root / "cpu" / "10" / "open_drawer" / "ablation.png").write_bytes(b"not a setting")
     return root
@@ -123,14 +132,14 @@ def test_the_generated_tables(tree, tmp_path):
     )
     rows = {line.split(" | ")[0].strip("| "): line for line in text.splitlines() if line.startswith("| ")}
     drawer = rows["open_drawer"].strip("| ").split(" | ")
-    assert drawer[1] == R.fmt_rate(30, 75) + ", 2 seeds"
-    assert drawer[2] == R.fmt_rate(20, 25)  # 100 demos, one training seed: no seed count
+    assert drawer[1] == R.fmt_rate(30, 75) + ", 2 seeds, `cpu`"
+    assert drawer[2] == R.fmt_rate(20, 25) + ", `cpu`"  # 100 demos, one training seed: no seed count
     assert drawer[3:] == ["73.6 %", "81.6 %", "72.8 %", "87.2 %"]
     jar = rows["open_jar"].strip("| ").split(" | ")
-    assert jar[1:3] == ["—", "—"]  # the `old` config's perfect cell is not the headline's
+    assert jar[1:3] == ["—", "—"]  # the `old` config's perfect cell was chosen on nothing: not shown
     assert jar[3:] == ["40.0 %", "55.8 %", "59.2 %", "60.4 %"]
     flat = " ".join(text.split())
-    assert "the `cpu` config (the default config" in flat and "test seeds present (here 88, 89;" in flat
+    assert "did best on the validation episodes" in flat and "test seeds present (here 88, 89;" in flat
     detail = docs.read_text()
     assert "| cpu | 10 | open_drawer | none (no attention) | 0, 1 | 88, 89 | " + R.fmt_rate(30, 75) in detail
     assert "| 35 % (20-50 %) |" in detail  # mean and min-max over the training seeds
@@ -150,25 +159,48 @@ def test_check_prints_a_diff(tree, tmp_path, capsys):
     assert "+| open_drawer | 30/75" in out.out and "bimanual results" in out.err
 
 
-def test_headline_falls_back_to_the_most_recent_config(tree):
+def test_each_task_shows_the_config_chosen_on_validation(tree):
+    """Per task and column, the config whose chosen checkpoints did best on validation; ties go to
+    the default config, then to more training seeds, then to the most recent; test results choose
+    nothing."""
     import shutil
 
+    def headline(demos: int = 10) -> dict[str, str]:
+        return {t: c.config for t, c in R.headline_cells(R.cells(R.scan(tree)), tree, demos).items()}
+
+    assert headline() == {"open_drawer": "cpu"}  # `old`'s open_jar cell has no validation record
+    assert headline(100) == {"open_drawer": "cpu"}
+    # a config that did better on validation takes the task, however badly it tests
+    other = tree / "new" / "10" / "open_drawer" / "none" / "seed0"
+    _test(other, "open_drawer", 88, 1)
+    _select(other, 9)
+    assert headline()["open_drawer"] == "new"
+    # a tie on validation (4/10 each) goes to the default config
+    _select(other, 4)
+    assert headline()["open_drawer"] == "cpu"
+    # ... and without the default config, to more training seeds, then to the most recent
     shutil.move(tree / "cpu", tree / "cpu-a")
 
     def touch(folder: Path, t: float) -> None:
         for p in folder.rglob("*"):
             os.utime(p, (t, t))
 
+    _select(tree / "cpu-a" / "10" / "open_drawer" / "none" / "seed1", 4)  # 8/20: the same rate, 2 seeds
     touch(tree / "cpu-a", 1_000_000)
-    touch(tree / "old", 2_000_000)
-    config, why = R.headline_config(R.cells(R.scan(tree)), tree)
-    assert config == "old" and "most recent of those" in why
-    touch(tree / "old", 500_000)
-    assert R.headline_config(R.cells(R.scan(tree)), tree)[0] == "cpu-a"
-    # A config with more tasks tested wins however recent the other is.
-    _test(tree / "old" / "10" / "open_drawer" / "none" / "seed0", "open_drawer", 88, 3)
-    touch(tree / "old", 400_000)
-    assert R.headline_config(R.cells(R.scan(tree)), tree)[0] == "old"
+    touch(tree / "new", 2_000_000)
+    assert headline()["open_drawer"] == "cpu-a"
+    shutil.rmtree(tree / "cpu-a" / "10" / "open_drawer" / "none" / "seed1")
+    assert headline()["open_drawer"] == "new"  # one seed each: the most recent
+    touch(tree / "new", 500_000)
+    assert headline()["open_drawer"] == "cpu-a"
+    table = R.readme_table(tree)
+    rows = {
+        line.split(" | ")[0].strip("| "): line.strip("| ").split(" | ")
+        for line in table.splitlines()
+        if line.startswith("| ")
+    }
+    assert rows["open_drawer"][1] == R.fmt_rate(25, 50) + ", `cpu-a`"  # seed 0 alone: 10 + 15 of 50
+    assert rows["open_jar"][1] == "—"
 
 
 def test_inconsistent_folders_are_errors(tree, tmp_path, capsys):
@@ -202,26 +234,6 @@ def test_paper_numbers_agree_with_the_ablation_table():
 
     assert ABLATE_PAPER["voxact_b"] == R.PAPER[10]["voxact_b"]
     assert ABLATE_PAPER["attention_h1"] == R.PAPER[10]["attention"]
-
-
-def test_each_demos_column_picks_its_own_config(tree):
-    """A `cpu` column with fewer tasks than another config's does not take that column over, and
-    the other column stays `cpu`."""
-    _test(tree / "old" / "10" / "open_drawer" / "none" / "seed0", "open_drawer", 88, 3)
-    all_cells = R.cells(R.scan(tree))
-    config, why = R.headline_config(all_cells, tree, 10)
-    assert config == "old" and "fewer tasks tested" in why
-    assert R.headline_config(all_cells, tree, 100)[0] == "cpu"
-    table = R.readme_table(tree)
-    rows = {
-        line.split(" | ")[0].strip("| "): line.strip("| ").split(" | ")
-        for line in table.splitlines()
-        if line.startswith("| ")
-    }
-    assert rows["open_jar"][1] == R.fmt_rate(25, 25) and rows["open_jar"][2] == "—"
-    assert rows["open_drawer"][1] == R.fmt_rate(3, 25) and rows["open_drawer"][2] == R.fmt_rate(20, 25)
-    flat = " ".join(table.split())
-    assert "10 demos: the `old` config" in flat and "100 demos: the `cpu` config (the default config" in flat
 
 
 def test_learning_curves(tree, tmp_path):
