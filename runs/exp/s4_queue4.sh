@@ -15,3 +15,4 @@ run CONFIG=cpu-encoded DEMOS=100 TASKS=hand_over_item
 run CONFIG=cpu DEMOS=10 TASKS=hand_over_item EXTRA="--stay-class --stay-roles acting" OUT=runs/exp/s4/encoded-stay-acting/10 WORK=runs/exp/s4/encoded-stay-acting-work DATA_EXPERT=encoded-50
 run CONFIG=cpu DEMOS=10 TASKS=open_jar
 run CONFIG=cpu-encoded DEMOS=100 TASKS=put_item_in_drawer
+# (stopped at 06:49 after starting the seeds 1-2 line: the rest reordered in s4_queue5.sh)
