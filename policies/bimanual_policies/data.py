@@ -346,8 +346,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
             kept = without_repeats(kfs, other_kfs, lambda p, k: self._same_label(data, p, k, a))
             if len(kept) < len(kfs):
                 self.dropped.append(f"{where}: {arm} keyframes {sorted(set(kfs) - set(kept))} (repeats)")
-            # The other arm's calls, for its holds: its repeats are not calls either.
-            other_kfs = without_repeats(other_kfs, kfs, lambda p, k: self._same_label(data, p, k, 1 - a))
+            if self.cfg.hold_keyframes:  # the other arm's calls, for the holds: its repeats are none
+                other_kfs = without_repeats(other_kfs, kfs, lambda p, k: self._same_label(data, p, k, 1 - a))
             kfs = kept
         holds: set[int] = set()
         if self.cfg.hold_keyframes:
@@ -355,7 +355,6 @@ class KeyframeDataset(torch.utils.data.Dataset):
             kfs = with_holds(kfs, other_kfs, demo.frames, a)
             if self.cfg.stays(self.role):
                 holds = set(kfs) - own
-        a = ARMS.index(arm)
         if self.cfg.outside_crop == "drop":
             inside = [
                 k

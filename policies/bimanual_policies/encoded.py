@@ -95,6 +95,7 @@ def add_encoded_demos_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--voxel-size", type=int, default=50, help="the encoding's grid (default 50)")
     p.add_argument("--record-every", type=int, default=12, help="physics steps per frame")
     p.add_argument("--max-consecutive-failures", type=int, default=10)
+    p.add_argument("--commit-every", type=int, default=10, help="demos per atomic commit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--shard", default=None, help="I/N: record shard I of N of the dataset (seeds seed+I, seed+I+N, ...)"
@@ -103,24 +104,8 @@ def add_encoded_demos_arguments(p: argparse.ArgumentParser) -> None:
 
 def encoded_demos_command(args: argparse.Namespace) -> int:
     """``bimanual encoded-demos``: ``bimanual demos`` with the expert's targets through the encoding."""
-    from bimanual.demos.dataset import DatasetError
-    from bimanual.demos.record import DemoRecordingError, parse_shard, record_dataset
+    from bimanual.demos.record import demos_command
 
-    try:
-        summary = record_dataset(
-            args.out,
-            args.task,
-            args.episodes,
-            args.seed,
-            record_every=args.record_every,
-            max_consecutive_failures=args.max_consecutive_failures,
-            progress=not args.no_progress,
-            shard=parse_shard(args.shard) if args.shard else None,
-            policy=expert_through_encoding(args.voxel_size),
-            expert=expert_name(args.voxel_size),
-        )
-    except (DemoRecordingError, DatasetError, ValueError) as e:
-        print(f"error: {e}")
-        return 1
-    print(summary.line())
-    return 0
+    return demos_command(
+        args, policy=expert_through_encoding(args.voxel_size), expert=expert_name(args.voxel_size)
+    )

@@ -112,7 +112,11 @@ class ExpertPolicy:
 
         a = self._env.expert_action()
         if a is not None:
-            return a if self.quantize_voxels is None else self._quantize(a, info, ARMS)
+            if self.quantize_voxels is None:
+                return a
+            from bimanual_policies.encoded import quantize_action
+
+            return quantize_action(a, info, int(self.quantize_voxels))
 
         hold = []
         for arm in ARMS:
@@ -120,12 +124,6 @@ class ExpertPolicy:
                 [*np.asarray(info["ee_pose"][arm], np.float32), float(self._sim.gripper_open(arm)), 0.0]
             )
         return np.asarray(hold, np.float32)
-
-    def _quantize(self, action: np.ndarray, info: dict[str, Any], arms) -> np.ndarray:
-        """Each arm whose target is not its current pose, through the label encoding."""
-        from bimanual_policies.encoded import quantize_action
-
-        return quantize_action(action, info, int(self.quantize_voxels))
 
 
 def _load(run: str, steps: dict[str, int | None], hold: str | None = None, decode: str | None = None):

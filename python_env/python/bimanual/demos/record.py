@@ -576,8 +576,9 @@ def parse_shard(text: str) -> tuple[int, int]:
     return i, n
 
 
-def demos_command(args: Any) -> int:
-    """``bimanual demos``: the CLI entry (argparse namespace in, exit status out)."""
+def demos_command(args: Any, policy: Policy = expert_policy, expert: str = "scripted") -> int:
+    """``bimanual demos``: the CLI entry (argparse namespace in, exit status out). ``policy`` and
+    ``expert`` as ``record_dataset``'s (another package's command that records another way)."""
     try:
         summary = record_dataset(
             args.out,
@@ -591,6 +592,8 @@ def demos_command(args: Any) -> int:
             images=not getattr(args, "no_images", False),
             shard=parse_shard(args.shard) if getattr(args, "shard", None) else None,
             keyframe_rule=getattr(args, "keyframes", "peract"),
+            policy=policy,
+            expert=expert,
         )
     except (DemoRecordingError, DatasetError, ValueError) as e:
         print(f"error: {e}")
