@@ -223,6 +223,14 @@ class TrainConfig:
     #: A repeat with a keyframe of the other arm after the previous one and up to it stays: it is a
     #: hold of the alternation (the other arm moves meanwhile).
     repeats: Literal["keep", "drop"] = "keep"
+    #: An arm's keyframe where it stops before its gripper changes in place (the next keyframe has
+    #: the same voxel and rotation bins, the other gripper state, and the other arm makes no
+    #: keyframe between). ``keep`` (PerAct): two calls, "go there open", then "close here", from two
+    #: states that differ only by the gripper flag, so closed loop a policy can skip the close and
+    #: pull with open fingers (open_drawer: the hand goes to the handle open, then pulls, and again).
+    #: ``merge``: one call, "go there and close", as the experts' calls (the env moves the arm, then
+    #: actuates the gripper); the arrival frame stays a start frame, labelled with the close.
+    arrivals: Literal["keep", "merge"] = "keep"
     #: Who must have recorded the training and validation demos (the file's ``expert`` attribute):
     #: None, any; ``encoded-50``, the expert through the policies' action encoding
     #: (``bimanual encoded-demos``, ``bimanual_policies.encoded``). A file of another is refused.
@@ -265,6 +273,8 @@ class TrainConfig:
             raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
         if self.repeats not in ("keep", "drop"):
             raise ValueError(f"repeats must be 'keep' or 'drop', got {self.repeats!r}")
+        if self.arrivals not in ("keep", "merge"):
+            raise ValueError(f"arrivals must be 'keep' or 'merge', got {self.arrivals!r}")
         heads = tuple(int(h) for h in self.attention_heads)
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
@@ -396,6 +406,9 @@ CONFIGS: dict[str, TrainConfig] = {
         stay_roles=("acting",),
         model=dataclasses.replace(_CPU.model, stay_class=True),
     ),
+    # cpu with one call for "stop at a grasp, then close" (TrainConfig.arrivals "merge"). open_drawer,
+    # 10 demos: 57/100 against cpu's 29/100 (docs/results.md, "One call to grasp").
+    "cpu-arrivals": dataclasses.replace(_CPU, name="cpu-arrivals", arrivals="merge"),
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
     # No k3 convolution at 25^3: ~2.2x fewer CPU seconds per step than cpu-unet, and worse
@@ -551,12 +564,20 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="a keyframe that repeats the arm's previous one in place (no other-arm keyframe between): "
         "keep it as a call (PerAct, default) or drop it",
     )
+    p.add_argument(
+        "--arrivals",
+        choices=("keep", "merge"),
+        default=None,
+        help="a keyframe where the arm stops before its gripper changes in place: keep it as a call "
+        "(PerAct, default) or merge it into the gripper change (one call: go there, then close)",
+    )
 
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--repeats``,
-    ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and ``--[no-]stay-class``
+    ``--arrivals``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and
+    ``--[no-]stay-class``
     (the last three as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
@@ -569,6 +590,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["outside_crop"] = args.outside_crop
     if getattr(args, "repeats", None) is not None:
         changes["repeats"] = args.repeats
+    if getattr(args, "arrivals", None) is not None:
+        changes["arrivals"] = args.arrivals
     if getattr(args, "stay_roles", None) is not None:
         changes["stay_roles"] = tuple(args.stay_roles)
     if getattr(args, "label_pose", None) is not None:

@@ -5,7 +5,8 @@ acting or stabilizing arm. Start observations are frame 0, every keyframe of tha
 last, and every ``demo_augmentation_every``-th frame before its last keyframe (VoxAct-B's demo
 augmentation; with ``hold_keyframes`` the arm's keyframes include its holds, ``with_holds``;
 with ``outside_crop="drop"`` they leave out those outside the crop, with ``repeats="drop"`` those
-that repeat the previous one in place, ``without_repeats``);
+that repeat the previous one in place, ``without_repeats``, and with ``arrivals="merge"`` those
+where the arm only stops before its gripper changes in place, ``without_arrivals``);
 the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
 the episode's crop), rotation (3 x 72 Euler bins), gripper open, ignore_collisions (of the env
 step that produced the keyframe), and the physical arm. A label outside the crop is reported
@@ -148,6 +149,26 @@ def without_repeats(own: list[int], other: list[int], same) -> list[int]:
             if not between and same(p, k):
                 continue
         kept.append(k)
+    return kept
+
+
+def without_arrivals(own: list[int], other: list[int], in_place) -> list[int]:
+    """``own`` keyframes without the arrivals (``TrainConfig.arrivals == "merge"``): a keyframe ``p``
+    whose next own keyframe ``k`` changes only the gripper, in place (``in_place(p, k)``: the same
+    voxel and rotation bins, the gripper state differs), with no keyframe of the other arm after
+    ``p`` and up to ``k``. PerAct's heuristic makes one where the arm stops at a grasp before its
+    fingers close; merged, the call before goes to ``k`` (the env moves the arm, then actuates the
+    gripper), as the experts' own calls do."""
+    others = sorted(other)
+    kept: list[int] = []
+    for n, p in enumerate(own):
+        if n + 1 < len(own):
+            k = own[n + 1]
+            j = int(np.searchsorted(others, p, side="right"))
+            between = j < len(others) and others[j] <= k
+            if not between and in_place(p, k):
+                continue
+        kept.append(p)
     return kept
 
 
@@ -349,6 +370,15 @@ class KeyframeDataset(torch.utils.data.Dataset):
             if self.cfg.hold_keyframes:  # the other arm's calls, for the holds: its repeats are none
                 other_kfs = without_repeats(other_kfs, kfs, lambda p, k: self._same_label(data, p, k, 1 - a))
             kfs = kept
+        arrivals: set[int] = set()
+        if self.cfg.arrivals == "merge":
+            kept = without_arrivals(kfs, other_kfs, lambda p, k: self._in_place(data, p, k, a))
+            arrivals = set(kfs) - set(kept)
+            if arrivals:
+                self.dropped.append(f"{where}: {arm} keyframes {sorted(arrivals)} (arrivals)")
+            if self.cfg.hold_keyframes:  # the other arm's calls, for the holds
+                other_kfs = without_arrivals(other_kfs, kfs, lambda p, k: self._in_place(data, p, k, 1 - a))
+            kfs = kept
         holds: set[int] = set()
         if self.cfg.hold_keyframes:
             own = set(kfs)
@@ -370,7 +400,11 @@ class KeyframeDataset(torch.utils.data.Dataset):
                 self.skipped.append(f"{where}: the {arm} arm has no keyframes in the crop")
                 return data
         every = self.cfg.demo_augmentation_every
-        starts = sorted({0, *kfs[:-1], *range(0, kfs[-1], every)} if every > 0 else {0, *kfs[:-1]})
+        # An arrival stays a start frame (its label is the gripper change it preceded).
+        early = {f for f in arrivals if f < kfs[-1]}
+        starts = sorted(
+            {0, *kfs[:-1], *early, *range(0, kfs[-1], every)} if every > 0 else {0, *kfs[:-1], *early}
+        )
         for f in starts:
             i = int(np.searchsorted(kfs, f, side="right"))  # keyframes at or before f
             k = kfs[i]
@@ -424,8 +458,15 @@ class KeyframeDataset(torch.utils.data.Dataset):
         """Whether arm ``a``'s labels at keyframes ``p`` and ``k`` are one: the same voxel of the
         crop, rotation bins and gripper state (a call from ``p`` to ``k`` would send it nowhere)."""
         grip = demo.frames["gripper_open"][:, a]
-        if bool(grip[p]) != bool(grip[k]):
-            return False
+        return bool(grip[p]) == bool(grip[k]) and self._same_pose(demo, p, k, a)
+
+    def _in_place(self, demo: _DemoData, p: int, k: int, a: int) -> bool:
+        """Whether arm ``a``'s label at ``k`` is its label at ``p`` with the gripper changed."""
+        grip = demo.frames["gripper_open"][:, a]
+        return bool(grip[p]) != bool(grip[k]) and self._same_pose(demo, p, k, a)
+
+    def _same_pose(self, demo: _DemoData, p: int, k: int, a: int) -> bool:
+        """Whether arm ``a``'s label poses at ``p`` and ``k`` share the voxel and rotation bins."""
         pp, pk = self.label_pose(demo, p, a), self.label_pose(demo, k, a)
         vp = labels.voxel_index(pp[:3], demo.bounds, self.size)
         vk = labels.voxel_index(pk[:3], demo.bounds, self.size)

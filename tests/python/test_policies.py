@@ -871,6 +871,10 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     assert config_from_args(p.parse_args([*base, "--repeats", "drop"])).repeats == "drop"
     rep = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--repeats", "drop"])
     assert training_switch_changes(rep) == {"repeats": "drop"}
+    assert default.arrivals == "keep" and get_config("cpu-arrivals").arrivals == "merge"
+    assert config_from_args(p.parse_args([*base, "--arrivals", "merge"])).arrivals == "merge"
+    arr = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--arrivals", "merge"])
+    assert training_switch_changes(arr) == {"arrivals": "merge"}
 
 
 # -- hold keyframes ------------------------------------------------------------------------------
@@ -974,6 +978,48 @@ def test_repeats_drop_leaves_no_call_that_sends_the_arm_where_it_is(demos):
     assert dropped_any  # the demos have a gripper change followed by a stop in place
     with pytest.raises(ValueError, match="repeats"):
         get_config("cpu").replace(repeats="merge")
+
+
+def test_an_arrival_is_merged_only_into_an_own_gripper_change_in_place():
+    from bimanual_policies.data import without_arrivals
+
+    in_place = lambda p, k: (p, k) in {(10, 12), (40, 42), (60, 61)}  # noqa: E731
+    # 10 stops before its gripper changes at 12: one call; 40 too, but the other arm moves at 41: two
+    # calls (the alternation's); 60 -> 61 is the last pair; 61, the last keyframe, always stays
+    assert without_arrivals([10, 12, 30, 40, 42, 60, 61], [41], in_place) == [12, 30, 40, 42, 61]
+    assert without_arrivals([10, 12], [], lambda p, k: False) == [10, 12]
+    assert without_arrivals([], [5], in_place) == []
+
+
+def test_arrivals_merge_labels_the_stop_before_a_grasp_with_the_grasp(demos):
+    with DemoDataset(demos) as ds:
+        demo_list = list(ds)
+    merged_any = False
+    for role in ROLES:
+        keep, merge = dataset(demos, role), dataset(demos, role, arrivals="merge")
+        assert not keep.dropped
+        arrivals = {
+            (m.split(":demo_")[1].split(" ")[0], int(k))
+            for m in merge.dropped
+            if "(arrivals)" in m
+            for k in m.split("[")[1].split("]")[0].split(",")
+        }
+        merged_any |= bool(arrivals)
+        labels_of = {(s.demo, s.frame): s for s in merge.samples}
+        for s in merge.samples:
+            demo = demo_list[s.demo]
+            assert (demo.name.split("_")[1], s.keyframe) not in arrivals  # never a label
+            calls = sorted({x.keyframe for x in merge.samples if x.demo == s.demo})
+            assert s.keyframe_number == sum(1 for k in calls if k <= s.frame)
+        for name, k in arrivals:
+            d = next(i for i, x in enumerate(demo_list) if x.name == f"demo_{name}")
+            s = labels_of[(d, k)]  # the arrival is still a start frame, labelled with the grasp
+            assert merge._in_place(merge.demos[d], k, s.keyframe, ("left", "right").index(s.arm))
+        # the labels are the plain set's, less the arrivals
+        assert {x.keyframe for x in merge.samples} <= {x.keyframe for x in keep.samples}
+    assert merged_any  # the demos stop at a grasp before the fingers close
+    with pytest.raises(ValueError, match="arrivals"):
+        get_config("cpu").replace(arrivals="drop")
 
 
 def test_hold_keyframes_add_stay_labels_and_keep_the_call_count(demos):
