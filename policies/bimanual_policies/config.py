@@ -409,6 +409,18 @@ CONFIGS: dict[str, TrainConfig] = {
     # cpu with one call for "stop at a grasp, then close" (TrainConfig.arrivals "merge"). open_drawer,
     # 10 demos: 57/100 against cpu's 29/100 (docs/results.md, "One call to grasp").
     "cpu-arrivals": dataclasses.replace(_CPU, name="cpu-arrivals", arrivals="merge"),
+    # cpu-encoded with one call to grasp. hand_over_item, 10 demos: 58/100 against cpu-encoded's
+    # 48/100 (docs/results.md, "One call to grasp").
+    "cpu-encoded-arrivals": dataclasses.replace(
+        _CPU,
+        name="cpu-encoded-arrivals",
+        demo_expert="encoded-50",
+        repeats="drop",
+        arrivals="merge",
+        hold_keyframes=True,
+        stay_roles=("acting",),
+        model=dataclasses.replace(_CPU.model, stay_class=True),
+    ),
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
     # No k3 convolution at 25^3: ~2.2x fewer CPU seconds per step than cpu-unet, and worse

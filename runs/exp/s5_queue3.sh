@@ -19,3 +19,8 @@ run CONFIG=cpu-arrivals DEMOS=10 TASKS=open_drawer SEEDS="0"
 run CONFIG=cpu-arrivals DEMOS=100 TASKS=open_drawer
 run CONFIG=cpu DEMOS=10 TASKS=open_drawer EXTRA="--arrivals merge --repeats drop" OUT=runs/exp/s5/arrivals-repeats/10 WORK=runs/exp/s5/arrivals-repeats-work
 run CONFIG=cpu-arrivals DEMOS=100 TASKS=put_item_in_drawer
+# appended: the arm's side as a U-Net input channel cut open_drawer's wrong-side first moves 7 -> 1 of
+# 25 on 2026-12-1x, when the episodes then failed at the grasp; with arrivals merged, 11 of the 43
+# failures of 100 are that first move (IK fails).
+run CONFIG=cpu-arrivals DEMOS=10 TASKS=open_drawer EXTRA="--unet-arm-channel" OUT=runs/exp/s5/arrivals-armchannel/10 WORK=runs/exp/s5/arrivals-armchannel-work
+# (stopped during the open_drawer seeds 1-2 cell: s5_queue4.sh runs the rest, reordered)
