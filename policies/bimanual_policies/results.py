@@ -318,12 +318,18 @@ def validation_rate(cell: Cell) -> tuple[int, int] | None:
     return sum(k for k, _ in vals), sum(n for _, n in vals)
 
 
+#: Training seeds of a headline cell (the issue's protocol; the paper trains five): a cell with
+#: fewer is shown only where no config of the task has this many.
+HEADLINE_SEEDS: int = 3
+
+
 def headline_cells(all_cells: list[Cell], root: str | Path, demos: int) -> dict[str, Cell]:
     """Per task, the cell of the README's ``demos`` column: among the configs with a tested
-    ``HEADLINE_SETTING`` cell whose checkpoints were chosen on validation, the one whose chosen
-    checkpoints did best there (pooled over its training seeds). Ties: the default config, then
-    more training seeds, then the most recent. Test episodes choose nothing; a cell without a
-    validation record is never shown."""
+    ``HEADLINE_SETTING`` cell whose checkpoints were chosen on validation, those with
+    ``HEADLINE_SEEDS`` training seeds if any has them, and of those the one whose chosen checkpoints
+    did best on validation (pooled over its training seeds). Ties: the default config, then more
+    training seeds, then the most recent. Test episodes choose nothing; a cell without a validation
+    record is never shown."""
     out: dict[str, Cell] = {}
     for task in {c.task for c in all_cells}:
         pool = [
@@ -341,16 +347,18 @@ def headline_cells(all_cells: list[Cell], root: str | Path, demos: int) -> dict[
         def rank(c: Cell) -> tuple:
             k, n = validation_rate(c) or (0, 1)
             recency = _recency(Path(root) / c.config)
-            return (k / n, c.config == DEFAULT_CONFIG, len(c.tested), recency, c.config)
+            seeded = len({r.seed for r in c.tested}) >= HEADLINE_SEEDS
+            return (seeded, k / n, c.config == DEFAULT_CONFIG, len(c.tested), recency, c.config)
 
         out[task] = max(pool, key=rank)
     return out
 
 
 HEADLINE_RULE = (
-    "per task, the config whose chosen checkpoints did best on the validation episodes (pooled over "
-    f"its training seeds; ties: the default config `{DEFAULT_CONFIG}`, then more training seeds, then "
-    "the most recent); test episodes choose nothing"
+    f"per task, among the configs with {HEADLINE_SEEDS} training seeds (any config where none has), "
+    "the one whose chosen checkpoints did best on the validation episodes (pooled over its training "
+    f"seeds; ties: the default config `{DEFAULT_CONFIG}`, then more training seeds, then the most "
+    "recent); test episodes choose nothing"
 )
 
 

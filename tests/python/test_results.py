@@ -193,6 +193,15 @@ def test_each_task_shows_the_config_chosen_on_validation(tree):
     assert headline()["open_drawer"] == "new"  # one seed each: the most recent
     touch(tree / "new", 500_000)
     assert headline()["open_drawer"] == "cpu-a"
+    # a config with the headline's training seeds takes the task over better-validated ones without
+    three = tree / "three" / "10" / "open_drawer" / "none"
+    for k in range(R.HEADLINE_SEEDS):
+        _test(three / f"seed{k}", "open_drawer", 88, 2)
+        _select(three / f"seed{k}", 1)
+    assert headline()["open_drawer"] == "three"
+    shutil.rmtree(three / "seed2")  # two seeds: back to the validation rule
+    assert headline()["open_drawer"] == "cpu-a"
+    shutil.rmtree(tree / "three")
     table = R.readme_table(tree)
     rows = {
         line.split(" | ")[0].strip("| "): line.strip("| ").split(" | ")
