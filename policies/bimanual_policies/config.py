@@ -409,6 +409,15 @@ CONFIGS: dict[str, TrainConfig] = {
     # cpu with one call for "stop at a grasp, then close" (TrainConfig.arrivals "merge"). open_drawer,
     # 10 demos: 57/100 against cpu's 29/100 (docs/results.md, "One call to grasp").
     "cpu-arrivals": dataclasses.replace(_CPU, name="cpu-arrivals", arrivals="merge"),
+    # cpu-arrivals with the arm's side as a U-Net input channel (ModelConfig.unet_arm_channel).
+    # open_drawer, 10 demos, training seed 1: 42/100 against cpu-arrivals' 18/100, the stabilizing
+    # hand's first move to the other arm's side (IK fails) 23 -> 4 of 100.
+    "cpu-arrivals-arm": dataclasses.replace(
+        _CPU,
+        name="cpu-arrivals-arm",
+        arrivals="merge",
+        model=dataclasses.replace(_CPU.model, unet_arm_channel=True),
+    ),
     # cpu-encoded with one call to grasp. hand_over_item, 10 demos: 58/100 against cpu-encoded's
     # 48/100 (docs/results.md, "One call to grasp").
     "cpu-encoded-arrivals": dataclasses.replace(
