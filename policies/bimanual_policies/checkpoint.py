@@ -10,7 +10,8 @@ Layout of a run folder::
       log.csv, tb/           training log (CSV, TensorBoard)
       loss.png               loss curves
       checkpoints/step_0001000/
-        acting.safetensors, stabilizing.safetensors   network weights
+        acting.safetensors, stabilizing.safetensors   network weights (the average, with TrainConfig.ema)
+        acting.train.safetensors, ...                 with TrainConfig.ema: the trained weights, for --resume
         optimizer.safetensors                         optimiser tensors (+ JSON in its metadata)
         state.json                                    step, metrics
       selection.json         (optional) the checkpoint per role that loading defaults to, as
@@ -111,18 +112,30 @@ def _optimizer_from_flat(tensors: dict[str, torch.Tensor], meta: dict[str, str])
 
 
 def save_checkpoint(
-    run: Path, step: int, models: dict[str, torch.nn.Module], optimizer: torch.optim.Optimizer, metrics: dict
+    run: Path,
+    step: int,
+    models: dict[str, torch.nn.Module],
+    optimizer: torch.optim.Optimizer,
+    metrics: dict,
+    ema: dict[str, torch.nn.Module] | None = None,
 ) -> Path:
-    """Writes the checkpoint into a temp folder, then renames it (never half a checkpoint)."""
+    """Writes the checkpoint into a temp folder, then renames it (never half a checkpoint). With
+    ``ema`` (``TrainConfig.ema``), ``ROLE.safetensors`` holds the averaged weights (what a policy
+    loads) and ``ROLE.train.safetensors`` the trained ones (what ``--resume`` continues)."""
     final = step_dir(run, step)
     tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
+
+    def write(m: torch.nn.Module, name: str) -> None:
+        save_file({k: v.detach().cpu().contiguous() for k, v in m.state_dict().items()}, str(tmp / name))
+
     for role, m in models.items():
-        save_file(
-            {k: v.detach().cpu().contiguous() for k, v in m.state_dict().items()},
-            str(tmp / f"{role}.safetensors"),
-        )
+        if ema is None:
+            write(m, f"{role}.safetensors")
+        else:
+            write(ema[role], f"{role}.safetensors")
+            write(m, f"{role}.train.safetensors")
     tensors, meta = _optimizer_to_flat(optimizer.state_dict())
     save_file(tensors, str(tmp / "optimizer.safetensors"), metadata=meta)
     (tmp / "state.json").write_text(json.dumps({"step": step, "metrics": metrics}, indent=2) + "\n")

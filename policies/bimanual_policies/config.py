@@ -157,6 +157,11 @@ class TrainConfig:
     lr: float = 5e-4
     weight_decay: float = 1e-6
     grad_clip: float | None = None
+    #: An exponential moving average of the weights (decay per step; 0: none). Checkpoints, the
+    #: validation loss and every evaluation use the average (``ROLE.safetensors``); the weights being
+    #: trained are kept beside it (``ROLE.train.safetensors``) for ``--resume``. Its decay warms up as
+    #: ``min(ema, (1 + step) / (10 + step))``, so the first steps' random weights leave it quickly.
+    ema: float = 0.0
     steps: int = 10_000
     checkpoint_every: int = 1000
     log_every: int = 20
@@ -273,6 +278,8 @@ class TrainConfig:
             raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
         if self.repeats not in ("keep", "drop"):
             raise ValueError(f"repeats must be 'keep' or 'drop', got {self.repeats!r}")
+        if not 0.0 <= self.ema < 1.0:
+            raise ValueError(f"ema must be in [0, 1) (a decay per step; 0: none), got {self.ema}")
         if self.arrivals not in ("keep", "merge"):
             raise ValueError(f"arrivals must be 'keep' or 'merge', got {self.arrivals!r}")
         heads = tuple(int(h) for h in self.attention_heads)
@@ -586,6 +593,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         "keep it as a call (PerAct, default) or drop it",
     )
     p.add_argument(
+        "--ema",
+        type=float,
+        default=None,
+        help="decay per step of an exponential moving average of the weights, which the checkpoints "
+        "hold (0: none; default: the config's)",
+    )
+    p.add_argument(
         "--arrivals",
         choices=("keep", "merge"),
         default=None,
@@ -597,7 +611,7 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--repeats``,
-    ``--arrivals``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and
+    ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and
     ``--[no-]stay-class``
     (the last three as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
@@ -613,6 +627,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["repeats"] = args.repeats
     if getattr(args, "arrivals", None) is not None:
         changes["arrivals"] = args.arrivals
+    if getattr(args, "ema", None) is not None:
+        changes["ema"] = args.ema
     if getattr(args, "stay_roles", None) is not None:
         changes["stay_roles"] = tuple(args.stay_roles)
     if getattr(args, "label_pose", None) is not None:

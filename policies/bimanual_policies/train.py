@@ -11,6 +11,7 @@ each rank draws its own batches and DDP averages the gradients (nccl on GPUs, gl
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import logging
@@ -52,6 +53,28 @@ def _float32(out):
 def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, torch.nn.Module]:
     in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
     return {role: build_model(cfg.role_model(role), in_ch, lang_dim) for role in ROLES}
+
+
+def make_ema(models: dict[str, torch.nn.Module]) -> dict[str, torch.nn.Module]:
+    """Copies of ``models`` that hold the moving average of their weights (``TrainConfig.ema``)."""
+    out = {}
+    for role, m in models.items():
+        e = copy.deepcopy(m)
+        e.requires_grad_(False)
+        out[role] = e
+    return out
+
+
+@torch.no_grad()
+def update_ema(
+    averaged: dict[str, torch.nn.Module], models: dict[str, torch.nn.Module], decay: float
+) -> None:
+    """``averaged <- decay * averaged + (1 - decay) * models``, parameters and floating buffers."""
+    for role, m in models.items():
+        e = averaged[role]
+        ours = [t for t in (*e.parameters(), *e.buffers()) if t.is_floating_point()]
+        theirs = [t for t in (*m.parameters(), *m.buffers()) if t.is_floating_point()]
+        torch._foreach_lerp_(ours, theirs, 1.0 - decay)
 
 
 def make_optimizer(cfg: TrainConfig, params) -> torch.optim.Optimizer:
@@ -301,13 +324,18 @@ def train(
         m.to(env.device).train()
     dtype = training_dtype(cfg, env.device)
     optim = make_optimizer(cfg, [p for m in models.values() for p in m.parameters()])
+    averaged = make_ema(models) if cfg.ema else None
     start = 0
     rows: list[dict[str, Any]] = []
     if resume and existing:
         start = existing[-1]
         d = ckpt.step_dir(run, start)
         for role, m in models.items():
-            ckpt.load_weights(d / f"{role}.safetensors", m)
+            if averaged is None:
+                ckpt.load_weights(d / f"{role}.safetensors", m)
+            else:
+                ckpt.load_weights(d / f"{role}.train.safetensors", m)
+                ckpt.load_weights(d / f"{role}.safetensors", averaged[role])
         ckpt.load_optimizer(d / "optimizer.safetensors", optim)
         if (run / "log.csv").exists():
             rows = [r for r in csv.DictReader((run / "log.csv").open()) if int(r["step"]) <= start]
@@ -370,6 +398,8 @@ def train(
         if cfg.grad_clip:
             torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
         optim.step()
+        if averaged is not None:
+            update_ema(averaged, models, min(cfg.ema, (1 + step) / (10 + step)))
         n_agg += 1
         seen += cfg.batch_size * len(ROLES) * env.world
         at_val = bool(cfg.val_every) and (step % cfg.val_every == 0 or step == cfg.steps)
@@ -379,7 +409,7 @@ def train(
             metrics = {k: v / n_agg for k, v in agg.items()}
             metrics["samples_per_s"] = seen / max(dt, 1e-9)
             if validate:
-                metrics.update(evaluate(models, val, env.device))
+                metrics.update(evaluate(averaged or models, val, env.device))
             if main:
                 row = {"step": step, "time_s": round(dt, 2), **{k: round(v, 6) for k, v in metrics.items()}}
                 rows.append(row)
@@ -393,7 +423,7 @@ def train(
             agg, n_agg = {}, 0
             t0, seen = time.perf_counter(), 0
         if main and (step % cfg.checkpoint_every == 0 or step == cfg.steps):
-            ckpt.save_checkpoint(run, step, models, optim, metrics)
+            ckpt.save_checkpoint(run, step, models, optim, metrics, averaged)
             plot_losses(run / "log.csv", run / "loss.png")
         bar.update(1)
     bar.close()

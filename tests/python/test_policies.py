@@ -514,6 +514,40 @@ def test_resume_continues_exactly(demos, tmp_path):
     assert (full / "loss.png").is_file() and list((full / "tb").iterdir())
 
 
+def test_ema_checkpoints_hold_the_average_and_resume_exactly(demos, tmp_path):
+    from safetensors.torch import load_file
+
+    from bimanual_policies.train import make_ema, update_ema
+
+    # the average, by hand: decay 0.5 from a copy moves halfway to the trained weights
+    models = build_models(_small(1), 8)
+    avg = make_ema(models)
+    before = {k: v.clone() for k, v in avg["acting"].state_dict().items()}
+    with torch.no_grad():
+        for p in models["acting"].parameters():
+            p.add_(1.0)
+    update_ema(avg, models, 0.5)
+    after, trained = avg["acting"].state_dict(), models["acting"].state_dict()
+    for k, v in after.items():
+        if v.is_floating_point() and k in dict(models["acting"].named_parameters()):
+            assert torch.allclose(v, (before[k] + trained[k]) / 2, atol=1e-6), k
+    assert not any(p.requires_grad for p in avg["acting"].parameters())
+    # in a run: the policy's weights are the average, the trained ones are kept for --resume
+    cfg = _small(4).replace(ema=0.9)
+    full, part = tmp_path / "full", tmp_path / "part"
+    train(cfg, demos, full, progress=False)
+    d = full / "checkpoints/step_0000004"
+    wa, wt = load_file(str(d / "acting.safetensors")), load_file(str(d / "acting.train.safetensors"))
+    assert wa.keys() == wt.keys() and any(not torch.equal(wa[k], wt[k]) for k in wa)
+    train(cfg.replace(steps=2), demos, part, progress=False)
+    train(cfg, demos, part, resume=True, progress=False)
+    wb = load_file(str(part / "checkpoints/step_0000004/acting.safetensors"))
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    BimanualPolicy.load(full)  # loads the average
+    with pytest.raises(ValueError, match="ema"):
+        get_config("cpu").replace(ema=1.0)
+
+
 def test_validation_runs_at_every_val_step_not_only_log_steps(demos, tmp_path):
     run = tmp_path / "run"
     train(_small(4).replace(log_every=3, val_every=2), demos, run, val_data=demos, progress=False)
