@@ -425,6 +425,15 @@ CONFIGS: dict[str, TrainConfig] = {
         arrivals="merge",
         model=dataclasses.replace(_CPU.model, unet_arm_channel=True),
     ),
+    # cpu-arrivals-arm with a moving average of the weights (TrainConfig.ema). open_drawer, 10 demos,
+    # three training seeds: 123/300 against cpu-arrivals-arm's 97/300 (docs/results.md).
+    "cpu-arrivals-arm-ema": dataclasses.replace(
+        _CPU,
+        name="cpu-arrivals-arm-ema",
+        arrivals="merge",
+        ema=0.99,
+        model=dataclasses.replace(_CPU.model, unet_arm_channel=True),
+    ),
     # cpu-encoded with one call to grasp. hand_over_item, 10 demos: 58/100 against cpu-encoded's
     # 48/100 (docs/results.md, "One call to grasp").
     "cpu-encoded-arrivals": dataclasses.replace(

@@ -15,3 +15,4 @@ run CONFIG=cpu-arrivals DEMOS=100 TASKS=open_drawer
 run CONFIG=cpu-encoded DEMOS=10 TASKS=put_item_in_drawer EXTRA="--arrivals merge" OUT=runs/exp/s5/encoded-arrivals/10 WORK=runs/exp/s5/encoded-arrivals-work
 run CONFIG=cpu-encoded-arrivals DEMOS=10 TASKS=hand_over_item SEEDS="0"
 run CONFIG=cpu-arrivals DEMOS=10 TASKS=open_drawer EXTRA="--unet-arm-channel" OUT=runs/exp/s5/arrivals-armchannel/10 WORK=runs/exp/s5/arrivals-armchannel-work
+# (stopped before its first cell: the open_drawer seed 1 of cpu-arrivals scored 18/100, most failures the stabilizing hand's first move to the other arm's side; s5_queue5.sh runs the arm channel first)

@@ -16,3 +16,4 @@ run CONFIG=cpu-encoded-arrivals DEMOS=10 TASKS=hand_over_item SEEDS="0"
 run CONFIG=cpu-arrivals-arm DEMOS=10 TASKS=put_item_in_drawer
 run CONFIG=cpu-encoded-arrivals DEMOS=10 TASKS=open_jar
 run CONFIG=cpu-arrivals DEMOS=10 TASKS=open_drawer SEEDS="0"
+# (stopped during its first cell, at 09:24: s5_queue7.sh runs the rest with an EMA experiment)
