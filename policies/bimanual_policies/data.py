@@ -158,16 +158,21 @@ def without_arrivals(own: list[int], other: list[int], in_place) -> list[int]:
     voxel and rotation bins, the gripper state differs), with no keyframe of the other arm after
     ``p`` and up to ``k``. PerAct's heuristic makes one where the arm stops at a grasp before its
     fingers close; merged, the call before goes to ``k`` (the env moves the arm, then actuates the
-    gripper), as the experts' own calls do."""
+    gripper), as the experts' own calls do. An other-arm keyframe at ``p`` itself also keeps it (a
+    hold of the alternation could land there), and so does a dropped arrival just before ``p``: then
+    ``p`` is the gripper change it merged into (open, close, open in place stays two calls)."""
     others = sorted(other)
     kept: list[int] = []
+    merged = False
     for n, p in enumerate(own):
-        if n + 1 < len(own):
+        if n + 1 < len(own) and not merged:
             k = own[n + 1]
-            j = int(np.searchsorted(others, p, side="right"))
+            j = int(np.searchsorted(others, p, side="left"))
             between = j < len(others) and others[j] <= k
             if not between and in_place(p, k):
+                merged = True
                 continue
+        merged = False
         kept.append(p)
     return kept
 

@@ -347,7 +347,7 @@ def headline_cells(all_cells: list[Cell], root: str | Path, demos: int) -> dict[
         def rank(c: Cell) -> tuple:
             k, n = validation_rate(c) or (0, 1)
             recency = _recency(Path(root) / c.config)
-            seeded = len({r.seed for r in c.tested}) >= HEADLINE_SEEDS
+            seeded = len({r.seed for r in c.tested if r.validation}) >= HEADLINE_SEEDS
             return (seeded, k / n, c.config == DEFAULT_CONFIG, len(c.tested), recency, c.config)
 
         out[task] = max(pool, key=rank)

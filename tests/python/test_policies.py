@@ -909,6 +909,10 @@ def test_augmentation_flags_reach_the_config_of_train_and_ablate():
     assert config_from_args(p.parse_args([*base, "--arrivals", "merge"])).arrivals == "merge"
     arr = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--arrivals", "merge"])
     assert training_switch_changes(arr) == {"arrivals": "merge"}
+    assert default.ema == 0.0 and get_config("cpu-arrivals-arm-ema").ema == 0.99
+    assert config_from_args(p.parse_args([*base, "--ema", "0.9"])).ema == 0.9
+    ema = q.parse_args(["--task", "open_drawer", "--data", "d.h5", "--ema", "0.9"])
+    assert training_switch_changes(ema) == {"ema": 0.9}
 
 
 # -- hold keyframes ------------------------------------------------------------------------------
@@ -1022,6 +1026,11 @@ def test_an_arrival_is_merged_only_into_an_own_gripper_change_in_place():
     # calls (the alternation's); 60 -> 61 is the last pair; 61, the last keyframe, always stays
     assert without_arrivals([10, 12, 30, 40, 42, 60, 61], [41], in_place) == [12, 30, 40, 42, 61]
     assert without_arrivals([10, 12], [], lambda p, k: False) == [10, 12]
+    # open, close, open in place: the close is what the first call merges into, and stays a call
+    toggles = lambda p, k: (p, k) in {(10, 12), (12, 14)}  # noqa: E731
+    assert without_arrivals([10, 12, 14], [], toggles) == [12, 14]
+    # an other-arm keyframe at the stop itself keeps it (a hold could land there)
+    assert without_arrivals([10, 12], [10], in_place) == [10, 12]
     assert without_arrivals([], [5], in_place) == []
 
 
