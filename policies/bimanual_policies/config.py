@@ -395,6 +395,20 @@ _CPU = dataclasses.replace(_CPU_UNET, name="cpu", precision="auto")
 # Cheaper 25^3 levels (docs/policies.md, "The networks"; measured in docs/results.md).
 _FINE = dict(unet_upsample="learned", unet_skip="add")
 
+_CPU_ENCODED = dataclasses.replace(
+    _CPU,
+    name="cpu-encoded",
+    demo_expert="encoded-50",
+    repeats="drop",
+    hold_keyframes=True,
+    stay_roles=("acting",),
+    model=dataclasses.replace(_CPU.model, stay_class=True),
+)
+_CPU_ARRIVALS = dataclasses.replace(_CPU, name="cpu-arrivals", arrivals="merge")
+_CPU_ARRIVALS_ARM = dataclasses.replace(
+    _CPU_ARRIVALS, name="cpu-arrivals-arm", model=dataclasses.replace(_CPU.model, unet_arm_channel=True)
+)
+
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
     # cpu with the mirror augmentation (TrainConfig.mirror; not for open_jar). Measured worse:
@@ -404,48 +418,20 @@ CONFIGS: dict[str, TrainConfig] = {
     # of a policy reaches), with the calls of a waiting hand (hold keyframes; the acting network's
     # as a stay class) and no call that repeats the last in place. hand_over_item, 10 demos:
     # 48/100 against 0/100 (docs/results.md, "Demos through the encoding").
-    "cpu-encoded": dataclasses.replace(
-        _CPU,
-        name="cpu-encoded",
-        demo_expert="encoded-50",
-        repeats="drop",
-        hold_keyframes=True,
-        stay_roles=("acting",),
-        model=dataclasses.replace(_CPU.model, stay_class=True),
-    ),
+    "cpu-encoded": _CPU_ENCODED,
     # cpu with one call for "stop at a grasp, then close" (TrainConfig.arrivals "merge"). open_drawer,
     # 10 demos: 57/100 against cpu's 29/100 (docs/results.md, "One call to grasp").
-    "cpu-arrivals": dataclasses.replace(_CPU, name="cpu-arrivals", arrivals="merge"),
+    "cpu-arrivals": _CPU_ARRIVALS,
     # cpu-arrivals with the arm's side as a U-Net input channel (ModelConfig.unet_arm_channel).
     # open_drawer, 10 demos, training seed 1: 42/100 against cpu-arrivals' 18/100, the stabilizing
     # hand's first move to the other arm's side (IK fails) 23 -> 4 of 100.
-    "cpu-arrivals-arm": dataclasses.replace(
-        _CPU,
-        name="cpu-arrivals-arm",
-        arrivals="merge",
-        model=dataclasses.replace(_CPU.model, unet_arm_channel=True),
-    ),
+    "cpu-arrivals-arm": _CPU_ARRIVALS_ARM,
     # cpu-arrivals-arm with a moving average of the weights (TrainConfig.ema). open_drawer, 10 demos,
     # three training seeds: 123/300 against cpu-arrivals-arm's 97/300 (docs/results.md).
-    "cpu-arrivals-arm-ema": dataclasses.replace(
-        _CPU,
-        name="cpu-arrivals-arm-ema",
-        arrivals="merge",
-        ema=0.99,
-        model=dataclasses.replace(_CPU.model, unet_arm_channel=True),
-    ),
+    "cpu-arrivals-arm-ema": dataclasses.replace(_CPU_ARRIVALS_ARM, name="cpu-arrivals-arm-ema", ema=0.99),
     # cpu-encoded with one call to grasp. hand_over_item, 10 demos: 58/100 against cpu-encoded's
     # 48/100 (docs/results.md, "One call to grasp").
-    "cpu-encoded-arrivals": dataclasses.replace(
-        _CPU,
-        name="cpu-encoded-arrivals",
-        demo_expert="encoded-50",
-        repeats="drop",
-        arrivals="merge",
-        hold_keyframes=True,
-        stay_roles=("acting",),
-        model=dataclasses.replace(_CPU.model, stay_class=True),
-    ),
+    "cpu-encoded-arrivals": dataclasses.replace(_CPU_ENCODED, name="cpu-encoded-arrivals", arrivals="merge"),
     # The cpu config from 2026-12-15 to 2026-12-21 (results/cpu-unet), float32 everywhere.
     "cpu-unet": _CPU_UNET,
     # No k3 convolution at 25^3: ~2.2x fewer CPU seconds per step than cpu-unet, and worse
