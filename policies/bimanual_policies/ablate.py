@@ -44,22 +44,9 @@ from bimanual_policies.config import (
     get_config,
     training_switch_changes,
 )
+from bimanual_policies.paper import OPEN_JAR_HEADS, TABLE1
 
 logger = logging.getLogger(__name__)
-
-#: The seed paper's success rates (%) with 10 demos: VoxAct-B and VoxAct-B + one DINOv2 head
-#: (Table 1), and the open_jar head ablation (Table 2, whose 0-head entry is 40.8 where Table 1
-#: gives VoxAct-B 40.0).
-PAPER = {
-    "voxact_b": {"open_jar": 40.0, "open_drawer": 73.6, "put_item_in_drawer": 39.2, "hand_over_item": 19.2},
-    "attention_h1": {
-        "open_jar": 55.8,
-        "open_drawer": 81.6,
-        "put_item_in_drawer": 51.2,
-        "hand_over_item": 20.8,
-    },
-    "open_jar_heads": {0: 40.8, 1: 55.8, 3: 64.4, 5: 69.8},
-}
 
 VAL_SEED = 43
 TEST_SEED = 88
@@ -355,11 +342,11 @@ def run_setting(
 
 def paper_number(task: str, s: Setting, ablation: bool = False) -> float | None:
     if s.saliency == "none":
-        return PAPER["open_jar_heads"][0] if ablation and task == "open_jar" else PAPER["voxact_b"].get(task)
+        return OPEN_JAR_HEADS[0] if ablation and task == "open_jar" else TABLE1[10]["voxact_b"].get(task)
     if s.saliency == "dinov2" and s.dinov2 != "random-init":
         if task == "open_jar":
-            return PAPER["open_jar_heads"].get(s.heads)
-        return PAPER["attention_h1"].get(task) if s.heads == 1 else None
+            return OPEN_JAR_HEADS.get(s.heads)
+        return TABLE1[10]["attention"].get(task) if s.heads == 1 else None
     return None
 
 

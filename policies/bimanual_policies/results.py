@@ -17,9 +17,9 @@ row per run and test seed. ``episodes.jsonl`` beside a ``summary.json``, where p
 the episodes ended and must agree with the summary.
 
 The README's table has one row per task: ours with 10 and 100 demos (setting ``none``), each
-column from one config: ``cpu`` where it has as many tasks tested at those demos as any other
-config, else the config with the most (the most recently committed of those); then the seed
-paper's four columns (``PAPER``).
+cell from one config (``headline_cells``: among the configs with ``HEADLINE_SEEDS`` validated
+training seeds where any has them, the one whose chosen checkpoints did best on validation; test
+episodes choose nothing); then the seed paper's four columns (``PAPER``).
 
 Learning curves, also written by ``bimanual results``: tables in ``docs/results.md`` (checked by
 ``--check`` with the rest) and pictures (``docs/figures/curve_demos.png``, ``curve_budget.png``).
@@ -49,39 +49,10 @@ from pathlib import Path
 
 from bimanual_policies.ablate import failure_category
 from bimanual_policies.evaluate import wilson_interval
+from bimanual_policies.paper import TABLE1
 
-#: The seed paper's Table 1, success rate (%) per task: VoxAct-B and VoxAct-B + DINOv2 attention,
-#: trained on 10 and on 100 demos. The one copy of these numbers in the project's tables.
-PAPER: dict[int, dict[str, dict[str, float]]] = {
-    10: {
-        "voxact_b": {
-            "open_jar": 40.0,
-            "open_drawer": 73.6,
-            "put_item_in_drawer": 39.2,
-            "hand_over_item": 19.2,
-        },
-        "attention": {
-            "open_jar": 55.8,
-            "open_drawer": 81.6,
-            "put_item_in_drawer": 51.2,
-            "hand_over_item": 20.8,
-        },
-    },
-    100: {
-        "voxact_b": {
-            "open_jar": 59.2,
-            "open_drawer": 72.8,
-            "put_item_in_drawer": 49.6,
-            "hand_over_item": 14.4,
-        },
-        "attention": {
-            "open_jar": 60.4,
-            "open_drawer": 87.2,
-            "put_item_in_drawer": 55.2,
-            "hand_over_item": 22.4,
-        },
-    },
-}
+#: The seed paper's Table 1 (``paper.TABLE1``): per demos, column and task, success (%).
+PAPER: dict[int, dict[str, dict[str, float]]] = TABLE1
 #: The tasks in the paper's order (jar, drawer, put item, hand-over).
 TASK_ORDER = ("open_jar", "open_drawer", "put_item_in_drawer", "hand_over_item")
 #: The test seeds (25 episodes each; 88 alone is the reference's protocol).

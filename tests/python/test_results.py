@@ -236,13 +236,20 @@ def test_missing_markers_are_an_error(tree, tmp_path):
     assert _cli(tree, readme, docs) == 2
 
 
-def test_paper_numbers_agree_with_the_ablation_table():
-    """``ablate.PAPER`` still carries the 10-demo numbers for its per-task tables; they must be
-    ``results.PAPER``'s."""
-    from bimanual_policies.ablate import PAPER as ABLATE_PAPER
+def test_the_ablation_tables_read_the_papers_one_table():
+    """The per-task ablation tables and the README's read the same paper numbers
+    (``paper.TABLE1``): VoxAct-B for no attention, + attention for one DINOv2 head, Table 2 for
+    open_jar's head ablation; the random-init control has no paper figure."""
+    from bimanual_policies.ablate import Setting, paper_number
+    from bimanual_policies.paper import OPEN_JAR_HEADS, TABLE1
 
-    assert ABLATE_PAPER["voxact_b"] == R.PAPER[10]["voxact_b"]
-    assert ABLATE_PAPER["attention_h1"] == R.PAPER[10]["attention"]
+    assert R.PAPER is TABLE1
+    for task in R.TASK_ORDER:
+        assert paper_number(task, Setting("none")) == TABLE1[10]["voxact_b"][task]
+        assert paper_number(task, Setting("dinov2", 1)) == TABLE1[10]["attention"][task]
+        assert paper_number(task, Setting("dinov2", 1, "random-init")) is None
+    assert paper_number("open_jar", Setting("none"), ablation=True) == OPEN_JAR_HEADS[0]
+    assert paper_number("open_jar", Setting("dinov2", 5)) == OPEN_JAR_HEADS[5]
 
 
 def test_learning_curves(tree, tmp_path):
