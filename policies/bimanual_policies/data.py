@@ -70,9 +70,10 @@ def low_dim_at(gripper_open: np.ndarray, fingers: np.ndarray, i: int) -> np.ndar
     return low_dim_vector(gripper_open, fingers, time_feature(i))
 
 
-#: Tasks whose mirror image (world y -> -y, the arms swapped) is not the task (``TrainConfig.mirror``):
-#: open_jar's lid unscrews anti-clockwise, its mirror image clockwise.
-CHIRAL_TASKS: frozenset[str] = frozenset({"open_jar"})
+#: Tasks whose mirror image (world y -> -y, the arms swapped) is not the task (``TrainConfig.mirror``
+#: leaves them unmirrored): open_jar's lid unscrews anti-clockwise, its mirror image clockwise. The
+#: simulator owns the list (``TaskKind::chiral``).
+CHIRAL_TASKS: frozenset[str] = frozenset(_native.CHIRAL_TASKS)
 
 
 def mirror_instruction(text: str) -> str:

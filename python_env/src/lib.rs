@@ -778,6 +778,12 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         crop.set_item(t.name(), t.crop_half_width())?;
     }
     m.add("CROP_HALF_WIDTH", crop)?;
+    let chiral: Vec<&str> = TaskKind::ALL
+        .iter()
+        .filter(|t| t.chiral())
+        .map(|t| t.name())
+        .collect();
+    m.add("CHIRAL_TASKS", chiral)?;
     m.add_function(wrap_pyfunction!(voxel_channels, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -23,6 +23,7 @@ def test_python_reads_rusts_constants():
     assert LOW_DIM_FIELDS == tuple(_native.LOW_DIM_FIELDS) and LOW_DIM_FIELDS[-1] == "time"
     assert list(dataset.FRAME_FIELDS) == [name for name, _, _ in _native.FRAME_FIELDS]
     assert set(_native.CROP_HALF_WIDTH) == {t for t, _ in _native.TASKS}
+    assert set(_native.CHIRAL_TASKS) <= set(_native.CROP_HALF_WIDTH)
     for k in (0, 1, 5):
         ch = _native.voxel_channels(k)
         assert ch["total"] == _native.VOXEL_BASE_CHANNELS + k and ch["occupancy"] == ch["total"] - 1

@@ -129,6 +129,14 @@ impl TaskKind {
         }
     }
 
+    /// Whether the task's mirror image (world y -> -y, the two arms swapped) is another task:
+    /// open_jar's lid unscrews anti-clockwise, and its mirror image turns clockwise. The others'
+    /// scenes and success tests are symmetric about the xz plane, so a mirrored demo of them is a
+    /// demo of the same task with the hands' roles swapped (the policies' mirror augmentation).
+    pub fn chiral(self) -> bool {
+        matches!(self, TaskKind::OpenJar)
+    }
+
     /// The episode's language instruction, naming both hands.
     pub fn instruction(self, acting: Side) -> String {
         let stab = acting.other().name();
@@ -161,6 +169,16 @@ mod tests {
             e.contains("open_door") && e.contains("hand_over_item"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn only_open_jar_is_chiral() {
+        let chiral: Vec<&str> = TaskKind::ALL
+            .into_iter()
+            .filter(|t| t.chiral())
+            .map(|t| t.name())
+            .collect();
+        assert_eq!(chiral, ["open_jar"]);
     }
 
     #[test]

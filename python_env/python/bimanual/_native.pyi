@@ -32,6 +32,7 @@ __all__ = [
     "LOW_DIM_FIELDS",
     "FRAME_FIELDS",
     "CROP_HALF_WIDTH",
+    "CHIRAL_TASKS",
     "voxel_channels",
     "__version__",
 ]
@@ -52,6 +53,8 @@ CAMERAS: list[str]
 LOW_DIM_FIELDS: list[str]
 FRAME_FIELDS: list[tuple[str, str, list[int]]]
 CROP_HALF_WIDTH: dict[str, float]
+#: Tasks whose mirror image (world y -> -y, the arms swapped) is not the task (open_jar).
+CHIRAL_TASKS: list[str]
 MAX_IMAGE_SIDE: int
 MAX_VOXEL_SIZE: int
 DEFAULT_VOXEL_SIZE: int
