@@ -9,6 +9,7 @@ Validation figures only choose; test figures are printed beside them.
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 from matplotlib.figure import Figure
@@ -26,8 +27,11 @@ SERIES = [
 def main() -> None:
     fig = Figure(figsize=(7.0, 4.2), dpi=110)
     ax = fig.add_subplot()
-    print("| run | step | held-out acting within 3 | held-out stabilizing within 3 | validation success |")
-    print("|---|---|---|---|---|")
+    print(
+        "| run | step | held-out acting within 3 voxels | acting rotation within 10 deg "
+        "| stabilizing within 3 voxels | validation success |"
+    )
+    print("|---|---|---|---|---|---|")
     tests = []
     for label, root, config in SERIES:
         runs = [
@@ -39,11 +43,14 @@ def main() -> None:
             continue
         run = runs[0]
         pts = budget_curve(run)
+        with (run.path / "log.csv").open() as f:
+            rot = {int(r["step"]): r["val/acting/rot_within10"] for r in csv.DictReader(f)}
         for p in pts:
             a = "—" if p.acting_within3 is None else f"{100 * p.acting_within3:.0f} %"
             s = "—" if p.stabilizing_within3 is None else f"{100 * p.stabilizing_within3:.0f} %"
             v = "—" if p.validation is None else f"{p.validation[0]}/{p.validation[1]}"
-            print(f"| {label} | {p.step} | {a} | {s} | {v} |")
+            r = f"{100 * float(rot[p.step]):.0f} %" if rot.get(p.step) else "—"
+            print(f"| {label} | {p.step} | {a} | {r} | {s} | {v} |")
         held = [(p.step, p.acting_within3) for p in pts if p.acting_within3 is not None]
         (line,) = ax.plot(*zip(*held, strict=True), marker=".", label=f"{label}: held-out acting within 3")
         val = [(p.step, p.validation[0] / p.validation[1]) for p in pts if p.validation]
