@@ -331,9 +331,7 @@ impl Cabinet {
     /// across the bar; it may point straight into the drawer or turn up to
     /// `MAX_APPROACH_TURN` towards the arm's base (a hand pointing straight
     /// away from the robots near the table puts the wrist on top of the
-    /// base), either way up. Listed from straight to most turned; for a
-    /// choice by least joint motion (`cheapest`), where the order only breaks
-    /// ties.
+    /// base), either way up.
     pub fn handle_plans(
         &self,
         scene: &Scene,
@@ -341,63 +339,24 @@ impl Cabinet {
         drawer: Drawer,
         pull: f64,
     ) -> Vec<Vec<Waypoint>> {
-        let approaches: Vec<(usize, bool)> = (0..APPROACH_TURNS)
-            .flat_map(|k| [(k, true), (k, false)])
-            .collect();
-        self.handle_plans_for(scene, side, drawer, pull, &approaches)
-    }
-
-    /// The same candidates in the expert's order of preference, for
-    /// `first_feasible`: the hand the right way up, from the most turned
-    /// approach (feasible for the most placements) to straight, then upside
-    /// down in the same order. As with the reference's grasp waypoint, fixed
-    /// on the handle, a cabinet pose then gives one grasp: the cheapest of
-    /// them switched between turns 17 deg apart and between the two ways up
-    /// from one placement to the next, which a policy trained on 10 demos
-    /// learnt as one yaw per arm whatever the cabinet's (`docs/results.md`).
-    /// Upright before turned: a fallback 17 deg off is a smaller label
-    /// change than a hand turned over.
-    pub fn handle_plans_by_preference(
-        &self,
-        scene: &Scene,
-        side: Side,
-        drawer: Drawer,
-        pull: f64,
-    ) -> Vec<Vec<Waypoint>> {
-        let approaches: Vec<(usize, bool)> = [true, false]
-            .into_iter()
-            .flat_map(|up| (0..APPROACH_TURNS).rev().map(move |k| (k, up)))
-            .collect();
-        self.handle_plans_for(scene, side, drawer, pull, &approaches)
-    }
-
-    /// The handle plans for `approaches`, in that order: each an approach
-    /// turn (an index into the `APPROACH_TURNS` steps from straight to
-    /// `MAX_APPROACH_TURN`) and whether the hand is the right way up.
-    fn handle_plans_for(
-        &self,
-        scene: &Scene,
-        side: Side,
-        drawer: Drawer,
-        pull: f64,
-        approaches_to_try: &[(usize, bool)],
-    ) -> Vec<Vec<Waypoint>> {
         let handle = self.handle(scene, drawer);
         let out = handle.rotation * Vector3::x();
         let from_base = handle.translation.vector - base_pose(side).translation.vector;
         let towards_base = (-out).cross(&from_base).z.signum();
         let mut plans = Vec::new();
-        for &(k, up) in approaches_to_try {
+        for k in 0..APPROACH_TURNS {
             let turn = towards_base * MAX_APPROACH_TURN * k as f64 / (APPROACH_TURNS - 1) as f64;
             let approach_yaw = (-out.y).atan2(-out.x) + turn;
             let back = -Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0) * APPROACH;
-            let grasp = at(handle.translation.vector, vertical_pinch(approach_yaw, up));
-            let touches = drawer.touches();
-            let rest = vec![
-                Waypoint::contact(side, grasp, false, touches),
-                Waypoint::contact(side, shifted(&grasp, out * pull), false, touches),
-            ];
-            plans.extend(approaches(side, &shifted(&grasp, back), rest));
+            for up in [true, false] {
+                let grasp = at(handle.translation.vector, vertical_pinch(approach_yaw, up));
+                let touches = drawer.touches();
+                let rest = vec![
+                    Waypoint::contact(side, grasp, false, touches),
+                    Waypoint::contact(side, shifted(&grasp, out * pull), false, touches),
+                ];
+                plans.extend(approaches(side, &shifted(&grasp, back), rest));
+            }
         }
         plans
     }
@@ -551,9 +510,8 @@ impl OpenDrawer {
     /// above the top and rests it there; then the acting arm closes its
     /// fingers on the bottom handle and pulls. The rest is the first feasible
     /// one in its order of preference, so that one cabinet pose gives one rest
-    /// (see `first_feasible`); so is the handle approach
-    /// (`handle_plans_by_preference`), at a cost of 2 % of episodes against
-    /// the cheapest of its 12 candidates (`docs/tasks.md`).
+    /// (see `first_feasible`); the handle approach is the cheapest, which
+    /// solves more episodes than any fixed order tried (`docs/tasks.md`).
     fn phase(&self, k: usize, scene: &Scene, acting: Side) -> Option<Vec<Vec<Waypoint>>> {
         if let Some(p) = noise_phase(k, scene, acting, &self.noise) {
             return Some(p);
@@ -564,15 +522,7 @@ impl OpenDrawer {
                 scene,
                 cabinet.rest_plans(scene, acting.other()),
             )]),
-            3 => Some(vec![first_feasible(
-                scene,
-                cabinet.handle_plans_by_preference(
-                    scene,
-                    acting,
-                    Drawer::Bottom,
-                    PULL * cabinet.scale,
-                ),
-            )]),
+            3 => Some(cabinet.handle_plans(scene, acting, Drawer::Bottom, PULL * cabinet.scale)),
             _ => None,
         }
     }
