@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import collections
 import copy
-import json
 import sys
 from pathlib import Path
 
@@ -19,7 +18,7 @@ from bimanual._native import Sim
 
 sys.path.insert(0, str(Path(__file__).parent))
 from s7_drawer_replay import action  # noqa: E402
-from s7_drawer_stages import stage  # noqa: E402
+from s7_drawer_stages import episodes, stage  # noqa: E402
 
 
 def replay(sim: Sim, ep: dict, dz: float) -> bool:
@@ -40,15 +39,11 @@ def main() -> None:
     sim = Sim("open_drawer")
     for run in sys.argv[2:]:
         c: collections.Counter[str] = collections.Counter()
-        for f in sorted(Path(run).glob("eval_open_drawer_seed*/episodes.jsonl")):
-            if not f.parent.name.removeprefix("eval_open_drawer_seed").isdigit():
+        for ep in episodes(run):
+            kind = "success" if ep["success"] else stage(ep).split(" (")[0]
+            if kind not in ("success", "pulled >= 6 cm, not open or not held"):
                 continue
-            for line in f.open():
-                ep = json.loads(line)
-                kind = "success" if ep["success"] else stage(ep).split(" (")[0]
-                if kind not in ("success", "pulled >= 6 cm, not open or not held"):
-                    continue
-                c[(kind, replay(sim, ep, dz))] += 1
+            c[(kind, replay(sim, ep, dz))] += 1
         print(run, f"stabilizing closed-hand targets {100 * dz:+.1f} cm lower:")
         for kind in ("pulled >= 6 cm, not open or not held", "success"):
             n = c[(kind, True)] + c[(kind, False)]

@@ -9,7 +9,6 @@ held the drawer, and how far the cabinet slid.
 from __future__ import annotations
 
 import collections
-import json
 import sys
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import numpy as np
 from bimanual._native import Sim
 
 sys.path.insert(0, str(Path(__file__).parent))
-from s7_drawer_stages import stage  # noqa: E402
+from s7_drawer_stages import episodes, stage  # noqa: E402
 
 
 def action(row: dict) -> np.ndarray:
@@ -48,26 +47,22 @@ def main() -> None:
     sim = Sim("open_drawer")
     for run in sys.argv[1:]:
         c: collections.Counter[str] = collections.Counter()
-        for f in sorted(Path(run).glob("eval_open_drawer_seed*/episodes.jsonl")):
-            if not f.parent.name.removeprefix("eval_open_drawer_seed").isdigit():
+        for ep in episodes(run):
+            if ep["success"] or not stage(ep).startswith("pulled"):
                 continue
-            for line in f.open():
-                ep = json.loads(line)
-                if ep["success"] or not stage(ep).startswith("pulled"):
-                    continue
-                opened, held, slid = replay(sim, ep)
-                kind = (
-                    ("held the drawer" if held else "never held the drawer")
-                    + (
-                        ", opened >= 7 cm"
-                        if opened >= 0.07
-                        else f", opened {100 * opened:.0f} cm"
-                        if opened >= 0.02
-                        else ", opened < 2 cm"
-                    )
-                    + (", cabinet slid >= 2 cm" if slid >= 0.02 else "")
+            opened, held, slid = replay(sim, ep)
+            kind = (
+                ("held the drawer" if held else "never held the drawer")
+                + (
+                    ", opened >= 7 cm"
+                    if opened >= 0.07
+                    else f", opened {100 * opened:.0f} cm"
+                    if opened >= 0.02
+                    else ", opened < 2 cm"
                 )
-                c[kind] += 1
+                + (", cabinet slid >= 2 cm" if slid >= 0.02 else "")
+            )
+            c[kind] += 1
         print(run, sum(c.values()), "pulled-and-failed episodes")
         for k, v in c.most_common():
             print(f"  {v:3d}  {k}")

@@ -8,7 +8,6 @@ check that a replay reproduces the episode.
 """
 
 import collections
-import json
 import sys
 from pathlib import Path
 
@@ -16,7 +15,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from s7_drawer_replay import action  # noqa: E402
-from s7_drawer_stages import stage  # noqa: E402
+from s7_drawer_stages import episodes, stage  # noqa: E402
 
 from bimanual._native import Sim  # noqa: E402
 
@@ -28,35 +27,31 @@ def rest_heights(sim: Sim, run: str) -> tuple[list[float], list[float], collecti
     ok: list[float] = []
     bad: list[float] = []
     chk: collections.Counter = collections.Counter()
-    for f in sorted(Path(run).glob("eval_open_drawer_seed*/episodes.jsonl")):
-        if not f.parent.name.removeprefix("eval_open_drawer_seed").isdigit():
-            continue
-        for i, line in enumerate(f.open()):
-            ep = json.loads(line)
-            if ep["success"] and i % 5 == 0:  # a replay reproduces the episode?
-                sim.reset(ep["seed"], ep["acting_arm"])
-                for row in ep["trace"]:
-                    sim.step(action(row))
-                    if sim.success:
-                        break
-                chk[sim.success] += 1
-            if not (ep["success"] or stage(ep).startswith("pulled")):
-                continue
-            stab = "right" if ep["acting_arm"] == "left" else "left"
+    for i, ep in enumerate(episodes(run)):
+        if ep["success"] and i % 5 == 0:  # a replay reproduces the episode?
             sim.reset(ep["seed"], ep["acting_arm"])
-            while (a := sim.expert_action()) is not None:
-                sim.step(a)
+            for row in ep["trace"]:
+                sim.step(action(row))
                 if sim.success:
                     break
-            expert_z = sim.tcp_pose(stab)[2]
-            # the policy's stabilizing moves with the gripper closed (not holds)
-            pz = [
-                r[stab]["target"][2]
-                for r in ep["trace"]
-                if r[stab]["outcome"] != "already_there" and not r[stab]["gripper_open"]
-            ]
-            if pz:
-                (ok if ep["success"] else bad).append(100 * (pz[-1] - expert_z))
+            chk[sim.success] += 1
+        if not (ep["success"] or stage(ep).startswith("pulled")):
+            continue
+        stab = "right" if ep["acting_arm"] == "left" else "left"
+        sim.reset(ep["seed"], ep["acting_arm"])
+        while (a := sim.expert_action()) is not None:
+            sim.step(a)
+            if sim.success:
+                break
+        expert_z = sim.tcp_pose(stab)[2]
+        # the policy's stabilizing moves with the gripper closed (not holds)
+        pz = [
+            r[stab]["target"][2]
+            for r in ep["trace"]
+            if r[stab]["outcome"] != "already_there" and not r[stab]["gripper_open"]
+        ]
+        if pz:
+            (ok if ep["success"] else bad).append(100 * (pz[-1] - expert_z))
     return ok, bad, chk
 
 

@@ -43,14 +43,19 @@ def stage(ep: dict) -> str:
     return f"{where} ({end})"
 
 
+def episodes(run: str | Path):
+    """The test episodes of RUN's ``eval_open_drawer_seedN`` folders (not the renamed old tests)."""
+    for f in sorted(Path(run).glob("eval_open_drawer_seed*/episodes.jsonl")):
+        if f.parent.name.removeprefix("eval_open_drawer_seed").isdigit():
+            for line in f.open():
+                yield json.loads(line)
+
+
 def main() -> None:
     for run in sys.argv[1:]:
         c: collections.Counter[str] = collections.Counter()
-        for f in sorted(Path(run).glob("eval_open_drawer_seed*/episodes.jsonl")):
-            if not f.parent.name.removeprefix("eval_open_drawer_seed").isdigit():
-                continue
-            for line in f.open():
-                c[stage(json.loads(line))] += 1
+        for ep in episodes(run):
+            c[stage(ep)] += 1
         by_stage: collections.Counter[str] = collections.Counter()
         for k, v in c.items():
             by_stage[k.split(" (")[0]] += v
