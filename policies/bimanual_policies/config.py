@@ -106,6 +106,16 @@ class ModelConfig:
     #: ``unet``: the k3 block after the global context is added at the 7^3 bottleneck (off: the
     #: context is added and passed through the activation only).
     unet_mid_conv: bool = True
+    #: ``unet``: the heads also regress where in the read voxel the target lies, (dx, dy, dz) in
+    #: voxel units within (-0.5, 0.5), and the arm is sent there instead of the voxel's centre (a
+    #: deviation from PerAct, whose targets are voxel centres). Why: a 50^3 grid over a 0.8 m crop
+    #: has 16 mm voxels, and open_drawer's hold is decided below that: the expert's stabilizing
+    #: hand is commanded 7 mm into the cabinet top, and whether a voxel-centre target lands above
+    #: or below where the top stops the hand decides whether it presses (docs/results.md, "One
+    #: grasp per handle"). The label is the label pose's offset from its voxel's centre; the loss
+    #: a smooth L1 over the moves (``policy_loss``). The voxel's points' mean xyz channels carry
+    #: where the surfaces are within a voxel.
+    translation_offset: bool = False
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -132,6 +142,8 @@ class ModelConfig:
             raise ValueError("unet_upsample 'learned' needs a pointwise fine decoder (unet_fine not 'conv')")
         if self.stay_class and self.architecture != "unet":
             raise ValueError(f"stay_class needs the unet architecture, got {self.architecture!r}")
+        if self.translation_offset and self.architecture != "unet":
+            raise ValueError(f"translation_offset needs the unet architecture, got {self.architecture!r}")
         if self.architecture == "unet" and self.voxel_size % 2:
             raise ValueError(f"the unet architecture needs an even voxel_size, got {self.voxel_size}")
         if self.architecture != "unet" and self.voxel_size % self.patch_size:
@@ -531,6 +543,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="unet with the arm input: one more input channel, the grid's y times the arm's sign (off)",
     )
     p.add_argument(
+        "--translation-offset",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="unet: the heads also regress the target's offset within its voxel, and the arm goes there "
+        "instead of the voxel's centre (off)",
+    )
+    p.add_argument(
         "--balance-keyframes",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -606,9 +625,9 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--repeats``,
-    ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel`` and
-    ``--[no-]stay-class``
-    (the last three as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
+    ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel``,
+    ``--[no-]translation-offset`` and ``--[no-]stay-class``
+    (the last four as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
         changes["augment"] = args.augment
@@ -643,6 +662,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         model["arm_input"] = args.arm_input
     if args.unet_arm_channel is not None:
         model["unet_arm_channel"] = args.unet_arm_channel
+    if getattr(args, "translation_offset", None) is not None:
+        model["translation_offset"] = args.translation_offset
     if args.stay_class is not None:
         model["stay_class"] = args.stay_class
         if args.stay_class and args.hold_keyframes is None:

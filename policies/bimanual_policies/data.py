@@ -551,6 +551,9 @@ class KeyframeDataset(torch.utils.data.Dataset):
             vox_idx = labels.voxel_index(position, demo.bounds, self.size)
             assert vox_idx is not None  # checked at load (no transform) or by _transform
             flat = labels.flat_voxel(vox_idx, self.size)
+        offset = np.zeros(3, np.float32)  # a stay's feeds no loss
+        if self.cfg.model.translation_offset and not s.stay:
+            offset = labels.voxel_offset(position, vox_idx, demo.bounds, self.size)
         voxels = self.voxels(s.demo, s.image, transform)
         a_frames = demo.frames
         low = low_dim_at(
@@ -566,10 +569,13 @@ class KeyframeDataset(torch.utils.data.Dataset):
                 vox_idx = vox_idx.copy()
                 vox_idx[1] = self.size - 1 - vox_idx[1]
                 flat = labels.flat_voxel(vox_idx, self.size)
+                offset = offset * np.array([1, -1, 1], np.float32)  # y -> -y about the grid's centre
         lang, mask = self._lang[instruction]
         extra = {"stay": torch.tensor(s.stay)} if self.cfg.stays(self.role) else {}
         if self.cfg.mirror:
             extra["mirrored"] = torch.tensor(mirror)
+        if self.cfg.model.translation_offset:
+            extra["offset"] = torch.from_numpy(offset)
         return {
             **extra,
             "voxels": torch.from_numpy(voxels),

@@ -164,6 +164,15 @@ def voxel_centre(index: np.ndarray, bounds: np.ndarray, size: int) -> np.ndarray
     return lo + res * np.asarray(index, dtype=np.float64) + res / 2.0
 
 
+def voxel_offset(position: np.ndarray, index: np.ndarray, bounds: np.ndarray, size: int) -> np.ndarray:
+    """(3,) float32: where ``position`` lies in voxel ``index``, from its centre, in voxel units
+    (within [-0.5, 0.5]; ``voxel_centre(index) + offset * res`` gives ``position`` back)."""
+    lo = np.asarray(bounds[0], dtype=np.float64)
+    res = (np.asarray(bounds[1], dtype=np.float64) - lo) / size
+    off = (np.asarray(position, dtype=np.float64) - voxel_centre(index, bounds, size)) / res
+    return np.clip(off, -0.5, 0.5).astype(np.float32)
+
+
 def flat_voxel(index: np.ndarray, size: int) -> int:
     """Row-major flat index ``(ix * S + iy) * S + iz``, the voxel grid's own layout."""
     ix, iy, iz = (int(v) for v in index)

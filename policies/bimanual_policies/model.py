@@ -48,6 +48,9 @@ class PolicyOutput:
     arm: torch.Tensor  # (B, 2)
     #: (B,) logit of the "stay" class beside the Q-map's voxels (``ModelConfig.stay_class``), or None.
     stay: torch.Tensor | None = None
+    #: (B, 3) where in the voxel the heads read the target lies, voxel units in (-0.5, 0.5)
+    #: (``ModelConfig.translation_offset``), or None.
+    offset: torch.Tensor | None = None
 
 
 class GEGLU(nn.Module):
@@ -270,7 +273,8 @@ def _checked_inputs(
 def _output(
     cfg: ModelConfig, q: torch.Tensor, h: torch.Tensor, stay: torch.Tensor | None = None
 ) -> PolicyOutput:
-    """Splits the heads' logits ``h`` (B, 3 x bins + 6) into the output's parts."""
+    """Splits the heads' logits ``h`` (B, 3 x bins + 6 [+ 3]) into the output's parts; the last 3
+    (``cfg.translation_offset``) through ``0.5 tanh`` into the voxel."""
     b, r = h.shape[0], 3 * cfg.rotation_bins
     return PolicyOutput(
         translation=q,
@@ -279,6 +283,7 @@ def _output(
         collision=h[:, r + 2 : r + 4],
         arm=h[:, r + 4 : r + 6],
         stay=stay,
+        offset=0.5 * torch.tanh(h[:, r + 6 : r + 9].float()) if cfg.translation_offset else None,
     )
 
 
@@ -414,7 +419,7 @@ class VoxelUNet(nn.Module):
         #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
         self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
         self.stay_out = nn.Linear(2 * c2, 1) if cfg.stay_class else None
-        n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
+        n_out = 3 * cfg.rotation_bins + 2 + 2 + 2 + (3 if cfg.translation_offset else 0)
         self.heads = nn.Sequential(
             nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),
             nn.LeakyReLU(0.02),
@@ -522,6 +527,8 @@ def random_batch(
         stay = torch.rand(batch, generator=g) < 0.25
         flat = torch.where(stay, s**3, flat)
         extra["stay"] = stay
+    if cfg.translation_offset:
+        extra["offset"] = torch.rand(batch, 3, generator=g) - 0.5
     return {
         **inputs,
         **extra,
@@ -540,8 +547,10 @@ def policy_loss(
     """Cross-entropy on every head, weight 1, summed (PerAct / VoxAct-B); means over the batch. With
     the stay class (``batch["stay"]``), translation is one (S^3 + 1)-way choice and the rotation,
     gripper and collision terms are means over the samples that move (a stay has no target pose).
-    Mirrored draws (``batch["mirrored"]``, ``TrainConfig.mirror``) leave the rotation term out: a
-    reflected gripper pose has two equivalent labels."""
+    With the offset head (``out.offset``), an ``offset`` term: the smooth L1 (``OFFSET_BETA``) of
+    the predicted against the label's offset within the voxel, summed over x, y, z, in voxel
+    units, a mean over the moves. Mirrored draws (``batch["mirrored"]``, ``TrainConfig.mirror``)
+    leave the rotation term out: a reflected gripper pose has two equivalent labels."""
     b = out.translation.shape[0]
     stay = batch.get("stay")
     if stay is not None and out.stay is None:
@@ -574,7 +583,21 @@ def policy_loss(
         "collision": mean(F.cross_entropy(out.collision, batch["collision"], reduction="none"), moves),
         "arm": F.cross_entropy(out.arm, batch["arm"]),
     }
+    if out.offset is not None:
+        if "offset" not in batch:
+            raise ValueError(
+                "the network has the offset head (ModelConfig.translation_offset), the batch no offset labels"
+            )
+        off = F.smooth_l1_loss(
+            out.offset.float(), batch["offset"].float(), beta=OFFSET_BETA, reduction="none"
+        )
+        terms["offset"] = mean(off.sum(1), moves)
     return sum(terms.values()), terms  # type: ignore[return-value]
+
+
+#: ``policy_loss``'s offset term: smooth L1, quadratic within this many voxels of the label (an
+#: L1 beyond, so the term stays on the cross-entropies' scale).
+OFFSET_BETA: float = 0.1
 
 
 #: ``accuracy``'s ``rot_within10``: the predicted rotation within this angle of the label's.
@@ -600,7 +623,9 @@ def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, flo
     all exact and the rotation within 10 degrees, gripper / collision correct. With the stay
     class: ``stay_acc`` (stay predicted exactly when labelled), a stay mixed up with a move counts
     as S voxels off, and the rotation, gripper and collision metrics are over the samples that
-    move."""
+    move. With the offset head and labels: ``trans_err_fine_vox``, the mean Euclidean distance
+    (voxels) from where the arm would be sent (the argmax voxel plus its offset; the heads read at
+    the voxel ``out`` was computed with) to the label's position, over the moves."""
     b, s = out.translation.shape[0], out.translation.shape[-1]
     flat = out.translation.reshape(b, -1).argmax(-1)
     idx = unflat_voxels(flat, s)
@@ -609,8 +634,19 @@ def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, flo
     rot_near = _rotation_within(out.rotation.argmax(-1), batch["rotation"], ROTATION_NEAR_DEG)
     grip_ok = (out.gripper.argmax(-1) == batch["gripper"]).float()
     coll_ok = (out.collision.argmax(-1) == batch["collision"]).float()
+    fine = {}
+    if out.offset is not None and "offset" in batch:
+        sent = idx.float() + out.offset.float()
+        label = batch["translation"].float() + batch["offset"].float()
+        d = (sent - label).norm(dim=-1)
+        if "stay" in batch:
+            w = (~batch["stay"].bool()).float()
+            fine["trans_err_fine_vox"] = ((d * w).sum() / w.sum().clamp(min=1.0)).item()
+        else:
+            fine["trans_err_fine_vox"] = d.mean().item()
     if "stay" not in batch:
         return {
+            **fine,
             "trans_exact": (err == 0).float().mean().item(),
             "trans_within3": (err <= 3).float().mean().item(),
             "trans_err_vox": err.float().mean().item(),
@@ -624,6 +660,7 @@ def accuracy(out: PolicyOutput, batch: dict[str, torch.Tensor]) -> dict[str, flo
     moves = (~stay).float()
     n = moves.sum().clamp(min=1.0)
     return {
+        **fine,
         "trans_exact": (err == 0).float().mean().item(),
         "trans_within3": (err <= 3).float().mean().item(),
         "trans_err_vox": err.float().mean().item(),

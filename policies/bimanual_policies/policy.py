@@ -36,7 +36,8 @@ HOLD_RULES: tuple[str, ...] = ("commanded", "current")
 HOLD_DEFAULT = "commanded"
 #: Where in the arg-max voxel the arm is sent (``BimanualPolicy.decode``): ``argmax``, its centre
 #: (PerAct), or ``local-mean``, the mean of the 3 x 3 x 3 voxel centres around it weighted by the
-#: Q-map's softmax over them (sub-voxel; a deviation).
+#: Q-map's softmax over them (sub-voxel; a deviation). A network with the offset head
+#: (``ModelConfig.translation_offset``) sends ``argmax`` to the voxel's centre plus its offset.
 DECODE_RULES: tuple[str, ...] = ("argmax", "local-mean")
 DECODE_DEFAULT = "argmax"
 _ARM_ACTION = int(_native.ARM_ACTION_DIM)
@@ -172,6 +173,8 @@ class BimanualPolicy:
         arm_id = ARMS[int(out.arm[0].argmax())]
         arm = known if known is not None else arm_id
         position = labels.voxel_centre(idx, bounds, s)
+        if out.offset is not None:  # the offset head: where in the voxel (ModelConfig.translation_offset)
+            position = position + out.offset[0].double().cpu().numpy() * (bounds[1] - bounds[0]) / s
         if self.decode == "local-mean":
             position = self._local_mean(q.float().cpu().numpy(), idx, bounds, s)
         return Prediction(
