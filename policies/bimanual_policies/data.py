@@ -98,6 +98,14 @@ def mirror_grid(grid: np.ndarray, saliency_channels: int) -> np.ndarray:
     return out
 
 
+def mirror_bounds(bounds: np.ndarray) -> np.ndarray:
+    """A crop (2, 3) reflected through the world's y = 0 plane, as ``mirror_grid``'s grid: the y
+    bounds negated and swapped."""
+    out = np.array(bounds, copy=True)
+    out[0, 1], out[1, 1] = -bounds[1, 1], -bounds[0, 1]
+    return out
+
+
 def mirror_low_dim(low: np.ndarray) -> np.ndarray:
     """The proprio vector (``_native.LOW_DIM_FIELDS``) with the two arms' entries swapped."""
     fields = list(_native.LOW_DIM_FIELDS)
@@ -574,8 +582,11 @@ class KeyframeDataset(torch.utils.data.Dataset):
         extra = {"stay": torch.tensor(s.stay)} if self.cfg.stays(self.role) else {}
         if self.cfg.mirror:
             extra["mirrored"] = torch.tensor(mirror)
-        if self.cfg.model.translation_offset:
+        if self.cfg.model.translation_offset:  # with the crop the offset head places the points in
             extra["offset"] = torch.from_numpy(offset)
+            extra["bounds"] = torch.from_numpy(
+                mirror_bounds(demo.bounds) if mirror else demo.bounds.copy()
+            ).float()
         return {
             **extra,
             "voxels": torch.from_numpy(voxels),

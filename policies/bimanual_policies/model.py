@@ -35,6 +35,11 @@ from bimanual import _native
 from bimanual_policies.config import ModelConfig
 
 LOW_DIM: int = 7
+#: The offset head's neighbourhood: the 3^3 voxels around the target's (``VoxelUNet._local_geometry``).
+_LOCAL_STEPS: list[tuple[int, int, int]] = [
+    (i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+]
+LOCAL_CELLS: int = len(_LOCAL_STEPS)
 
 
 @dataclass
@@ -49,7 +54,7 @@ class PolicyOutput:
     #: (B,) logit of the "stay" class beside the Q-map's voxels (``ModelConfig.stay_class``), or None.
     stay: torch.Tensor | None = None
     #: (B, 3) where in the voxel the heads read the target lies, voxel units in (-0.5, 0.5)
-    #: (``ModelConfig.translation_offset``), or None.
+    #: (``ModelConfig.translation_offset``, ``VoxelUNet``'s offset head), or None.
     offset: torch.Tensor | None = None
 
 
@@ -273,8 +278,7 @@ def _checked_inputs(
 def _output(
     cfg: ModelConfig, q: torch.Tensor, h: torch.Tensor, stay: torch.Tensor | None = None
 ) -> PolicyOutput:
-    """Splits the heads' logits ``h`` (B, 3 x bins + 6 [+ 3]) into the output's parts; the last 3
-    (``cfg.translation_offset``) through ``0.5 tanh`` into the voxel."""
+    """Splits the heads' logits ``h`` (B, 3 x bins + 6) into the output's parts."""
     b, r = h.shape[0], 3 * cfg.rotation_bins
     return PolicyOutput(
         translation=q,
@@ -283,7 +287,6 @@ def _output(
         collision=h[:, r + 2 : r + 4],
         arm=h[:, r + 4 : r + 6],
         stay=stay,
-        offset=0.5 * torch.tanh(h[:, r + 6 : r + 9].float()) if cfg.translation_offset else None,
     )
 
 
@@ -419,13 +422,26 @@ class VoxelUNet(nn.Module):
         #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
         self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
         self.stay_out = nn.Linear(2 * c2, 1) if cfg.stay_class else None
-        n_out = 3 * cfg.rotation_bins + 2 + 2 + 2 + (3 if cfg.translation_offset else 0)
+        n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
         self.heads = nn.Sequential(
             nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),
             nn.LeakyReLU(0.02),
             nn.Linear(cfg.head_hidden, cfg.head_hidden),
             nn.LeakyReLU(0.02),
             nn.Linear(cfg.head_hidden, n_out),
+        )
+        #: The mean-xyz channels (the offset head's local geometry).
+        self.xyz = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["xyz"])
+        # The offset head (``cfg.translation_offset``): the fine and 13^3 features at the voxel and
+        # the local geometry (``_local_geometry``), to 3 numbers.
+        self.offset_head = (
+            nn.Sequential(
+                nn.Linear(c0 + c1 + LOCAL_CELLS * 4, cfg.head_hidden // 2),
+                nn.LeakyReLU(0.02),
+                nn.Linear(cfg.head_hidden // 2, 3),
+            )
+            if cfg.translation_offset
+            else None
         )
 
     def forward(
@@ -436,12 +452,21 @@ class VoxelUNet(nn.Module):
         lang_mask: torch.Tensor,
         arm: torch.Tensor | None = None,
         at: torch.Tensor | None = None,
+        bounds: torch.Tensor | None = None,
     ) -> PolicyOutput:
         """``arm`` as :class:`BimanualPerceiver`'s. ``at`` (B, 3) long: the voxel whose features
-        the heads read (training: the label's); None: the Q-map's argmax (inference)."""
+        the heads read (training: the label's); None: the Q-map's argmax (inference). ``bounds``
+        (B, 2, 3): the grid's crop (min, max corners, m), which the offset head needs
+        (``cfg.translation_offset``) to place the voxels' mean xyz within the grid."""
         cfg = self.cfg
         b, s = voxels.shape[0], cfg.voxel_size
         low_dim = _checked_inputs(cfg, self.in_channels, voxels, low_dim, arm)
+        if self.offset_head is not None and (bounds is None or bounds.shape != (b, 2, 3)):
+            got = None if bounds is None else tuple(bounds.shape)
+            raise ValueError(
+                f"the offset head (translation_offset) needs the crop: bounds must be ({b}, 2, 3), got {got}"
+            )
+        grid = voxels
         m = lang_mask.to(lang.dtype)[..., None]
         lang_mean = (lang * m).sum(1) / m.sum(1).clamp(min=1.0)
         cond = self.proprio(low_dim) + self.lang_proj(lang_mean)
@@ -494,7 +519,31 @@ class VoxelUNet(nn.Module):
         i1 = ((i0 + 1) // 2).clamp(max=e1.shape[2] - 1)
         f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
         stay = None if self.stay_out is None else self.stay_out(glob)[:, 0]
-        return _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), stay)
+        out = _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), stay)
+        if self.offset_head is not None:
+            assert bounds is not None  # checked above
+            local = self._local_geometry(grid, at, bounds)
+            raw = self.offset_head(torch.cat([f0, f1, local.to(f0.dtype)], dim=1))
+            out.offset = 0.5 * torch.tanh(raw.float())
+        return out
+
+    def _local_geometry(self, grid: torch.Tensor, at: torch.Tensor, bounds: torch.Tensor) -> torch.Tensor:
+        """(B, 27 x 4) the points around voxel ``at``: for each voxel of its 3^3 block (clamped at the
+        grid's faces), the mean xyz of its points in voxel units from ``at``'s centre (0 where empty)
+        and its occupancy. The mean-xyz channels are metres in the world; the crop turns them into
+        where in the grid, and so within a voxel, the surfaces lie: a geometry the convolutions'
+        features (at 25^3 and coarser) do not resolve."""
+        b, s = grid.shape[0], self.cfg.voxel_size
+        d = torch.tensor(_LOCAL_STEPS, device=grid.device)
+        idx = (at[:, None, :] + d[None]).clamp(0, s - 1)  # (B, 27, 3)
+        rows = torch.arange(b, device=grid.device)[:, None].expand(b, LOCAL_CELLS)
+        cells = grid[rows, :, idx[..., 0], idx[..., 1], idx[..., 2]].float()  # (B, 27, C)
+        lo, hi = bounds[:, 0].float(), bounds[:, 1].float()
+        res = (hi - lo) / s
+        occ = (cells[..., self.occupancy] != 0).float()
+        xyz = cells[..., self.xyz : self.xyz + 3]
+        rel = ((xyz - lo[:, None]) / res[:, None] - at[:, None].float() - 0.5) * occ[..., None]
+        return torch.cat([rel, occ[..., None]], dim=-1).reshape(b, -1)
 
     def _up(self, x: torch.Tensor, size) -> torch.Tensor:
         if self.cfg.unet_upsample in ("nearest", "learned"):
@@ -529,6 +578,7 @@ def random_batch(
         extra["stay"] = stay
     if cfg.translation_offset:
         extra["offset"] = torch.rand(batch, 3, generator=g) - 0.5
+        extra["bounds"] = torch.tensor([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]).expand(batch, 2, 3).clone()
     return {
         **inputs,
         **extra,

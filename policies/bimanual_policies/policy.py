@@ -165,11 +165,12 @@ class BimanualPolicy:
                     "this run's networks take the arm they move (arm_input), so info needs 'acting_arm'"
                 )
             arm_in = torch.tensor([labels.ARM_IDS[known]], device=self.device)
-        out = self.models[role](t(vox), t(low), t(lang), t(mask), arm_in)
+        bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
+        kw = {"bounds": t(bounds.astype(np.float32))} if self.cfg.model.translation_offset else {}
+        out = self.models[role](t(vox), t(low), t(lang), t(mask), arm_in, **kw)
         q = out.translation[0]
         flat = int(q.reshape(-1).argmax())
         idx = labels.unflat_voxel(flat, s)
-        bounds = np.asarray(info["voxel_bounds"], dtype=np.float64)
         arm_id = ARMS[int(out.arm[0].argmax())]
         arm = known if known is not None else arm_id
         position = labels.voxel_centre(idx, bounds, s)

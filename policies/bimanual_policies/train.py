@@ -91,7 +91,8 @@ def forward(model: torch.nn.Module, batch: dict[str, torch.Tensor], teacher: boo
     read them at the label's (training and the validation loss); otherwise at the Q-map's argmax,
     as when acting."""
     at = batch["translation"] if teacher else None
-    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"], batch["arm"], at)
+    kw = {"bounds": batch["bounds"]} if "bounds" in batch else {}  # the offset head's crop
+    return model(batch["voxels"], batch["low_dim"], batch["lang"], batch["lang_mask"], batch["arm"], at, **kw)
 
 
 def reads_at_voxel(model: torch.nn.Module) -> bool:

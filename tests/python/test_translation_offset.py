@@ -149,6 +149,51 @@ def test_offset_head_loss_metrics_and_config():
     assert "trans_err_fine_vox" not in accuracy(o0, b0)
 
 
+def test_the_offset_head_reads_where_the_points_lie_around_the_voxel(demos):
+    from bimanual import _native
+
+    m = get_config("cpu-small").replace(**OFFSET).model
+    net = VoxelUNet(m, 10, 16)
+    s = m.voxel_size
+    ch = _native.voxel_channels(0)
+    bounds = torch.tensor([[[0.2, -0.4, 0.0], [1.0, 0.4, 0.8]]])
+    res = 0.8 / s
+    grid = torch.zeros(1, 10, s, s, s)
+    at = torch.tensor([[7, 9, 11]])
+    # one point cloud voxel above the target's, its points 0.3 voxel above that voxel's centre
+    grid[0, ch["occupancy"], 7, 9, 12] = 1.0
+    grid[0, ch["xyz"] : ch["xyz"] + 3, 7, 9, 12] = bounds[0, 0] + res * (torch.tensor([7, 9, 12]) + 0.5)
+    grid[0, ch["xyz"] + 2, 7, 9, 12] += 0.3 * res
+    local = net._local_geometry(grid, at, bounds).reshape(27, 4)
+    k = [(0, 0, 1) == (i, j, kk) for i in (-1, 0, 1) for j in (-1, 0, 1) for kk in (-1, 0, 1)].index(True)
+    assert torch.allclose(local[k], torch.tensor([0.0, 0.0, 1.3, 1.0]), atol=1e-4)
+    assert local[[i for i in range(27) if i != k]].abs().sum() == 0
+    with pytest.raises(ValueError, match="needs the crop"):
+        net(
+            grid,
+            torch.zeros(1, 7),
+            torch.zeros(1, m.lang_tokens, 16),
+            torch.ones(1, m.lang_tokens, dtype=torch.bool),
+            torch.zeros(1, dtype=torch.long),
+        )
+    # A mirrored draw's crop is mirrored with its grid: the same points, y negated, the block flipped in y.
+    cfg = get_config("cpu-small").replace(mirror=True, augment=False, **OFFSET)
+    d = _dataset(demos, cfg)
+    seed = next(k for k in range(40) if d.mirrored(k))
+    near = 0
+    for i in range(len(d)):
+        plain, mirrored = d[(i, None)], d[(i, seed)]
+        a = net._local_geometry(plain["voxels"][None], plain["translation"][None], plain["bounds"][None])
+        b = net._local_geometry(
+            mirrored["voxels"][None], mirrored["translation"][None], mirrored["bounds"][None]
+        )
+        a, b = a.reshape(3, 3, 3, 4), b.reshape(3, 3, 3, 4).flip(1)
+        b[..., 1] *= -1
+        assert torch.allclose(a, b, atol=1e-4)
+        near += int(a[..., 3].sum() > 0)
+    assert near > 0  # some labels lie next to points (a grasp, the hand on the top)
+
+
 def test_the_offset_head_fits_the_labels_and_the_policy_goes_there(demos, tmp_path):
     cfg = get_config("cpu-small").replace(optimizer="adamw", lr=2e-3, **OFFSET)
     d = _dataset(demos, cfg)
