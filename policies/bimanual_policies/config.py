@@ -106,15 +106,15 @@ class ModelConfig:
     #: ``unet``: the k3 block after the global context is added at the 7^3 bottleneck (off: the
     #: context is added and passed through the activation only).
     unet_mid_conv: bool = True
-    #: ``unet``: the heads also regress where in the read voxel the target lies, (dx, dy, dz) in
-    #: voxel units within (-0.5, 0.5), and the arm is sent there instead of the voxel's centre (a
-    #: deviation from PerAct, whose targets are voxel centres). Why: a 50^3 grid over a 0.8 m crop
-    #: has 16 mm voxels, and open_drawer's hold is decided below that: the expert's stabilizing
-    #: hand is commanded 7 mm into the cabinet top, and whether a voxel-centre target lands above
-    #: or below where the top stops the hand decides whether it presses (docs/results.md, "One
-    #: grasp per handle"). The label is the label pose's offset from its voxel's centre; the loss
-    #: a smooth L1 over the moves (``policy_loss``). The voxel's points' mean xyz channels carry
-    #: where the surfaces are within a voxel.
+    #: ``unet``: an offset head regresses where in the read voxel the target lies, (dx, dy, dz) in
+    #: voxel units within (-0.5, 0.5), from the features at the voxel and the points of the 3^3
+    #: voxels around it (``VoxelUNet._local_geometry``), and the arm is sent there instead of the
+    #: voxel's centre (a deviation from PerAct, whose targets are voxel centres). Why: a 50^3 grid
+    #: over a 0.8 m crop has 16 mm voxels, and open_drawer's hold is decided below that: the
+    #: expert's stabilizing hand is commanded 7 mm into the cabinet top. The label is the label
+    #: pose's offset from its voxel's centre; the loss a smooth L1 over the moves (``policy_loss``).
+    #: Measured with commanded labels on open_drawer: the failures after the pull halve, validation
+    #: shows no gain (docs/results.md, "The press"), so off in every named config.
     translation_offset: bool = False
 
     def __post_init__(self) -> None:
@@ -546,7 +546,7 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         "--translation-offset",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="unet: the heads also regress the target's offset within its voxel, and the arm goes there "
+        help="unet: an offset head places the target within its voxel, and the arm goes there "
         "instead of the voxel's centre (off)",
     )
     p.add_argument(
