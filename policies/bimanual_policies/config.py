@@ -116,6 +116,13 @@ class ModelConfig:
     #: Measured with commanded labels on open_drawer: the failures after the pull halve, validation
     #: shows no gain (docs/results.md, "The press"), so off in every named config.
     translation_offset: bool = False
+    #: ``unet`` with ``stay_class``: the stay logit also reads a map, one more 1x1x1 output on the
+    #: fine (S/2)^3 features, pooled by log-sum-exp over its cells (added to the global logit), so
+    #: that "stay" and "move" are two maps of evidence on one scale: the voxels' total mass is the
+    #: same log-sum-exp over the coarse Q-map. Why: the global logit reads the max-pooled 7^3
+    #: bottleneck, where an opened drawer is a small change; put_item_in_drawer's acting hand
+    #: waited too long or left too early in 28-42 of 100 test episodes (docs/results.md).
+    stay_map: bool = False
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -142,6 +149,8 @@ class ModelConfig:
             raise ValueError("unet_upsample 'learned' needs a pointwise fine decoder (unet_fine not 'conv')")
         if self.stay_class and self.architecture != "unet":
             raise ValueError(f"stay_class needs the unet architecture, got {self.architecture!r}")
+        if self.stay_map and not self.stay_class:
+            raise ValueError("stay_map is a second input of the stay logit: it needs stay_class")
         if self.translation_offset and self.architecture != "unet":
             raise ValueError(f"translation_offset needs the unet architecture, got {self.architecture!r}")
         if self.architecture == "unet" and self.voxel_size % 2:
@@ -318,7 +327,7 @@ class TrainConfig:
         """The network config of ``role``: ``model``, without the stay class where ``stay_roles``
         leaves the role out."""
         if self.model.stay_class and role not in self.stay_roles:
-            return dataclasses.replace(self.model, stay_class=False)
+            return dataclasses.replace(self.model, stay_class=False, stay_map=False)
         return self.model
 
     def stays(self, role: str) -> bool:
@@ -568,6 +577,12 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="unet: hold keyframes are a 'stay' class beside the voxels (implies --hold-keyframes; off)",
     )
     p.add_argument(
+        "--stay-map",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="unet with --stay-class: the stay logit also pools a map of the fine features (off)",
+    )
+    p.add_argument(
         "--label-pose",
         choices=("achieved", "commanded"),
         default=None,
@@ -626,8 +641,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--repeats``,
     ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel``,
-    ``--[no-]translation-offset`` and ``--[no-]stay-class``
-    (the last four as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
+    ``--[no-]translation-offset``, ``--[no-]stay-class`` and ``--[no-]stay-map``
+    (the last five as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
         changes["augment"] = args.augment
@@ -668,6 +683,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         model["stay_class"] = args.stay_class
         if args.stay_class and args.hold_keyframes is None:
             changes["hold_keyframes"] = True  # the stay class labels the holds
+    if getattr(args, "stay_map", None) is not None:
+        model["stay_map"] = args.stay_map
     if model:
         changes["model"] = model
     return changes

@@ -422,6 +422,8 @@ class VoxelUNet(nn.Module):
         #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
         self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
         self.stay_out = nn.Linear(2 * c2, 1) if cfg.stay_class else None
+        # ``cfg.stay_map``: per fine cell, evidence for "stay", pooled by log-sum-exp.
+        self.stay_map = nn.Conv3d(c0, 1, 1) if cfg.stay_map else None
         n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
         self.heads = nn.Sequential(
             nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),
@@ -519,6 +521,9 @@ class VoxelUNet(nn.Module):
         i1 = ((i0 + 1) // 2).clamp(max=e1.shape[2] - 1)
         f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
         stay = None if self.stay_out is None else self.stay_out(glob)[:, 0]
+        if self.stay_map is not None:
+            assert stay is not None  # the config checks stay_map has stay_class
+            stay = stay.float() + _pointwise(d0, self.stay_map).float().reshape(b, -1).logsumexp(-1)
         out = _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), stay)
         if self.offset_head is not None:
             assert bounds is not None  # checked above

@@ -1265,3 +1265,49 @@ def test_a_keyframe_outside_the_crop_is_skipped_or_dropped_as_a_call(tmp_path):
         assert skip.keyframe_rule == drop.keyframe_rule == "step-end"
     with pytest.raises(ValueError, match="outside_crop"):
         get_config("cpu").replace(outside_crop="clip")
+
+
+def test_stay_map_pools_a_fine_map_into_the_stay_logit():
+    import argparse
+
+    from bimanual_policies.cli import add_train_arguments, config_from_args
+
+    with pytest.raises(ValueError, match="stay_map .* needs stay_class"):
+        ModelConfig(stay_map=True)
+    cfg = get_config("cpu-small").replace(**_stay(model={"stay_class": True, "stay_map": True}))
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    assert not cfg.replace(stay_roles=("acting",)).role_model("stabilizing").stay_map
+    p = argparse.ArgumentParser()
+    add_train_arguments(p)
+    on = config_from_args(p.parse_args(["--data", "d.h5", "--out", "r", "--stay-class", "--stay-map"]))
+    assert on.model.stay_map and on.model.stay_class
+    torch.manual_seed(0)
+    net = VoxelUNet(cfg.model, 10, 16).eval()
+    b = random_batch(cfg.model, 10, 16, batch=4, seed=5)
+    args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"], b["translation"])
+    out = net(*args)
+    # the reference: the global logit plus the log-sum-exp of the map's 1x1x1 over the fine cells
+    assert cfg.model.unet_fine == "conv"  # the fine features are dec0's output
+    seen: dict = {}
+    hooks = [
+        net.dec0.register_forward_hook(lambda m, i, o: seen.__setitem__("d0", o)),
+        net.stay_out.register_forward_hook(lambda m, i, o: seen.__setitem__("g", o[:, 0])),
+    ]
+    with torch.no_grad():
+        out = net(*args)
+        w, bias = net.stay_map.weight, net.stay_map.bias
+        ref = seen["g"] + torch.nn.functional.conv3d(seen["d0"], w, bias).flatten(1).logsumexp(1)
+    for h in hooks:
+        h.remove()
+    assert torch.allclose(out.stay, ref, atol=1e-5)
+    # a map that says "stay" at one cell lifts the logit by about that evidence
+    with torch.no_grad():
+        net.stay_map.bias.fill_(20.0)
+        lifted = net(*args).stay
+    assert torch.all(lifted > out.stay + 10)
+    net.train()
+    stay = torch.tensor([True, False, True, False])
+    flat = torch.where(stay, cfg.model.voxel_size**3, b["translation_flat"])
+    loss, _ = policy_loss(net(*args), {**b, "stay": stay, "translation_flat": flat})
+    loss.backward()
+    assert net.stay_map.weight.grad.abs().sum() > 0
