@@ -228,6 +228,29 @@ def main_job_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--runs", nargs="+", required=True, help="two or more training runs of one config (seeds differ)"
+    )
+    p.add_argument(
+        "--out", required=True, help="the ensemble's run folder (new); evaluate it with `bimanual eval`"
+    )
+
+
+def ensemble_command(args: argparse.Namespace) -> int:
+    from bimanual_policies.ensemble import make_ensemble
+
+    try:
+        info = make_ensemble(args.runs, args.out)
+    except (ValueError, FileNotFoundError, FileExistsError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for m in info["members"]:
+        print(f"  {m['run']} (seed {m['seed']}): checkpoints {m['steps']}")
+    print(f"ensemble of {len(info['members'])} runs written to {args.out}")
+    return 0
+
+
 class Command(NamedTuple):
     """One command: what an entry point of the ``bimanual.commands`` group points at."""
 
@@ -260,6 +283,11 @@ ENCODED_DEMOS = Command(
     add_encoded_demos_arguments,
     encoded_demos_command,
 )
+ENSEMBLE = Command(
+    "several training runs of one config as one policy (their probabilities averaged)",
+    add_ensemble_arguments,
+    ensemble_command,
+)
 
 #: name -> Command: what ``bimanual`` finds through the entry points (policies/pyproject.toml).
 COMMANDS = {
@@ -271,6 +299,7 @@ COMMANDS = {
     "results": RESULTS,
     "moves": MOVES,
     "encoded-demos": ENCODED_DEMOS,
+    "ensemble": ENSEMBLE,
 }
 
 

@@ -20,6 +20,7 @@ import torch
 
 from bimanual import _native
 from bimanual_policies import checkpoint as ckpt
+from bimanual_policies import ensemble
 from bimanual_policies import labels
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES, role_arm, time_feature
@@ -100,7 +101,7 @@ class BimanualPolicy:
         decode: str = DECODE_DEFAULT,
     ) -> BimanualPolicy:
         """The run's networks at ``step`` (default: the run's ``selection.json``, else the last
-        checkpoint); ``acting_step`` /
+        checkpoint; an ensemble folder, ``bimanual_policies.ensemble``, its members'); ``acting_step`` /
         ``stabilizing_step`` pick each role's checkpoint separately (checkpoint selection)."""
         run = Path(run)
         if not (run / "config.json").is_file():
@@ -113,7 +114,12 @@ class BimanualPolicy:
             "acting": acting_step or default["acting"],
             "stabilizing": stabilizing_step or default["stabilizing"],
         }
-        models = build_models(cfg, language.dim)
+        group = ensemble.members(run)
+        if group is None:
+            models = build_models(cfg, language.dim)
+        else:  # an ensemble run folder (bimanual_policies.ensemble)
+            in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
+            models = ensemble.build_ensemble_models(cfg, in_ch, language.dim, len(group))
         for role, m in models.items():
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")

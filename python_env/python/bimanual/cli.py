@@ -28,7 +28,17 @@ from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
 #: The entry-point group other packages declare their ``bimanual`` commands in.
 ENTRY_POINT_GROUP = "bimanual.commands"
 #: The commands the learning package declares there: only to say how to get them when it is missing.
-LEARNING_COMMANDS = ("train", "eval", "ablate", "qmap", "moves", "main-job", "results", "encoded-demos")
+LEARNING_COMMANDS = (
+    "train",
+    "eval",
+    "ablate",
+    "qmap",
+    "moves",
+    "main-job",
+    "results",
+    "encoded-demos",
+    "ensemble",
+)
 #: How to get them.
 INSTALL_HINT = "pip install -e policies (or bash scripts/install.sh)"
 #: The simulator's own commands.
@@ -44,7 +54,7 @@ def plugin_commands() -> dict[str, tuple]:
             continue
         try:
             help_, add, run = ep.load()
-        except ImportError as e:
+        except (ImportError, AttributeError) as e:  # a package older than its entry points too
             print(
                 f"warning: bimanual command {ep.name!r} ({ep.value}) cannot be loaded: {e}", file=sys.stderr
             )

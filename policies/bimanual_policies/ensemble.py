@@ -1,0 +1,166 @@
+"""Ensembles: several independently trained runs of one config as one policy.
+
+Each role's networks vote by their probabilities: the translation classes (the S^3 voxels and,
+with ``ModelConfig.stay_class``, "stay") are averaged as probabilities, the arg-max of the mean
+picks the voxel, and every member's heads (rotation, gripper, collision, arm id) read their own
+features at *that* voxel (the U-Net's heads read at a voxel, ``VoxelUNet.reads_at_voxel``), and are
+averaged the same way. Why: a 10-demo network is right on a move about 80 % of the time, and
+its errors differ from one training seed to the next; an episode needs every move right.
+
+An ensemble is a run folder (``make_ensemble``, ``bimanual ensemble``), so ``BimanualPolicy.load``,
+``bimanual eval`` and the selection read it as any run: ``config.json`` and ``language.json`` are
+its members' (which must agree on everything but the training seed), ``ensemble.json`` names the
+members and the checkpoints they contribute, and its one checkpoint, step 0, holds those weights
+(``members.<i>.<parameter>``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from bimanual_policies import checkpoint as ckpt
+from bimanual_policies.config import TrainConfig
+from bimanual_policies.data import ROLES
+from bimanual_policies.model import PolicyOutput, build_model, unflat_voxels
+
+#: The file that makes a run folder an ensemble.
+ENSEMBLE_FILE = "ensemble.json"
+#: The step of an ensemble's one checkpoint.
+ENSEMBLE_STEP = 0
+
+
+def _mean_log_prob(logits: list[torch.Tensor], dim: int) -> torch.Tensor:
+    """log of the mean of the members' softmax probabilities along ``dim`` (float32)."""
+    lp = torch.stack([torch.log_softmax(x.float(), dim=dim) for x in logits])
+    return torch.logsumexp(lp, dim=0) - torch.log(torch.tensor(float(len(logits))))
+
+
+class EnsembleNet(nn.Module):
+    """One role's members as one network: ``forward`` takes and returns what a member's does, with
+    log mean probabilities in place of logits (an arg-max reads them the same way)."""
+
+    def __init__(self, members: list[nn.Module]):
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError(f"an ensemble needs at least 2 members, got {len(members)}")
+        self.members = nn.ModuleList(members)
+        self.reads_at_voxel = bool(getattr(members[0], "reads_at_voxel", False))
+
+    def forward(self, voxels, low_dim, lang, lang_mask, arm=None, at=None, bounds=None) -> PolicyOutput:
+        kw = {} if bounds is None else {"bounds": bounds}
+        outs = [m(voxels, low_dim, lang, lang_mask, arm, at, **kw) for m in self.members]
+        b = voxels.shape[0]
+        shape = outs[0].translation.shape
+        stays = [o.stay for o in outs]
+        if any(s is None for s in stays) and not all(s is None for s in stays):
+            raise ValueError("the ensemble's members disagree on the stay class")
+        cls = [
+            o.translation.reshape(b, -1)
+            if o.stay is None
+            else torch.cat([o.translation.reshape(b, -1), o.stay[:, None]], 1)
+            for o in outs
+        ]
+        trans = _mean_log_prob(cls, 1)
+        stay = None if stays[0] is None else trans[:, -1]
+        q = trans[:, : shape[1:].numel()].reshape(shape)
+        if self.reads_at_voxel and at is None:  # every member's heads at the ensemble's voxel
+            at = unflat_voxels(q.reshape(b, -1).argmax(-1), shape[-1])
+            outs = [m(voxels, low_dim, lang, lang_mask, arm, at, **kw) for m in self.members]
+        offsets = [o.offset for o in outs]
+        return PolicyOutput(
+            translation=q,
+            rotation=_mean_log_prob([o.rotation for o in outs], -1),
+            gripper=_mean_log_prob([o.gripper for o in outs], -1),
+            collision=_mean_log_prob([o.collision for o in outs], -1),
+            arm=_mean_log_prob([o.arm for o in outs], -1),
+            stay=stay,
+            offset=None if offsets[0] is None else torch.stack(offsets).mean(0),
+        )
+
+
+def members(run: str | Path) -> list[dict[str, Any]] | None:
+    """The members of the ensemble at ``run`` (``ensemble.json``), or None for a plain run."""
+    f = Path(run) / ENSEMBLE_FILE
+    if not f.is_file():
+        return None
+    return list(json.loads(f.read_text())["members"])
+
+
+def build_ensemble_models(cfg: TrainConfig, in_channels: int, lang_dim: int, n: int) -> dict[str, nn.Module]:
+    """Each role's ``EnsembleNet`` of ``n`` fresh members of ``cfg``'s networks."""
+    return {
+        role: EnsembleNet([build_model(cfg.role_model(role), in_channels, lang_dim) for _ in range(n)])
+        for role in ROLES
+    }
+
+
+def _comparable(cfg: TrainConfig) -> dict[str, Any]:
+    d = cfg.to_dict()
+    d.pop("seed")
+    return d
+
+
+def make_ensemble(runs: list[str | Path], out: str | Path) -> dict[str, Any]:
+    """Writes the ensemble of ``runs`` (each at its chosen checkpoints: ``selection.json``, else
+    the last) to the run folder ``out``, and returns its ``ensemble.json``. The runs must share
+    their config but for the seed, and their language encoder; ``out`` must not exist yet."""
+    runs = [Path(r) for r in runs]
+    out = Path(out)
+    if len(runs) < 2:
+        raise ValueError(f"an ensemble needs at least 2 runs, got {len(runs)}")
+    if len({r.resolve() for r in runs}) != len(runs):
+        raise ValueError(f"a run is listed twice: {[str(r) for r in runs]}")
+    if out.exists():
+        raise FileExistsError(f"{out} exists: an ensemble is written to a new folder")
+    cfgs, langs = [], []
+    for r in runs:
+        if not (r / "config.json").is_file():
+            raise FileNotFoundError(f"{r} is not a training run (no config.json)")
+        if members(r) is not None:
+            raise ValueError(f"{r} is an ensemble itself: list its members instead")
+        cfgs.append(TrainConfig.load(r / "config.json"))
+        langs.append(json.loads((r / "language.json").read_text()))
+    for r, c, lang in zip(runs[1:], cfgs[1:], langs[1:], strict=True):
+        if _comparable(c) != _comparable(cfgs[0]):
+            diff = sorted(k for k, v in _comparable(c).items() if _comparable(cfgs[0]).get(k) != v)
+            raise ValueError(f"{r} has another config than {runs[0]} (differs in {diff}): not one ensemble")
+        if lang != langs[0]:
+            raise ValueError(f"{r} has another language encoder than {runs[0]}")
+    steps = [ckpt.default_steps(r) for r in runs]
+    out.mkdir(parents=True)
+    try:
+        shutil.copyfile(runs[0] / "config.json", out / "config.json")
+        shutil.copyfile(runs[0] / "language.json", out / "language.json")
+        d = ckpt.step_dir(out, ENSEMBLE_STEP)
+        d.mkdir(parents=True)
+        for role in ROLES:
+            weights = {}
+            for i, (r, st) in enumerate(zip(runs, steps, strict=True)):
+                for k, v in load_file(str(ckpt.step_dir(r, st[role]) / f"{role}.safetensors")).items():
+                    weights[f"members.{i}.{k}"] = v
+            save_file(weights, str(d / f"{role}.safetensors"))
+        (d / "state.json").write_text(json.dumps({"step": ENSEMBLE_STEP, "ensemble": len(runs)}) + "\n")
+        chosen = {role: ENSEMBLE_STEP for role in ROLES}
+        (out / "selection.json").write_text(
+            json.dumps({"chosen": chosen, "rule": "an ensemble: its members' chosen checkpoints"}, indent=2)
+            + "\n"
+        )
+        info = {
+            "rule": "mean of the members' probabilities; the heads read at the mean's arg-max voxel",
+            "members": [
+                {"run": str(r.resolve()), "seed": c.seed, "steps": st}
+                for r, c, st in zip(runs, cfgs, steps, strict=True)
+            ],
+        }
+        (out / ENSEMBLE_FILE).write_text(json.dumps(info, indent=2) + "\n")
+    except Exception:
+        shutil.rmtree(out)  # nothing half-written stays behind
+        raise
+    return info
