@@ -20,8 +20,7 @@ import torch
 
 from bimanual import _native
 from bimanual_policies import checkpoint as ckpt
-from bimanual_policies import ensemble
-from bimanual_policies import labels
+from bimanual_policies import ensemble, labels
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES, role_arm, time_feature
 from bimanual_policies.language import encoder_from_state
