@@ -241,7 +241,7 @@ def ensemble_command(args: argparse.Namespace) -> int:
     from bimanual_policies.ensemble import make_ensemble
 
     try:
-        info = make_ensemble(args.runs, args.out)
+        info = make_ensemble(args.runs, args.out, args.checkpoints)
     except (ValueError, FileNotFoundError, FileExistsError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -107,15 +107,32 @@ def _comparable(cfg: TrainConfig) -> dict[str, Any]:
     return d
 
 
-def make_ensemble(runs: list[str | Path], out: str | Path) -> dict[str, Any]:
+def make_ensemble(
+    runs: list[str | Path], out: str | Path, checkpoints: list[int] | None = None
+) -> dict[str, Any]:
     """Writes the ensemble of ``runs`` (each at its chosen checkpoints: ``selection.json``, else
     the last) to the run folder ``out``, and returns its ``ensemble.json``. The runs must share
-    their config but for the seed, and their language encoder; ``out`` must not exist yet."""
+    their config but for the seed, and their language encoder; ``out`` must not exist yet.
+    ``checkpoints``: one run's checkpoints at these steps instead (both roles at each step; a
+    snapshot ensemble, no more training)."""
     runs = [Path(r) for r in runs]
     out = Path(out)
-    if len(runs) < 2:
+    if checkpoints is not None:
+        if len(runs) != 1:
+            raise ValueError(
+                f"checkpoints make an ensemble of one run's steps: give one run, got {len(runs)}"
+            )
+        if len(set(checkpoints)) != len(checkpoints) or len(checkpoints) < 2:
+            raise ValueError(f"an ensemble needs at least 2 distinct checkpoints, got {list(checkpoints)}")
+        available = ckpt.list_checkpoints(runs[0])
+        missing = [s for s in checkpoints if s not in available]
+        if missing:
+            raise FileNotFoundError(f"{runs[0]}: no checkpoint at steps {missing} (have {available})")
+        steps = [{role: int(s) for role in ROLES} for s in checkpoints]
+        runs = runs * len(checkpoints)
+    elif len(runs) < 2:
         raise ValueError(f"an ensemble needs at least 2 runs, got {len(runs)}")
-    if len({r.resolve() for r in runs}) != len(runs):
+    elif len({r.resolve() for r in runs}) != len(runs):
         raise ValueError(f"a run is listed twice: {[str(r) for r in runs]}")
     if out.exists():
         raise FileExistsError(f"{out} exists: an ensemble is written to a new folder")
@@ -133,7 +150,8 @@ def make_ensemble(runs: list[str | Path], out: str | Path) -> dict[str, Any]:
             raise ValueError(f"{r} has another config than {runs[0]} (differs in {diff}): not one ensemble")
         if lang != langs[0]:
             raise ValueError(f"{r} has another language encoder than {runs[0]}")
-    steps = [ckpt.default_steps(r) for r in runs]
+    if checkpoints is None:
+        steps = [ckpt.default_steps(r) for r in runs]
     out.mkdir(parents=True)
     try:
         shutil.copyfile(runs[0] / "config.json", out / "config.json")
