@@ -235,6 +235,14 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--out", required=True, help="the ensemble's run folder (new); evaluate it with `bimanual eval`"
     )
+    p.add_argument(
+        "--checkpoints",
+        type=int,
+        nargs="+",
+        default=None,
+        help="one run's checkpoints at these steps as the members (a snapshot ensemble; default: each "
+        "run's chosen checkpoints)",
+    )
 
 
 def ensemble_command(args: argparse.Namespace) -> int:

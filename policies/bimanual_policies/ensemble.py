@@ -7,22 +7,23 @@ features at *that* voxel (the U-Net's heads read at a voxel, ``VoxelUNet.reads_a
 averaged the same way. Why: a 10-demo network is right on a move about 80 % of the time, and
 its errors differ from one training seed to the next; an episode needs every move right.
 
-An ensemble is a run folder (``make_ensemble``, ``bimanual ensemble``), so ``BimanualPolicy.load``,
-``bimanual eval`` and the selection read it as any run: ``config.json`` and ``language.json`` are
-its members' (which must agree on everything but the training seed), ``ensemble.json`` names the
-members and the checkpoints they contribute, and its one checkpoint, step 0, holds those weights
-(``members.<i>.<parameter>``).
+An ensemble is a run folder (``make_ensemble``, ``bimanual ensemble``) that ``BimanualPolicy.load``
+and ``bimanual eval`` read as any run: ``config.json`` and ``language.json`` are its members'
+(which must agree on everything but the training seed), and ``ensemble.json`` names the members,
+by their paths relative to the folder, and the checkpoints they contribute; the weights stay in
+the members' folders (``results/<config>/<demos>/<task>/<setting>/ensemble`` beside its
+``seed<k>`` members holds no weights of its own).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors.torch import load_file, save_file
 from torch import nn
 
 from bimanual_policies import checkpoint as ckpt
@@ -32,8 +33,6 @@ from bimanual_policies.model import PolicyOutput, build_model, unflat_voxels
 
 #: The file that makes a run folder an ensemble.
 ENSEMBLE_FILE = "ensemble.json"
-#: The step of an ensemble's one checkpoint.
-ENSEMBLE_STEP = 0
 
 
 def _mean_log_prob(logits: list[torch.Tensor], dim: int) -> torch.Tensor:
@@ -86,19 +85,39 @@ class EnsembleNet(nn.Module):
 
 
 def members(run: str | Path) -> list[dict[str, Any]] | None:
-    """The members of the ensemble at ``run`` (``ensemble.json``), or None for a plain run."""
+    """The members of the ensemble at ``run`` (``ensemble.json``: each ``run``, relative to the
+    folder, and its ``steps``), or None for a plain run."""
     f = Path(run) / ENSEMBLE_FILE
     if not f.is_file():
         return None
     return list(json.loads(f.read_text())["members"])
 
 
-def build_ensemble_models(cfg: TrainConfig, in_channels: int, lang_dim: int, n: int) -> dict[str, nn.Module]:
-    """Each role's ``EnsembleNet`` of ``n`` fresh members of ``cfg``'s networks."""
-    return {
-        role: EnsembleNet([build_model(cfg.role_model(role), in_channels, lang_dim) for _ in range(n)])
-        for role in ROLES
-    }
+def member_steps(group: list[dict[str, Any]]) -> dict[str, list[int]]:
+    """Per role, the members' checkpoints in order (what an evaluation of the ensemble records)."""
+    return {role: [int(m["steps"][role]) for m in group] for role in ROLES}
+
+
+def load_models(run: str | Path, cfg: TrainConfig, in_channels: int, lang_dim: int) -> dict[str, EnsembleNet]:
+    """Each role's ``EnsembleNet`` of the ensemble at ``run``, its members' weights loaded from
+    their folders."""
+    run = Path(run)
+    group = members(run)
+    if group is None:
+        raise FileNotFoundError(f"{run} is not an ensemble (no {ENSEMBLE_FILE})")
+    models = {}
+    for role in ROLES:
+        nets = []
+        for m in group:
+            net = build_model(cfg.role_model(role), in_channels, lang_dim)
+            src = run / m["run"]
+            step = int(m["steps"][role])
+            if step not in ckpt.list_checkpoints(src):
+                raise FileNotFoundError(f"{run}: member {src} has no checkpoint at step {step}")
+            ckpt.load_weights(ckpt.step_dir(src, step) / f"{role}.safetensors", net)
+            nets.append(net)
+        models[role] = EnsembleNet(nets)
+    return models
 
 
 def _comparable(cfg: TrainConfig) -> dict[str, Any]:
@@ -156,24 +175,10 @@ def make_ensemble(
     try:
         shutil.copyfile(runs[0] / "config.json", out / "config.json")
         shutil.copyfile(runs[0] / "language.json", out / "language.json")
-        d = ckpt.step_dir(out, ENSEMBLE_STEP)
-        d.mkdir(parents=True)
-        for role in ROLES:
-            weights = {}
-            for i, (r, st) in enumerate(zip(runs, steps, strict=True)):
-                for k, v in load_file(str(ckpt.step_dir(r, st[role]) / f"{role}.safetensors")).items():
-                    weights[f"members.{i}.{k}"] = v
-            save_file(weights, str(d / f"{role}.safetensors"))
-        (d / "state.json").write_text(json.dumps({"step": ENSEMBLE_STEP, "ensemble": len(runs)}) + "\n")
-        chosen = {role: ENSEMBLE_STEP for role in ROLES}
-        (out / "selection.json").write_text(
-            json.dumps({"chosen": chosen, "rule": "an ensemble: its members' chosen checkpoints"}, indent=2)
-            + "\n"
-        )
         info = {
             "rule": "mean of the members' probabilities; the heads read at the mean's arg-max voxel",
             "members": [
-                {"run": str(r.resolve()), "seed": c.seed, "steps": st}
+                {"run": os.path.relpath(r.resolve(), out.resolve()), "seed": c.seed, "steps": st}
                 for r, c, st in zip(runs, cfgs, steps, strict=True)
             ],
         }

@@ -255,7 +255,9 @@ def episode_frames(run: str | Path, task: str, *, seed: int = 88, episode: int =
 
 
 def ckpt_steps(run: str | Path) -> dict[str, int | None]:
-    if str(run) in EXPERTS:
+    from bimanual_policies.ensemble import members
+
+    if str(run) in EXPERTS or members(run) is not None:  # an ensemble loads its members' own
         return {"acting": None, "stabilizing": None}
     from bimanual_policies import checkpoint as ckpt
 
@@ -284,6 +286,7 @@ def evaluate(
     (``policy.DECODE_RULES``); both recorded in the summary."""
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
+    from bimanual_policies.ensemble import member_steps, members
     from bimanual_policies.policy import DECODE_DEFAULT, DECODE_RULES, HOLD_DEFAULT, HOLD_RULES
 
     hold, decode = hold or HOLD_DEFAULT, decode or DECODE_DEFAULT
@@ -301,6 +304,11 @@ def evaluate(
         cfg, steps = None, {"acting": None, "stabilizing": None}
         if out is None:
             raise ValueError("evaluating the expert needs an output folder (out=...)")
+    elif members(run) is not None:  # an ensemble: its members' checkpoints (ensemble.json)
+        if step is not None or acting_step is not None or stabilizing_step is not None:
+            raise ValueError(f"{run} is an ensemble: its checkpoints are its members' (ensemble.json)")
+        cfg = TrainConfig.load(run / "config.json")
+        steps = {"acting": None, "stabilizing": None}
     else:
         cfg = TrainConfig.load(run / "config.json")
         default = ckpt.default_steps(run, step)
@@ -308,6 +316,7 @@ def evaluate(
             "acting": acting_step or default["acting"],
             "stabilizing": stabilizing_step or default["stabilizing"],
         }
+    group = None if expert else members(run)
     out = Path(out) if out else run / f"eval_{task}_seed{seed}"
     out.mkdir(parents=True, exist_ok=True)
     video_dir = str(out / "videos") if video else None
@@ -357,7 +366,7 @@ def evaluate(
         "successes": k,
         "success_rate": k / max(len(results), 1),
         "wilson95": [lo, hi],
-        "checkpoints": steps,
+        "checkpoints": steps if group is None else member_steps(group),
         "config": cfg.name if cfg else name,
         "saliency": cfg.saliency if cfg else "none",
         "attention_heads": list(cfg.attention_heads) if cfg else [],

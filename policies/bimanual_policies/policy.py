@@ -107,18 +107,22 @@ class BimanualPolicy:
             raise FileNotFoundError(f"{run} is not a training run (no config.json)")
         cfg = TrainConfig.load(run / "config.json")
         language = encoder_from_state(json.loads((run / "language.json").read_text()))
+        group = ensemble.members(run)
+        if group is not None:  # an ensemble folder (bimanual_policies.ensemble): its members' checkpoints
+            if step is not None or acting_step is not None or stabilizing_step is not None:
+                raise ValueError(
+                    f"{run} is an ensemble: its checkpoints are its members' ({ensemble.ENSEMBLE_FILE})"
+                )
+            in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
+            models = ensemble.load_models(run, cfg, in_ch, language.dim)
+            return cls(cfg, models, language, run, ensemble.member_steps(group), device, hold, decode)
         available = ckpt.list_checkpoints(run)
         default = ckpt.default_steps(run, step)
         steps = {
             "acting": acting_step or default["acting"],
             "stabilizing": stabilizing_step or default["stabilizing"],
         }
-        group = ensemble.members(run)
-        if group is None:
-            models = build_models(cfg, language.dim)
-        else:  # an ensemble run folder (bimanual_policies.ensemble)
-            in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
-            models = ensemble.build_ensemble_models(cfg, in_ch, language.dim, len(group))
+        models = build_models(cfg, language.dim)
         for role, m in models.items():
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")

@@ -25,7 +25,7 @@ from bimanual_policies.train import train  # noqa: E402
 
 def _cfg(seed: int, **kw):
     return get_config("cpu-small").replace(
-        steps=2, log_every=1, checkpoint_every=2, val_every=0, language="learned", seed=seed, **kw
+        steps=4, log_every=1, checkpoint_every=2, val_every=0, language="learned", seed=seed, **kw
     )
 
 
@@ -73,7 +73,8 @@ def test_make_ensemble_writes_a_run_that_loads_acts_and_evaluates(runs, tmp_path
     info = make_ensemble(runs, out)
     assert [m["seed"] for m in info["members"]] == [0, 1]
     assert json.loads((out / "ensemble.json").read_text()) == info
-    assert ckpt.list_checkpoints(out) == [0]
+    assert ckpt.list_checkpoints(out) == []  # the weights stay in the members' folders
+    assert [(out / m["run"]).resolve() for m in info["members"]] == [r.resolve() for r in runs]
     policy = BimanualPolicy.load(out)
     assert all(isinstance(m, EnsembleNet) and len(m.members) == 2 for m in policy.models.values())
     # the members' weights are the runs' chosen ones, unchanged
@@ -87,7 +88,11 @@ def test_make_ensemble_writes_a_run_that_loads_acts_and_evaluates(runs, tmp_path
     a = policy.act(obs, {**info_, "episode_step": 0})
     assert a.shape == (18,) and np.all(np.isfinite(a))
     s = evaluate(out, "open_drawer", episodes=1, seed=7, out=tmp_path / "eval", progress=False)
-    assert s["episodes"] == 1 and s["checkpoints"] == {"acting": 0, "stabilizing": 0}
+    steps = [ckpt.default_steps(r) for r in runs]
+    assert s["episodes"] == 1
+    assert s["checkpoints"] == {role: [st[role] for st in steps] for role in ("acting", "stabilizing")}
+    with pytest.raises(ValueError, match="an ensemble"):
+        BimanualPolicy.load(out, acting_step=2)
     evaluate(out, "open_drawer", episodes=1, seed=7, out=tmp_path / "eval2", progress=False)
 
     def episodes(d: Path) -> list[dict]:
@@ -122,6 +127,24 @@ def test_make_ensemble_refuses_what_is_not_one_ensemble(runs, tmp_path, monkeypa
     make_ensemble(runs, ens)
     with pytest.raises(ValueError, match="an ensemble itself"):
         make_ensemble([ens, runs[0]], tmp_path / "e")
+
+
+def test_a_snapshot_ensemble_takes_one_runs_checkpoints(runs, tmp_path):
+    info = make_ensemble(runs[:1], tmp_path / "snap", checkpoints=[2, 4])
+    assert [m["steps"] for m in info["members"]] == [
+        {"acting": 2, "stabilizing": 2},
+        {"acting": 4, "stabilizing": 4},
+    ]
+    policy = BimanualPolicy.load(tmp_path / "snap")
+    early = BimanualPolicy.load(runs[0], step=2)
+    for k, v in early.models["acting"].state_dict().items():
+        assert torch.equal(policy.models["acting"].members[0].state_dict()[k], v), k
+    with pytest.raises(FileNotFoundError, match="no checkpoint at steps \\[3\\]"):
+        make_ensemble(runs[:1], tmp_path / "x", checkpoints=[2, 3])
+    with pytest.raises(ValueError, match="give one run"):
+        make_ensemble(runs, tmp_path / "y", checkpoints=[2, 4])
+    with pytest.raises(ValueError, match="2 distinct checkpoints"):
+        make_ensemble(runs[:1], tmp_path / "z", checkpoints=[2, 2])
 
 
 def test_the_ensemble_command(runs, tmp_path, capsys):
