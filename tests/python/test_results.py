@@ -281,3 +281,39 @@ def test_learning_curves(tree, tmp_path):
     for f in C.FIGURES:
         assert (tmp_path / f).read_bytes().startswith(b"\x89PNG")
     assert "### Success against the number of demos" in docs.read_text()
+
+
+def test_an_ensemble_gets_its_column_beside_its_cell(tree, tmp_path):
+    cell = tree / "cpu" / "10" / "open_drawer" / "none"
+    e = cell / R.ENSEMBLE_DIR
+    e.mkdir()
+    members = [
+        {"run": f"../seed{k}", "seed": k, "steps": {"acting": 500, "stabilizing": 1000}} for k in (0, 1)
+    ]
+    (e / "ensemble.json").write_text(json.dumps({"members": members}))
+    _test(e, "open_drawer", 88, 20)
+    _test(e, "open_drawer", 89, 21)
+    _test(e, "open_drawer", 43, 25)  # validation: never counted
+    readme, docs = _files(tmp_path)
+    assert _cli(tree, readme, docs) == 0
+    text = readme.read_text()
+    header = next(line for line in text.splitlines() if line.startswith("| task"))
+    assert header.split(" | ")[1:4] == [
+        "ours, 10 demos",
+        "ours, 10 demos, ensemble of its seeds",
+        "ours, 100 demos",
+    ]
+    rows = {line.split(" | ")[0].strip("| "): line for line in text.splitlines() if line.startswith("| ")}
+    drawer = rows["open_drawer"].strip("| ").split(" | ")
+    assert drawer[1] == R.fmt_rate(30, 75) + ", 2 seeds, `cpu`"
+    assert drawer[2] == R.fmt_rate(41, 50) + ", 2 seeds"
+    assert drawer[4:] == ["73.6 %", "81.6 %", "72.8 %", "87.2 %"]
+    assert rows["open_jar"].strip("| ").split(" | ")[2] == "—"
+    assert "Ensemble: the same cell's training seeds" in " ".join(text.split())
+    # the ensembles table compares with the members on the same test seeds (88 and 89: 30/75)
+    detail = docs.read_text()
+    row = f"| `results/cpu/10/open_drawer/none/ensemble` | 2 | 88, 89 | {R.fmt_rate(41, 50)} "
+    assert row + f"| {R.fmt_rate(30, 75)} |" in detail
+    # an ensemble is not a training seed of its cell
+    cells = {(c.config, c.demos, c.task, c.setting): c for c in R.cells(R.scan(tree))}
+    assert [r.seed for r in cells[("cpu", 10, "open_drawer", "none")].runs] == [0, 1]
