@@ -204,6 +204,16 @@ def _selection(run: Path) -> tuple[tuple[int, int] | None, tuple[int, int] | Non
     return pair, None
 
 
+def _tests(run: Path, task: str, test_dir: re.Pattern) -> list[Test]:
+    """A run folder's test folders ``eval_<task>_seed<N>`` of the test seeds, by seed."""
+    tests = []
+    for folder in _dirs(run):
+        t = test_dir.fullmatch(folder.name)
+        if t and int(t.group(1)) in TEST_SEEDS and (folder / "summary.json").is_file():
+            tests.append(_read_test(folder, task, int(t.group(1))))
+    return sorted(tests, key=lambda t: t.seed)
+
+
 def scan(root: str | Path) -> list[Run]:
     """Every ``seed<k>`` run folder of the layout under ``root`` (tested or not)."""
     root = Path(root)
@@ -221,11 +231,7 @@ def scan(root: str | Path) -> list[Run]:
                         m = _SEED_DIR.fullmatch(seed_dir.name)
                         if not m:
                             continue
-                        tests = []
-                        for folder in _dirs(seed_dir):
-                            t = test_dir.fullmatch(folder.name)
-                            if t and int(t.group(1)) in TEST_SEEDS and (folder / "summary.json").is_file():
-                                tests.append(_read_test(folder, task.name, int(t.group(1))))
+                        tests = _tests(seed_dir, task.name, test_dir)
                         chosen, validation = _selection(seed_dir)
                         runs.append(
                             Run(
@@ -235,7 +241,7 @@ def scan(root: str | Path) -> list[Run]:
                                 setting=setting.name,
                                 seed=int(m.group(1)),
                                 path=seed_dir,
-                                tests=sorted(tests, key=lambda t: t.seed),
+                                tests=tests,
                                 chosen=chosen,
                                 validation=validation,
                             )
@@ -259,13 +265,8 @@ class EnsembleCell:
     members: int
     tests: list[Test]
 
-    @property
-    def successes(self) -> int:
-        return sum(t.successes for t in self.tests)
-
-    @property
-    def episodes(self) -> int:
-        return sum(t.episodes for t in self.tests)
+    successes = Run.successes
+    episodes = Run.episodes
 
 
 def scan_ensembles(root: str | Path) -> dict[tuple[str, int, str, str], EnsembleCell]:
@@ -283,13 +284,8 @@ def scan_ensembles(root: str | Path) -> dict[tuple[str, int, str, str], Ensemble
                     if not (e / "ensemble.json").is_file():
                         continue
                     members = json.loads((e / "ensemble.json").read_text())["members"]
-                    tests = []
-                    for folder in _dirs(e):
-                        t = test_dir.fullmatch(folder.name)
-                        if t and int(t.group(1)) in TEST_SEEDS and (folder / "summary.json").is_file():
-                            tests.append(_read_test(folder, task.name, int(t.group(1))))
                     key = (config.name, int(demos.name), task.name, setting.name)
-                    out[key] = EnsembleCell(*key, e, len(members), sorted(tests, key=lambda t: t.seed))
+                    out[key] = EnsembleCell(*key, e, len(members), _tests(e, task.name, test_dir))
     return out
 
 
