@@ -464,7 +464,7 @@ def readme_table(root: str | Path) -> str:
                 ours.append(f"{fmt_rate(c.successes, c.episodes)}{seeds}, `{c.config}`")
             if with_ensemble[d]:
                 e = ensemble_of(c)
-                ours.append("—" if e is None else f"{fmt_rate(e.successes, e.episodes)}, {e.members} seeds")
+                ours.append("—" if e is None else f"{fmt_rate(e.successes, e.episodes)}, {e.members} members")
         paper = [f"{PAPER[d][col][task]:.1f} %" for d in HEADLINE_DEMOS for col in ("voxact_b", "attention")]
         lines.append(f"| {task} | " + " | ".join(ours + paper) + " |")
     return "\n".join(lines)

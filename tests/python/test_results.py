@@ -306,7 +306,7 @@ def test_an_ensemble_gets_its_column_beside_its_cell(tree, tmp_path):
     rows = {line.split(" | ")[0].strip("| "): line for line in text.splitlines() if line.startswith("| ")}
     drawer = rows["open_drawer"].strip("| ").split(" | ")
     assert drawer[1] == R.fmt_rate(30, 75) + ", 2 seeds, `cpu`"
-    assert drawer[2] == R.fmt_rate(41, 50) + ", 2 seeds"
+    assert drawer[2] == R.fmt_rate(41, 50) + ", 2 members"
     assert drawer[4:] == ["73.6 %", "81.6 %", "72.8 %", "87.2 %"]
     assert rows["open_jar"].strip("| ").split(" | ")[2] == "—"
     assert "Ensemble: the same cell's training seeds" in " ".join(text.split())
