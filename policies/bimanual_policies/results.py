@@ -214,12 +214,9 @@ def _tests(run: Path, task: str, test_dir: re.Pattern) -> list[Test]:
     return sorted(tests, key=lambda t: t.seed)
 
 
-def scan(root: str | Path) -> list[Run]:
-    """Every ``seed<k>`` run folder of the layout under ``root`` (tested or not)."""
-    root = Path(root)
-    if not root.is_dir():
-        raise FileNotFoundError(f"no results folder {root}")
-    runs = []
+def _settings(root: Path):
+    """Every ``<config>/<demos>/<task>/<setting>`` folder of the layout: (config, demos, task,
+    setting) names, the folder, and the task's test-folder pattern."""
     for config in _dirs(root):
         for demos in _dirs(config):
             if not demos.name.isdigit():
@@ -227,25 +224,34 @@ def scan(root: str | Path) -> list[Run]:
             for task in _dirs(demos):
                 test_dir = re.compile(rf"eval_{re.escape(task.name)}_seed(\d+)")
                 for setting in _dirs(task):
-                    for seed_dir in _dirs(setting):
-                        m = _SEED_DIR.fullmatch(seed_dir.name)
-                        if not m:
-                            continue
-                        tests = _tests(seed_dir, task.name, test_dir)
-                        chosen, validation = _selection(seed_dir)
-                        runs.append(
-                            Run(
-                                config=config.name,
-                                demos=int(demos.name),
-                                task=task.name,
-                                setting=setting.name,
-                                seed=int(m.group(1)),
-                                path=seed_dir,
-                                tests=tests,
-                                chosen=chosen,
-                                validation=validation,
-                            )
-                        )
+                    yield (config.name, int(demos.name), task.name, setting.name), setting, test_dir
+
+
+def scan(root: str | Path) -> list[Run]:
+    """Every ``seed<k>`` run folder of the layout under ``root`` (tested or not)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"no results folder {root}")
+    runs = []
+    for (config, demos, task, setting), folder, test_dir in _settings(root):
+        for seed_dir in _dirs(folder):
+            m = _SEED_DIR.fullmatch(seed_dir.name)
+            if not m:
+                continue
+            chosen, validation = _selection(seed_dir)
+            runs.append(
+                Run(
+                    config=config,
+                    demos=demos,
+                    task=task,
+                    setting=setting,
+                    seed=int(m.group(1)),
+                    path=seed_dir,
+                    tests=_tests(seed_dir, task, test_dir),
+                    chosen=chosen,
+                    validation=validation,
+                )
+            )
     return runs
 
 
@@ -271,21 +277,12 @@ class EnsembleCell:
 
 def scan_ensembles(root: str | Path) -> dict[tuple[str, int, str, str], EnsembleCell]:
     """Every ``ensemble`` folder of the layout under ``root``, by (config, demos, task, setting)."""
-    root = Path(root)
     out = {}
-    for config in _dirs(root):
-        for demos in _dirs(config):
-            if not demos.name.isdigit():
-                continue
-            for task in _dirs(demos):
-                test_dir = re.compile(rf"eval_{re.escape(task.name)}_seed(\d+)")
-                for setting in _dirs(task):
-                    e = setting / ENSEMBLE_DIR
-                    if not (e / "ensemble.json").is_file():
-                        continue
-                    members = json.loads((e / "ensemble.json").read_text())["members"]
-                    key = (config.name, int(demos.name), task.name, setting.name)
-                    out[key] = EnsembleCell(*key, e, len(members), _tests(e, task.name, test_dir))
+    for key, folder, test_dir in _settings(Path(root)):
+        e = folder / ENSEMBLE_DIR
+        if (e / "ensemble.json").is_file():
+            members = json.loads((e / "ensemble.json").read_text())["members"]
+            out[key] = EnsembleCell(*key, e, len(members), _tests(e, key[2], test_dir))
     return out
 
 
