@@ -29,7 +29,7 @@ from torch import nn
 from bimanual_policies import checkpoint as ckpt
 from bimanual_policies.config import TrainConfig
 from bimanual_policies.data import ROLES
-from bimanual_policies.model import PolicyOutput, build_model, unflat_voxels
+from bimanual_policies.model import PolicyOutput, unflat_voxels
 
 #: The file that makes a run folder an ensemble.
 ENSEMBLE_FILE = "ensemble.json"
@@ -98,26 +98,26 @@ def member_steps(group: list[dict[str, Any]]) -> dict[str, list[int]]:
     return {role: [int(m["steps"][role]) for m in group] for role in ROLES}
 
 
-def load_models(run: str | Path, cfg: TrainConfig, in_channels: int, lang_dim: int) -> dict[str, EnsembleNet]:
+def load_models(run: str | Path, cfg: TrainConfig, lang_dim: int) -> dict[str, EnsembleNet]:
     """Each role's ``EnsembleNet`` of the ensemble at ``run``, its members' weights loaded from
-    their folders."""
+    their folders (each member's networks as ``train.build_models`` builds a run's)."""
+    from bimanual_policies.train import build_models
+
     run = Path(run)
     group = members(run)
     if group is None:
         raise FileNotFoundError(f"{run} is not an ensemble (no {ENSEMBLE_FILE})")
-    models = {}
-    for role in ROLES:
-        nets = []
-        for m in group:
-            net = build_model(cfg.role_model(role), in_channels, lang_dim)
-            src = run / m["run"]
+    nets: dict[str, list[nn.Module]] = {role: [] for role in ROLES}
+    for m in group:
+        src = run / m["run"]
+        available = ckpt.list_checkpoints(src)
+        for role, net in build_models(cfg, lang_dim).items():
             step = int(m["steps"][role])
-            if step not in ckpt.list_checkpoints(src):
+            if step not in available:
                 raise FileNotFoundError(f"{run}: member {src} has no checkpoint at step {step}")
             ckpt.load_weights(ckpt.step_dir(src, step) / f"{role}.safetensors", net)
-            nets.append(net)
-        models[role] = EnsembleNet(nets)
-    return models
+            nets[role].append(net)
+    return {role: EnsembleNet(n) for role, n in nets.items()}
 
 
 def _comparable(cfg: TrainConfig) -> dict[str, Any]:

@@ -300,11 +300,12 @@ def evaluate(
     expert = str(run) in EXPERTS
     name = str(run)
     run = Path(run)
+    group = None if expert else members(run)
     if expert:
         cfg, steps = None, {"acting": None, "stabilizing": None}
         if out is None:
             raise ValueError("evaluating the expert needs an output folder (out=...)")
-    elif members(run) is not None:  # an ensemble: its members' checkpoints (ensemble.json)
+    elif group is not None:  # an ensemble: its members' checkpoints (ensemble.json)
         if step is not None or acting_step is not None or stabilizing_step is not None:
             raise ValueError(f"{run} is an ensemble: its checkpoints are its members' (ensemble.json)")
         cfg = TrainConfig.load(run / "config.json")
@@ -316,7 +317,6 @@ def evaluate(
             "acting": acting_step or default["acting"],
             "stabilizing": stabilizing_step or default["stabilizing"],
         }
-    group = None if expert else members(run)
     out = Path(out) if out else run / f"eval_{task}_seed{seed}"
     out.mkdir(parents=True, exist_ok=True)
     video_dir = str(out / "videos") if video else None

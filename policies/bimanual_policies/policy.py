@@ -113,8 +113,7 @@ class BimanualPolicy:
                 raise ValueError(
                     f"{run} is an ensemble: its checkpoints are its members' ({ensemble.ENSEMBLE_FILE})"
                 )
-            in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
-            models = ensemble.load_models(run, cfg, in_ch, language.dim)
+            models = ensemble.load_models(run, cfg, language.dim)
             return cls(cfg, models, language, run, ensemble.member_steps(group), device, hold, decode)
         available = ckpt.list_checkpoints(run)
         default = ckpt.default_steps(run, step)
