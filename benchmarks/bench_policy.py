@@ -10,7 +10,8 @@ benchmark, not a test).
   the grids built for the first time). ``--baseline PATH`` adds the learning package of another
   checkout (``PATH/policies``, e.g. a ``git worktree`` of an older commit) training its own
   ``cpu`` config: the old build against this one in one run. Target: ``cpu`` >= 40 samples/s on
-  a 2-core machine.
+  a 2-core machine. ``--isa avx2`` runs them as on an AVX2-only CPU (oneDNN and ATen capped at
+  AVX2 by their environment variables, float32 training): an emulation, named so in its output.
 * held-out accuracy at equal samples (``--heldout RUN_A RUN_B --val-data D``): for every
   checkpoint step both runs have, both roles' held-out metrics on ``D`` (translation within 3
   voxels, rotation within 10 degrees, with the heads at the predicted voxel, as when acting).
@@ -63,8 +64,14 @@ def cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
+#: ``--isa avx2``: the environment that caps oneDNN's and ATen's kernels at AVX2 on a CPU with more
+#: (both libraries read these variables), with float32 training, what ``precision="auto"`` picks on
+#: an AVX2-only CPU (no native bfloat16). An emulation of such a machine, said as one in results.
+AVX2_ENV = {"ONEDNN_MAX_CPU_ISA": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
+
+
 def train_once(
-    data: Path, config: str, steps: int, language: str, pythonpath: str | None
+    data: Path, config: str, steps: int, language: str, pythonpath: str | None, isa: str = "native"
 ) -> dict[str, float]:
     """One ``bimanual train`` run in a fresh process; its logged training rates."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -91,6 +98,9 @@ def train_once(
         ]
         cmd += ["--language", language, "--out", str(run), "--no-progress"]
         env = dict(os.environ)
+        if isa == "avx2":
+            env.update(AVX2_ENV)
+            cmd += ["--precision", "float32"]
         if pythonpath:
             env["PYTHONPATH"] = os.pathsep.join([pythonpath, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         t = time.perf_counter()
@@ -107,13 +117,18 @@ def train_once(
 
 
 def training_rates(
-    data: Path, variants: list[tuple[str, str, str | None]], steps: int, rounds: int, language: str
+    data: Path,
+    variants: list[tuple[str, str, str | None]],
+    steps: int,
+    rounds: int,
+    language: str,
+    isa: str = "native",
 ) -> dict[str, dict[str, float]]:
     """Median over ``rounds`` alternating rounds of each variant (label, config, PYTHONPATH)."""
     runs: dict[str, list[dict[str, float]]] = {label: [] for label, _, _ in variants}
     for r in range(rounds):
         for label, config, path in variants:
-            res = train_once(data, config, steps, language, path)
+            res = train_once(data, config, steps, language, path, isa)
             runs[label].append(res)
             print(f"  round {r + 1}: {label:<28} {res['steady_samples_per_s']:6.1f} samples/s", flush=True)
     return {
@@ -217,6 +232,13 @@ def main() -> None:
         default=None,
         help="another checkout: its learning package trains its own cpu config too",
     )
+    ap.add_argument(
+        "--isa",
+        choices=("native", "avx2"),
+        default="native",
+        help="avx2: the training runs with oneDNN and ATen capped at AVX2 and in float32, as on an "
+        "AVX2-only CPU (an emulation on this CPU; the extras stay native)",
+    )
     ap.add_argument("--language", default="minilm")
     ap.add_argument("--paper-iters", type=int, default=3)
     ap.add_argument("--skip-extras", action="store_true", help="training rates only")
@@ -224,7 +246,12 @@ def main() -> None:
     ap.add_argument("--val-data", default=None)
     ap.add_argument("--out", default="outputs/bench_policy.json")
     args = ap.parse_args()
-    res: dict = {"cpu": cpu_name(), "torch": torch.__version__, "torch_threads": torch.get_num_threads()}
+    res: dict = {
+        "cpu": cpu_name(),
+        "isa": args.isa,
+        "torch": torch.__version__,
+        "torch_threads": torch.get_num_threads(),
+    }
     if args.heldout:
         if not args.val_data:
             ap.error("--heldout needs --val-data")
@@ -238,8 +265,9 @@ def main() -> None:
             if args.baseline:
                 base = Path(args.baseline).resolve()
                 variants.insert(0, (f"baseline {base.name} cpu", "cpu", str(base / "policies")))
-            print(f"training rates on {res['cpu']}, {args.steps} steps per run, {args.rounds} rounds")
-            res["training"] = training_rates(data, variants, args.steps, args.rounds, args.language)
+            isa = " (kernels capped at AVX2, float32: an emulation)" if args.isa == "avx2" else ""
+            print(f"training rates on {res['cpu']}{isa}, {args.steps} steps per run, {args.rounds} rounds")
+            res["training"] = training_rates(data, variants, args.steps, args.rounds, args.language, args.isa)
             res["steps"] = args.steps
             if not args.skip_extras:
                 res["data_samples_per_s"] = data_rate(data, 100, args.language)

@@ -123,6 +123,13 @@ class ModelConfig:
     #: bottleneck, where an opened drawer is a small change; put_item_in_drawer's acting hand
     #: waited too long or left too early in 28-42 of 100 test episodes (docs/results.md).
     stay_map: bool = False
+    #: ``unet``: the activations' memory layout from the stem on. ``channels_last`` (NDHWC, the
+    #: layout the stem computes in, so it costs no copy) runs oneDNN's float32 convolutions
+    #: without reorders: ~1.2x the network's training step and ~1.26x the training loop with the
+    #: kernels capped at AVX2 (an emulation on an AVX-512 CPU, ``docs/benchmarks.md``), ~1.1x with
+    #: AVX-512. Under bfloat16 autocast it was slower (148 against 131 ms a step). ``auto``:
+    #: channels-last unless autocast is on. Only the order of float sums changes.
+    unet_memory_format: Literal["contiguous", "channels_last", "auto"] = "contiguous"
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -132,6 +139,11 @@ class ModelConfig:
         if len(ch) != 3 or min(ch) < 4 or any(c % 4 for c in ch):
             raise ValueError(
                 f"unet_channels must be 3 multiples of 4 (GroupNorm of 4 groups), got {self.unet_channels}"
+            )
+        if self.unet_memory_format not in ("contiguous", "channels_last", "auto"):
+            raise ValueError(
+                "unet_memory_format must be 'contiguous', 'channels_last' or 'auto', "
+                f"got {self.unet_memory_format!r}"
             )
         if self.unet_arm_channel and not (self.architecture == "unet" and self.arm_input):
             raise ValueError(
@@ -412,7 +424,13 @@ _CPU_UNET = TrainConfig(
 )
 # ``cpu-unet``'s network and run, trained in bfloat16 where the CPU computes it natively
 # (``precision="auto"``; float32 elsewhere). The faster networks below lost held-out accuracy.
-_CPU = dataclasses.replace(_CPU_UNET, name="cpu", precision="auto")
+# Since 2026-12-24 (eighth session) with channels-last activations where it trains in float32 (no native bfloat16).
+_CPU = dataclasses.replace(
+    _CPU_UNET,
+    name="cpu",
+    precision="auto",
+    model=dataclasses.replace(_CPU_UNET.model, unet_memory_format="auto"),
+)
 # Cheaper 25^3 levels (docs/policies.md, "The networks"; measured in docs/results.md).
 _FINE = dict(unet_upsample="learned", unet_skip="add")
 

@@ -481,7 +481,8 @@ class VoxelUNet(nn.Module):
             e0 = conv(voxels)
         else:
             occupied = voxels[:, self.occupancy] != 0
-            e0 = occupied_stem(voxels, occupied, conv.weight, conv.bias).permute(0, 4, 1, 2, 3).contiguous()
+            e0 = occupied_stem(voxels, occupied, conv.weight, conv.bias).permute(0, 4, 1, 2, 3)
+        e0 = e0.contiguous(memory_format=self._memory_format(voxels.device))
         e0 = act(norm(e0))
         if self.enc0 is not None:
             e0 = self.enc0(e0)
@@ -531,6 +532,14 @@ class VoxelUNet(nn.Module):
             raw = self.offset_head(torch.cat([f0, f1, local.to(f0.dtype)], dim=1))
             out.offset = 0.5 * torch.tanh(raw.float())
         return out
+
+    def _memory_format(self, device: torch.device) -> torch.memory_format:
+        """The activations' layout (``ModelConfig.unet_memory_format``); the convolutions keep
+        their input's."""
+        fmt = self.cfg.unet_memory_format
+        if fmt == "channels_last" or (fmt == "auto" and not torch.is_autocast_enabled(device.type)):
+            return torch.channels_last_3d
+        return torch.contiguous_format
 
     def _local_geometry(self, grid: torch.Tensor, at: torch.Tensor, bounds: torch.Tensor) -> torch.Tensor:
         """(B, 27 x 4) the points around voxel ``at``: for each voxel of its 3^3 block (clamped at the

@@ -75,10 +75,54 @@ def test_the_fast_unet_options_are_checked():
         dataclasses.replace(small, unet_fine="conv", unet_upsample="learned")
     with pytest.raises(ValueError, match="unet_skip must be one of"):
         dataclasses.replace(small, unet_skip="mul")
-    assert (
-        get_config("cpu").model == get_config("cpu-unet").model
-        and get_config("cpu").model.unet_fine == "conv"
+    with pytest.raises(ValueError, match="unet_memory_format must be"):
+        dataclasses.replace(small, unet_memory_format="nhwc")
+    # cpu is cpu-unet's network; only the activations' layout may differ.
+    cpu, cpu_unet = get_config("cpu").model, get_config("cpu-unet").model
+    assert cpu.unet_memory_format == "auto" and cpu_unet.unet_memory_format == "contiguous"
+    assert dataclasses.replace(cpu, unet_memory_format="contiguous") == cpu_unet and cpu.unet_fine == "conv"
+
+
+@pytest.mark.parametrize("fine", ["conv", "encoder", "pointwise"])
+def test_channels_last_activations_are_the_same_step(fine):
+    """``unet_memory_format``: channels-last activations change the layout, not the function: one
+    training step's outputs, loss and every gradient against the contiguous network's; ``auto``
+    is channels-last in float32 and contiguous under bfloat16 autocast."""
+    base = dataclasses.replace(
+        get_config("cpu-small").model,
+        voxel_size=16,
+        unet_fine=fine,
+        unet_upsample="trilinear" if fine == "conv" else "learned",
+        unet_skip="concat" if fine == "conv" else "add",
     )
+    b = random_batch(base, 10, 8, batch=3, seed=4)
+    b["voxels"] = _sparse_grid(3, 10, 16, 0.05, seed=5)
+    layouts: dict[str, bool] = {}
+
+    def step(fmt: str, autocast: bool = False):
+        torch.manual_seed(0)
+        net = VoxelUNet(dataclasses.replace(base, unet_memory_format=fmt), 10, 8)
+        net.down1.register_forward_hook(
+            lambda m, i, o: layouts.update({fmt: o.is_contiguous(memory_format=torch.channels_last_3d)})
+        )
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=autocast):
+            out = net(b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"], b["translation"])
+        loss, _ = policy_loss(out, b)
+        loss.backward()
+        return out, loss, {n: p.grad for n, p in net.named_parameters()}
+
+    ref_out, ref_loss, ref_grads = step("contiguous")
+    for fmt in ("channels_last", "auto"):
+        out, loss, grads = step(fmt)
+        assert layouts[fmt] and not layouts["contiguous"]
+        assert torch.allclose(out.translation, ref_out.translation, atol=1e-4)
+        assert torch.allclose(out.rotation, ref_out.rotation, atol=1e-4)
+        assert torch.allclose(loss, ref_loss, rtol=1e-5)
+        assert grads.keys() == ref_grads.keys()
+        for n in grads:
+            assert torch.allclose(grads[n], ref_grads[n], rtol=1e-3, atol=1e-5), (fmt, n)
+    step("auto", autocast=True)
+    assert not layouts["auto"]  # bfloat16 autocast: contiguous (channels-last measured slower)
 
 
 def _dense_stem(voxels, occupied, weight, bias):
