@@ -424,7 +424,8 @@ _CPU_UNET = TrainConfig(
 )
 # ``cpu-unet``'s network and run, trained in bfloat16 where the CPU computes it natively
 # (``precision="auto"``; float32 elsewhere). The faster networks below lost held-out accuracy.
-# Since 2026-12-24 (eighth session) with channels-last activations where it trains in float32 (no native bfloat16).
+# Since 2026-12-24 (eighth session) with channels-last activations where it trains in float32
+# (no native bfloat16).
 _CPU = dataclasses.replace(
     _CPU_UNET,
     name="cpu",
