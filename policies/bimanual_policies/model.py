@@ -351,6 +351,21 @@ def _conv_block(c_in: int, c_out: int, kernel: int = 3, stride: int = 1) -> nn.S
     )
 
 
+@dataclass
+class UNetTrunk:
+    """What :meth:`VoxelUNet.trunk` computes once per input: the Q-map (B, S, S, S), the stay
+    logit, the decoder's (S/2)^3 and 13^3 features and the global context that the heads read, the
+    input grid and its crop (the offset head's local geometry)."""
+
+    q: torch.Tensor
+    stay: torch.Tensor | None
+    d0: torch.Tensor
+    d1: torch.Tensor
+    glob: torch.Tensor
+    grid: torch.Tensor
+    bounds: torch.Tensor | None
+
+
 class VoxelUNet(nn.Module):
     """A 3-D U-Net Q-network (config ``cpu``): translation-equivariant, so one handle seen in ten
     demos at ten places is one pattern, not ten.
@@ -460,6 +475,21 @@ class VoxelUNet(nn.Module):
         the heads read (training: the label's); None: the Q-map's argmax (inference). ``bounds``
         (B, 2, 3): the grid's crop (min, max corners, m), which the offset head needs
         (``cfg.translation_offset``) to place the voxels' mean xyz within the grid."""
+        return self.read(self.trunk(voxels, low_dim, lang, lang_mask, arm, bounds), at)
+
+    def trunk(
+        self,
+        voxels: torch.Tensor,
+        low_dim: torch.Tensor,
+        lang: torch.Tensor,
+        lang_mask: torch.Tensor,
+        arm: torch.Tensor | None = None,
+        bounds: torch.Tensor | None = None,
+    ) -> UNetTrunk:
+        """The convolutions: everything of ``forward`` that does not depend on ``at`` (the
+        Q-map, the stay logit, the features the heads read). An ensemble reads its members'
+        heads at a voxel chosen from all their Q-maps (``ensemble.EnsembleNet``) from one trunk
+        each, not two forward passes."""
         cfg = self.cfg
         b, s = voxels.shape[0], cfg.voxel_size
         low_dim = _checked_inputs(cfg, self.in_channels, voxels, low_dim, arm)
@@ -511,24 +541,30 @@ class VoxelUNet(nn.Module):
         h = s // 2
         q = t[:, :1] + F.log_softmax(t[:, 1:], dim=1)
         q = q.reshape(b, 2, 2, 2, h, h, h).permute(0, 4, 1, 5, 2, 6, 3).reshape(b, s, s, s)
-        if at is None:
-            flat = q.detach().reshape(b, -1).argmax(-1)
-            at = unflat_voxels(flat, s)
-        at = at.long().clamp(0, s - 1)
-        rows = torch.arange(b, device=voxels.device)
-        i0 = at // 2
-        f0 = d0[rows, :, i0[:, 0], i0[:, 1], i0[:, 2]]
-        # The 13^3 cell centred nearest that 25^3 cell (a k3 s2 p1 conv centres cell j on 2j).
-        i1 = ((i0 + 1) // 2).clamp(max=e1.shape[2] - 1)
-        f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
         stay = None if self.stay_out is None else self.stay_out(glob)[:, 0]
         if self.stay_map is not None:
             assert stay is not None  # the config checks stay_map has stay_class
             stay = stay.float() + _pointwise(d0, self.stay_map).float().reshape(b, -1).logsumexp(-1)
-        out = _output(cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), stay)
+        return UNetTrunk(q=q, stay=stay, d0=d0, d1=d1, glob=glob, grid=grid, bounds=bounds)
+
+    def read(self, trunk: UNetTrunk, at: torch.Tensor | None = None) -> PolicyOutput:
+        """The heads at voxel ``at`` of ``trunk`` (None: its Q-map's argmax): ``forward``'s output."""
+        q, d0, d1, glob = trunk.q, trunk.d0, trunk.d1, trunk.glob
+        b, s = q.shape[0], self.cfg.voxel_size
+        if at is None:
+            flat = q.detach().reshape(b, -1).argmax(-1)
+            at = unflat_voxels(flat, s)
+        at = at.long().clamp(0, s - 1)
+        rows = torch.arange(b, device=q.device)
+        i0 = at // 2
+        f0 = d0[rows, :, i0[:, 0], i0[:, 1], i0[:, 2]]
+        # The 13^3 cell centred nearest that 25^3 cell (a k3 s2 p1 conv centres cell j on 2j).
+        i1 = ((i0 + 1) // 2).clamp(max=d1.shape[2] - 1)
+        f1 = d1[rows, :, i1[:, 0], i1[:, 1], i1[:, 2]]
+        out = _output(self.cfg, q, self.heads(torch.cat([f0, f1, glob], dim=1)), trunk.stay)
         if self.offset_head is not None:
-            assert bounds is not None  # checked above
-            local = self._local_geometry(grid, at, bounds)
+            assert trunk.bounds is not None  # checked in trunk
+            local = self._local_geometry(trunk.grid, at, trunk.bounds)
             raw = self.offset_head(torch.cat([f0, f1, local.to(f0.dtype)], dim=1))
             out.offset = 0.5 * torch.tanh(raw.float())
         return out

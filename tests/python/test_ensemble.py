@@ -68,6 +68,34 @@ def test_the_ensemble_averages_its_members_probabilities_and_reads_the_heads_at_
         EnsembleNet(members[:1])
 
 
+class _ForwardOnly(torch.nn.Module):
+    """A member seen through its ``forward`` alone (no trunk): the two-pass ensemble."""
+
+    def __init__(self, net: torch.nn.Module):
+        super().__init__()
+        self.net, self.reads_at_voxel = net, net.reads_at_voxel
+
+    def forward(self, *args, **kw):
+        return self.net(*args, **kw)
+
+
+def test_the_ensemble_runs_each_members_convolutions_once_with_the_two_pass_result(monkeypatch):
+    cfg = get_config("cpu-small").replace(hold_keyframes=True, model={"stay_class": True}).model
+    torch.manual_seed(0)
+    members = [VoxelUNet(cfg, 10, 16).eval() for _ in range(3)]
+    b = random_batch(cfg, 10, 16, batch=2, seed=3)
+    args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"])
+    with torch.no_grad():
+        two_pass = EnsembleNet([_ForwardOnly(m) for m in members])(*args)
+        calls = []
+        for m in members:
+            monkeypatch.setattr(m, "trunk", lambda *a, _f=m.trunk, **k: calls.append(1) or _f(*a, **k))
+        once = EnsembleNet(members)(*args)
+    assert len(calls) == 3  # one trunk per member, not two
+    for name in ("translation", "stay", "rotation", "gripper", "collision", "arm"):
+        assert torch.equal(getattr(once, name), getattr(two_pass, name)), name
+
+
 def test_make_ensemble_writes_a_run_that_loads_acts_and_evaluates(runs, tmp_path):
     out = tmp_path / "ens"
     info = make_ensemble(runs, out)
