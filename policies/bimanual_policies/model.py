@@ -337,17 +337,56 @@ def occupied_stem(
     return out.index_copy(0, cells, emb if bias is None else emb + bias).reshape(b, h, h, h, c_out)
 
 
+def _inference_on_cpu(x: torch.Tensor, weight: torch.Tensor) -> bool:
+    """No gradient, float32 on the CPU, no autocast: where the fast inference paths apply."""
+    return (
+        not torch.is_grad_enabled()
+        and x.device.type == "cpu"
+        and x.dtype == weight.dtype == torch.float32
+        and not torch.is_autocast_enabled("cpu")
+    )
+
+
 def _pointwise(x: torch.Tensor, conv: nn.Conv3d) -> torch.Tensor:
     """A 1x1x1 ``conv`` as a 1-D convolution over the flattened cells: the same sums, and about
-    half the CPU time of ``conv3d``'s 1x1x1 path (forward + backward) at 25^3."""
-    y = F.conv1d(x.flatten(2), conv.weight.flatten(2), conv.bias)
+    half the CPU time of ``conv3d``'s 1x1x1 path (forward + backward) at 25^3. In inference a
+    batched matrix product: ``conv1d`` at batch 1 took ~17 ms for 16 -> 9 channels over 25^3
+    cells, the product 0.2 ms."""
+    w = conv.weight.flatten(1)
+    if _inference_on_cpu(x, w):
+        flat = x.reshape(x.shape[0], x.shape[1], -1)
+        y = torch.matmul(w, flat)
+        if conv.bias is not None:
+            y = y + conv.bias[:, None]
+    else:
+        y = F.conv1d(x.flatten(2), conv.weight.flatten(2), conv.bias)
     return y.reshape(x.shape[0], -1, *x.shape[2:])
+
+
+class Conv3d(nn.Conv3d):
+    """``nn.Conv3d`` (the same parameters and state dict) that in inference on the CPU calls
+    oneDNN's convolution directly. Why: PyTorch picks its im2col fallback for a batch-1 float32
+    convolution whose N x C x D x H is under 20,480 (a heuristic made for 2-D images), which is
+    every k3 convolution of the ``cpu`` U-Net at 25^3 and 13^3 when acting: 86 ms against 4 ms
+    for 32 -> 16 channels at 25^3 on a 2-core EPYC. Training batches take oneDNN anyway."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if (
+            self.padding_mode == "zeros"
+            and not isinstance(self.padding, str)
+            and torch.backends.mkldnn.is_available()
+            and _inference_on_cpu(x, self.weight)
+        ):
+            return torch.mkldnn_convolution(
+                x, self.weight, self.bias, self.padding, self.stride, self.dilation, self.groups
+            )
+        return super().forward(x)
 
 
 def _conv_block(c_in: int, c_out: int, kernel: int = 3, stride: int = 1) -> nn.Sequential:
     pad = kernel // 2 if stride == 1 or kernel % 2 else 0
     return nn.Sequential(
-        nn.Conv3d(c_in, c_out, kernel, stride=stride, padding=pad), nn.GroupNorm(4, c_out), nn.LeakyReLU(0.02)
+        Conv3d(c_in, c_out, kernel, stride=stride, padding=pad), nn.GroupNorm(4, c_out), nn.LeakyReLU(0.02)
     )
 
 
@@ -405,25 +444,25 @@ class VoxelUNet(nn.Module):
             if cfg.unet_mid_conv
             else nn.Sequential(nn.GroupNorm(4, c2), nn.LeakyReLU(0.02))
         )
-        self.reduce1 = nn.Conv3d(c2, c1, 1)
+        self.reduce1 = Conv3d(c2, c1, 1)
         self.dec1 = _conv_block(2 * c1 if cfg.unet_skip == "concat" else c1, c1)
         if conv_decoder:
-            self.reduce0, self.dec0 = nn.Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
+            self.reduce0, self.dec0 = Conv3d(c1, c0, 1), _conv_block(2 * c0, c0)
         else:
             # d0 = act(norm(up(A d1) + B e0)): the 1x1 of the concatenation [up(d1), e0], with
             # A applied at 13^3 before the upsampling copy (the same sum, 8x fewer cells).
             # "learned": a k2 s2 transposed conv (a 1x1x1 to 8 x c0 at 13^3, each of a cell's
             # 2^3 children its own c0), so the children of one 13^3 cell differ even where the
             # stem saw nothing (a target in free space); a copy would give them one Q pattern.
-            self.fine_coarse = nn.Conv3d(c1, c0 * (8 if cfg.unet_upsample == "learned" else 1), 1)
-            self.fine_skip = nn.Conv3d(c0, c0, 1, bias=False)
+            self.fine_coarse = Conv3d(c1, c0 * (8 if cfg.unet_upsample == "learned" else 1), 1)
+            self.fine_skip = Conv3d(c0, c0, 1, bias=False)
             self.fine_norm = nn.Sequential(nn.GroupNorm(4, c0), nn.LeakyReLU(0.02))
             # "depthwise": then a k3 depthwise conv (each channel its own 3^3 kernel) and a 1x1x1
             # mix: the 25^3 neighbourhood at 1/c0 of a full k3 conv's multiply-adds.
             self.fine_dw = (
                 nn.Sequential(
-                    nn.Conv3d(c0, c0, 3, padding=1, groups=c0),
-                    nn.Conv3d(c0, c0, 1),
+                    Conv3d(c0, c0, 3, padding=1, groups=c0),
+                    Conv3d(c0, c0, 1),
                     nn.GroupNorm(4, c0),
                     nn.LeakyReLU(0.02),
                 )
@@ -433,12 +472,12 @@ class VoxelUNet(nn.Module):
             # "decoder": then a k3 block on the fine features (16 -> 16 channels: half of the
             # conv decoder's k3 over the 32-channel concatenation).
             self.fine_conv = _conv_block(c0, c0) if cfg.unet_fine == "decoder" else None
-        self.trans_out = nn.Conv3d(c0, 1 + 8, 1)
+        self.trans_out = Conv3d(c0, 1 + 8, 1)
         #: The occupancy channel (its zeros mark the voxels the stem skips), from the env's layout.
         self.occupancy = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["occupancy"])
         self.stay_out = nn.Linear(2 * c2, 1) if cfg.stay_class else None
         # ``cfg.stay_map``: per fine cell, evidence for "stay", pooled by log-sum-exp.
-        self.stay_map = nn.Conv3d(c0, 1, 1) if cfg.stay_map else None
+        self.stay_map = Conv3d(c0, 1, 1) if cfg.stay_map else None
         n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
         self.heads = nn.Sequential(
             nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),

@@ -67,6 +67,45 @@ def test_pointwise_is_the_1x1x1_convolution():
     conv = torch.nn.Conv3d(7, 4, 1)
     x = torch.randn(2, 7, 5, 6, 3)
     assert torch.allclose(_pointwise(x, conv), conv(x), atol=1e-6)
+    with torch.no_grad():  # inference: a matrix product
+        assert torch.allclose(_pointwise(x, conv), conv(x), atol=1e-6)
+        assert torch.allclose(_pointwise(x[:1], conv), conv(x[:1]), atol=1e-6)
+        conv.bias = None
+        assert torch.allclose(_pointwise(x, conv), conv(x), atol=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["contiguous", "channels_last"])
+def test_the_unets_inference_path_is_its_training_path(fmt, monkeypatch):
+    """In inference (no gradient, float32, CPU) the U-Net's convolutions call oneDNN directly and
+    its 1x1x1 ones are matrix products: the same outputs as with gradients on (PyTorch's own
+    dispatch), at batch 1 and 3, for the ``conv`` and the depthwise fine levels."""
+    direct = []
+    mkldnn = torch.mkldnn_convolution
+    monkeypatch.setattr(torch, "mkldnn_convolution", lambda *a: direct.append(1) or mkldnn(*a))
+    for fine in ("conv", "depthwise"):
+        cfg = dataclasses.replace(
+            get_config("cpu-small").model,
+            voxel_size=16,
+            unet_fine=fine,
+            unet_upsample="trilinear" if fine == "conv" else "learned",
+            unet_skip="concat" if fine == "conv" else "add",
+            unet_memory_format=fmt,
+        )
+        torch.manual_seed(0)
+        net = VoxelUNet(cfg, 10, 8).eval()
+        for batch in (1, 3):
+            b = random_batch(cfg, 10, 8, batch=batch, seed=6)
+            b["voxels"] = _sparse_grid(batch, 10, 16, 0.05, seed=7)
+            args = (b["voxels"], b["low_dim"], b["lang"], b["lang_mask"], b["arm"])
+            direct.clear()
+            ref = net(*args)  # gradients on: PyTorch's dispatch
+            assert not direct
+            with torch.no_grad():
+                fast = net(*args)
+            assert direct  # oneDNN called directly
+            assert torch.equal(fast.translation.argmax(), ref.translation.argmax())
+            for name in ("translation", "rotation", "gripper", "collision"):
+                assert torch.allclose(getattr(fast, name), getattr(ref, name), atol=1e-4), (fine, batch, name)
 
 
 def test_the_fast_unet_options_are_checked():
