@@ -168,6 +168,14 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
         help="where in the arg-max voxel a move goes: its centre (argmax, PerAct) or the softmax-weighted "
         "mean of the 3^3 centres around it (local-mean); default: bimanual_policies.policy.DECODE_DEFAULT",
     )
+    p.add_argument(
+        "--idle-limit",
+        type=int,
+        default=None,
+        metavar="K",
+        help="after K steps in a row with both arms held, a predicted stay moves to the Q-map's arg-max "
+        "voxel instead (a deadlock breaker); default: bimanual_policies.policy.IDLE_LIMIT_DEFAULT (never)",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -192,6 +200,7 @@ def eval_command(args: argparse.Namespace) -> int:
             expert_steps=args.expert_steps,
             hold=args.hold,
             decode=args.decode,
+            idle_limit=args.idle_limit,
         )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -126,7 +126,13 @@ class ExpertPolicy:
         return np.asarray(hold, np.float32)
 
 
-def _load(run: str, steps: dict[str, int | None], hold: str | None = None, decode: str | None = None):
+def _load(
+    run: str,
+    steps: dict[str, int | None],
+    hold: str | None = None,
+    decode: str | None = None,
+    idle_limit: int | None = None,
+):
     """The policy and the env kwargs it needs (a run folder, ``EXPERT`` or ``EXPERT_QUANTIZED``)."""
     if run == EXPERT:
         return ExpertPolicy(), {"obs_mode": "state"}
@@ -143,6 +149,7 @@ def _load(run: str, steps: dict[str, int | None], hold: str | None = None, decod
         stabilizing_step=steps["stabilizing"],
         hold=hold or HOLD_DEFAULT,
         decode=decode or DECODE_DEFAULT,
+        idle_limit=idle_limit,
     )
     return policy, _env_kwargs(policy.cfg)
 
@@ -155,6 +162,7 @@ def _init(
     expert_steps: int = 0,
     hold: str | None = None,
     decode: str | None = None,
+    idle_limit: int | None = None,
 ) -> None:
     import gymnasium as gym
     import torch
@@ -163,7 +171,7 @@ def _init(
     from bimanual.envs import TASKS
 
     torch.set_num_threads(1)
-    policy, kw = _load(run, steps, hold, decode)
+    policy, kw = _load(run, steps, hold, decode, idle_limit)
     env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
     _WORKER.update(policy=policy, env=env, video=video, expert_steps=expert_steps)
 
@@ -280,20 +288,29 @@ def evaluate(
     expert_steps: int = 0,
     hold: str | None = None,
     decode: str | None = None,
+    idle_limit: int | None = None,
 ) -> dict[str, Any]:
     """``hold``: what the arm that does not move is sent (``policy.HOLD_RULES``; default
     ``policy.HOLD_DEFAULT``); ``decode``: where in the arg-max voxel a move goes
-    (``policy.DECODE_RULES``); both recorded in the summary."""
+    (``policy.DECODE_RULES``); ``idle_limit``: after how many steps with both arms held a
+    predicted stay moves instead (``policy.IDLE_LIMIT_DEFAULT``); all recorded in the summary."""
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
     from bimanual_policies.ensemble import member_steps, members
-    from bimanual_policies.policy import DECODE_DEFAULT, DECODE_RULES, HOLD_DEFAULT, HOLD_RULES
+    from bimanual_policies.policy import (
+        DECODE_DEFAULT,
+        DECODE_RULES,
+        HOLD_DEFAULT,
+        HOLD_RULES,
+        check_idle_limit,
+    )
 
     hold, decode = hold or HOLD_DEFAULT, decode or DECODE_DEFAULT
     if hold not in HOLD_RULES:
         raise ValueError(f"hold must be one of {HOLD_RULES}, got {hold!r}")
     if decode not in DECODE_RULES:
         raise ValueError(f"decode must be one of {DECODE_RULES}, got {decode!r}")
+    idle_limit = check_idle_limit(idle_limit)
 
     if expert_steps < 0:
         raise ValueError(f"expert_steps must be >= 0, got {expert_steps}")
@@ -333,14 +350,14 @@ def evaluate(
 
     bar = tqdm(total=episodes, disable=not progress, unit="episode")
     if workers <= 1:
-        _init(str(run), steps, task, video, expert_steps, hold, decode)
+        _init(str(run), steps, task, video, expert_steps, hold, decode, idle_limit)
         done = map(_run_episode, jobs)
     else:
         pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init,
-            initargs=(str(run), steps, task, video, expert_steps, hold, decode),
+            initargs=(str(run), steps, task, video, expert_steps, hold, decode, idle_limit),
         )
         done = pool.map(_run_episode, jobs)
     for res, frames in done:
@@ -378,6 +395,7 @@ def evaluate(
         "expert_steps": expert_steps,
         "hold": None if expert else hold,
         "decode": None if expert else decode,
+        "idle_limit": None if expert else idle_limit,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

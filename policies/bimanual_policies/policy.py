@@ -10,6 +10,7 @@ evaluation); without it, from the arm-id head. The role's time feature is its ow
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +41,23 @@ HOLD_DEFAULT = "commanded"
 #: (``ModelConfig.translation_offset``) sends ``argmax`` to the voxel's centre plus its offset.
 DECODE_RULES: tuple[str, ...] = ("argmax", "local-mean")
 DECODE_DEFAULT = "argmax"
+#: ``idle_limit``: after this many steps in a row in which both arms held, a network's "stay"
+#: (``ModelConfig.stay_class``) moves its arm to the Q-map's arg-max voxel instead (None: never).
+#: Why: with both arms holding, the next observation is the last one (only the time feature
+#: moves), so a deterministic policy that stayed tends to stay until the episode's keyframes run
+#: out; such a deadlock ended 16-28 of 100 test episodes of put item and hand-over, all timeouts.
+IDLE_LIMIT_DEFAULT: int | None = None
+
+
+def check_idle_limit(idle_limit: int | None) -> int | None:
+    """``idle_limit`` if it is None or a positive integer, else a ValueError that says so."""
+    if idle_limit is None:
+        return None
+    if isinstance(idle_limit, bool) or not isinstance(idle_limit, int) or idle_limit < 1:
+        raise ValueError(f"idle_limit must be a positive integer or None, got {idle_limit!r}")
+    return idle_limit
+
+
 _ARM_ACTION = int(_native.ARM_ACTION_DIM)
 _LOW_DIM: tuple[str, ...] = tuple(_native.LOW_DIM_FIELDS)
 
@@ -72,7 +90,11 @@ class BimanualPolicy:
         device: str = "cpu",
         hold: str = HOLD_DEFAULT,
         decode: str = DECODE_DEFAULT,
+        idle_limit: int | None = IDLE_LIMIT_DEFAULT,
     ):
+        self.idle_limit = check_idle_limit(idle_limit)
+        #: Steps in a row this episode in which both arms held (``idle_limit``).
+        self._idle = 0
         if hold not in HOLD_RULES:
             raise ValueError(f"hold must be one of {HOLD_RULES}, got {hold!r}")
         if decode not in DECODE_RULES:
@@ -98,6 +120,7 @@ class BimanualPolicy:
         device: str = "cpu",
         hold: str = HOLD_DEFAULT,
         decode: str = DECODE_DEFAULT,
+        idle_limit: int | None = IDLE_LIMIT_DEFAULT,
     ) -> BimanualPolicy:
         """The run's networks at ``step`` (default: the run's ``selection.json``, else the last
         checkpoint; an ensemble folder, ``bimanual_policies.ensemble``, its members'); ``acting_step`` /
@@ -114,7 +137,8 @@ class BimanualPolicy:
                     f"{run} is an ensemble: its checkpoints are its members' ({ensemble.ENSEMBLE_FILE})"
                 )
             models = ensemble.load_models(run, cfg, language.dim)
-            return cls(cfg, models, language, run, ensemble.member_steps(group), device, hold, decode)
+            steps = ensemble.member_steps(group)
+            return cls(cfg, models, language, run, steps, device, hold, decode, idle_limit)
         available = ckpt.list_checkpoints(run)
         default = ckpt.default_steps(run, step)
         steps = {
@@ -126,7 +150,7 @@ class BimanualPolicy:
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")
             ckpt.load_weights(ckpt.step_dir(run, steps[role]) / f"{role}.safetensors", m)
-        return cls(cfg, models, language, run, steps, device, hold, decode)
+        return cls(cfg, models, language, run, steps, device, hold, decode, idle_limit)
 
     @property
     def saliency(self) -> str:
@@ -233,13 +257,16 @@ class BimanualPolicy:
         network predicts a hold (the stay class, or its own pose with ``hold_keyframes``)."""
         step = int(info.get("episode_step", 0))
         if step == 0:
-            self._commanded = {}
+            self._commanded, self._idle = {}, 0
         if role is None:
             role = "stabilizing" if step % 2 == 0 else "acting"
         p = self.predict(obs, info, role, step // 2)
         action = np.zeros(len(ARMS) * _ARM_ACTION, np.float32)
         low = np.asarray(obs["low_dim"])
+        if p.stay and self.idle_limit is not None and self._idle >= self.idle_limit:
+            p = dataclasses.replace(p, stay=False)  # a deadlock: the arg-max voxel's move instead
         holds = p.stay or (self.cfg.hold_keyframes and self._is_hold(p, info, low))
+        self._idle = self._idle + 1 if holds else 0
         for a, arm in enumerate(ARMS):
             part = action[a * _ARM_ACTION : (a + 1) * _ARM_ACTION]
             if arm == p.arm and not holds:

@@ -1201,6 +1201,22 @@ def test_stay_class_trains_and_a_predicted_stay_holds_both_arms(demos, tmp_path)
         assert np.array_equal(a[9 * i : 9 * i + 7], here[arm])  # both arms where they are
         assert a[9 * i + 8] == 1.0
     assert isinstance(stay, Prediction) and s == 20
+    # ``idle_limit``: after K steps in a row with both arms held, a stay moves to its voxel instead.
+    move = dataclasses.replace(stay, position=np.array([0.4, 0.1, 0.3]), ignore_collisions=False)
+    policy.predict = lambda *args, **kw: move  # type: ignore[method-assign]
+    j = ("left", "right").index(move.arm)
+
+    def moved(k: int) -> bool:
+        sent = policy.act(obs, {**info, "episode_step": k})  # a hold ignores collisions, this move not
+        return bool(np.allclose(sent[9 * j : 9 * j + 3], move.position) and sent[9 * j + 8] == 0.0)
+
+    assert not any(moved(k) for k in range(6))  # never by default
+    policy.idle_limit = 2
+    assert [moved(k) for k in range(7)] == [False, False, True, False, False, True, False]
+    assert [moved(k) for k in (0, 1)] == [False, False]  # a new episode counts from 0
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="idle_limit"):
+            BimanualPolicy.load(run, idle_limit=bad)  # type: ignore[arg-type]
     env.close()
 
 
