@@ -3,7 +3,9 @@
 # policy (`bimanual ensemble`), 50 validation episodes of seed 43, then the 100 test episodes;
 # (2) put item's 100-demo cell (cpu-encoded) training seeds 1 and 2 (seed 0 exists); (3) their
 # ensemble, validation then test. The training runs use the code of cb9af6d (worktree /tmp/base):
-# the same computation as seed 0's, and a config.json without the later unet_memory_format key.
+# the same computation as seed 0's, and a config.json without the later unet_memory_format key;
+# at 23:35, during seed 1's training, /tmp/base got ca3df1f cherry-picked (inference only: faster
+# selection and test episodes, the training path unchanged).
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 ens() {  # ens TASK CONFIG
