@@ -63,6 +63,19 @@ def test_occupied_stem_is_the_dense_convolution(fraction):
         occupied_stem(x, x[:, -1] != 0, torch.zeros(5, 6, 3, 3, 3), None)
 
 
+def _small_unet(fine: str, **kw):
+    """``cpu-small``'s U-Net on a 16^3 grid with fine level ``fine`` (trilinear and the
+    concatenated skip for ``conv``, the learned upsampling and the sum otherwise)."""
+    return dataclasses.replace(
+        get_config("cpu-small").model,
+        voxel_size=16,
+        unet_fine=fine,
+        unet_upsample="trilinear" if fine == "conv" else "learned",
+        unet_skip="concat" if fine == "conv" else "add",
+        **kw,
+    )
+
+
 def test_pointwise_is_the_1x1x1_convolution():
     conv = torch.nn.Conv3d(7, 4, 1)
     x = torch.randn(2, 7, 5, 6, 3)
@@ -83,14 +96,7 @@ def test_the_unets_inference_path_is_its_training_path(fmt, monkeypatch):
     mkldnn = torch.mkldnn_convolution
     monkeypatch.setattr(torch, "mkldnn_convolution", lambda *a: direct.append(1) or mkldnn(*a))
     for fine in ("conv", "depthwise"):
-        cfg = dataclasses.replace(
-            get_config("cpu-small").model,
-            voxel_size=16,
-            unet_fine=fine,
-            unet_upsample="trilinear" if fine == "conv" else "learned",
-            unet_skip="concat" if fine == "conv" else "add",
-            unet_memory_format=fmt,
-        )
+        cfg = _small_unet(fine, unet_memory_format=fmt)
         torch.manual_seed(0)
         net = VoxelUNet(cfg, 10, 8).eval()
         for batch in (1, 3):
@@ -127,13 +133,7 @@ def test_channels_last_activations_are_the_same_step(fine):
     """``unet_memory_format``: channels-last activations change the layout, not the function: one
     training step's outputs, loss and every gradient against the contiguous network's; ``auto``
     is channels-last in float32 and contiguous under bfloat16 autocast."""
-    base = dataclasses.replace(
-        get_config("cpu-small").model,
-        voxel_size=16,
-        unet_fine=fine,
-        unet_upsample="trilinear" if fine == "conv" else "learned",
-        unet_skip="concat" if fine == "conv" else "add",
-    )
+    base = _small_unet(fine)
     b = random_batch(base, 10, 8, batch=3, seed=4)
     b["voxels"] = _sparse_grid(3, 10, 16, 0.05, seed=5)
     layouts: dict[str, bool] = {}
