@@ -22,6 +22,7 @@ benchmark, not a test).
 
     python benchmarks/bench_policy.py [--data D.h5] [--steps 60] [--rounds 2] [--baseline ../old]
     python benchmarks/bench_policy.py --heldout runs/a runs/b --val-data data/open_drawer_val5.h5
+    python benchmarks/bench_policy.py --act-only --rounds 3 --baseline ../old
 """
 
 from __future__ import annotations
@@ -221,6 +222,40 @@ def act_latency(calls: int, language: str, config: str) -> float:
     return statistics.median(times) * 1e3
 
 
+def act_latency_of(pythonpath: str | None, calls: int, language: str, config: str) -> float:
+    """:func:`act_latency` in a fresh process, with another checkout's learning package first on
+    the path (``--baseline``): the old build's act against this one's."""
+    code = (
+        "import sys; sys.path.insert(0, sys.argv[1]); from bench_policy import act_latency; "
+        "print(act_latency(int(sys.argv[2]), sys.argv[3], sys.argv[4]))"
+    )
+    env = dict(os.environ)
+    if pythonpath:
+        env["PYTHONPATH"] = os.pathsep.join([pythonpath, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    here = str(Path(__file__).resolve().parent)
+    out = subprocess.run(
+        [sys.executable, "-c", code, here, str(calls), language, config],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def act_latencies(baseline: str | None, rounds: int, language: str) -> dict[str, float]:
+    """``cpu_act_ms``: this build's act latency; with ``baseline`` also ``baseline_cpu_act_ms``, the
+    two builds in fresh processes, alternating, median over ``rounds``."""
+    if not baseline:
+        return {"cpu_act_ms": act_latency(40, language, "cpu")}
+    base_path = str(Path(baseline).resolve() / "policies")
+    old, new = [], []
+    for _ in range(rounds):
+        old.append(act_latency_of(base_path, 40, language, "cpu"))
+        new.append(act_latency_of(None, 40, language, "cpu"))
+    return {"baseline_cpu_act_ms": statistics.median(old), "cpu_act_ms": statistics.median(new)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=None, help="demo file (default: record 4 open_drawer demos)")
@@ -242,6 +277,11 @@ def main() -> None:
     ap.add_argument("--language", default="minilm")
     ap.add_argument("--paper-iters", type=int, default=3)
     ap.add_argument("--skip-extras", action="store_true", help="training rates only")
+    ap.add_argument(
+        "--act-only",
+        action="store_true",
+        help="the act latency only (with --baseline: old and new, alternating)",
+    )
     ap.add_argument("--heldout", nargs="+", default=None, help="runs to compare on --val-data (no training)")
     ap.add_argument("--val-data", default=None)
     ap.add_argument("--out", default="outputs/bench_policy.json")
@@ -256,6 +296,11 @@ def main() -> None:
         if not args.val_data:
             ap.error("--heldout needs --val-data")
         res["heldout"] = heldout([Path(r) for r in args.heldout], Path(args.val_data))
+    elif args.act_only:
+        res.update(act_latencies(args.baseline, args.rounds, args.language))
+        for key in ("baseline_cpu_act_ms", "cpu_act_ms"):
+            if key in res:
+                print(f"{key:<24} {res[key]:8.1f} ms (median of {args.rounds} alternating processes)")
     else:
         with tempfile.TemporaryDirectory() as tmp:
             data = Path(args.data) if args.data else Path(tmp) / "drawer.h5"
@@ -272,7 +317,7 @@ def main() -> None:
             if not args.skip_extras:
                 res["data_samples_per_s"] = data_rate(data, 100, args.language)
                 res["paper_train_samples_per_s"] = paper_rate(args.paper_iters)
-                res["cpu_act_ms"] = act_latency(40, args.language, "cpu")
+                res.update(act_latencies(args.baseline, args.rounds, args.language))
         for label, r in res["training"].items():
             print(
                 f"{label + ' training (data + fwd/bwd + AdamW, both roles)':<62} "
@@ -281,6 +326,7 @@ def main() -> None:
         for key, name, unit in (
             ("data_samples_per_s", "data pipeline alone (voxelise + augment)", "samples/s"),
             ("paper_train_samples_per_s", "paper training, batch 1, fwd + bwd + LAMB", "samples/s"),
+            ("baseline_cpu_act_ms", "baseline cpu act, one network call (attention excluded)", "ms"),
             ("cpu_act_ms", "cpu act, one network call (attention excluded)", "ms"),
         ):
             if key in res:
