@@ -56,12 +56,17 @@ class EnsembleNet(nn.Module):
         kw = {} if bounds is None else {"bounds": bounds}
         # Members with a trunk (the U-Net) run their convolutions once: the heads are read from
         # it, first at ``at`` or each member's own arg-max, then at the ensemble's voxel.
-        trunks = None
         if all(hasattr(m, "trunk") for m in self.members):
             trunks = [m.trunk(voxels, low_dim, lang, lang_mask, arm, **kw) for m in self.members]
-            outs = [m.read(t, at) for m, t in zip(self.members, trunks, strict=True)]
+
+            def heads_at(at):
+                return [m.read(t, at) for m, t in zip(self.members, trunks, strict=True)]
         else:
-            outs = [m(voxels, low_dim, lang, lang_mask, arm, at, **kw) for m in self.members]
+
+            def heads_at(at):
+                return [m(voxels, low_dim, lang, lang_mask, arm, at, **kw) for m in self.members]
+
+        outs = heads_at(at)
         b = voxels.shape[0]
         shape = outs[0].translation.shape
         stays = [o.stay for o in outs]
@@ -78,10 +83,7 @@ class EnsembleNet(nn.Module):
         q = trans[:, : shape[1:].numel()].reshape(shape)
         if self.reads_at_voxel and at is None:  # every member's heads at the ensemble's voxel
             at = unflat_voxels(q.reshape(b, -1).argmax(-1), shape[-1])
-            if trunks is None:
-                outs = [m(voxels, low_dim, lang, lang_mask, arm, at, **kw) for m in self.members]
-            else:
-                outs = [m.read(t, at) for m, t in zip(self.members, trunks, strict=True)]
+            outs = heads_at(at)
         offsets = [o.offset for o in outs]
         return PolicyOutput(
             translation=q,

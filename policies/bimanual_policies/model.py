@@ -359,7 +359,7 @@ def _pointwise(x: torch.Tensor, conv: nn.Conv3d) -> torch.Tensor:
         if conv.bias is not None:
             y = y + conv.bias[:, None]
     else:
-        y = F.conv1d(x.flatten(2), conv.weight.flatten(2), conv.bias)
+        y = F.conv1d(x.flatten(2), w[..., None], conv.bias)
     return y.reshape(x.shape[0], -1, *x.shape[2:])
 
 
