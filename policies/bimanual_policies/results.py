@@ -688,6 +688,53 @@ def budget_curve(run: Run) -> list[BudgetPoint]:
     return [BudgetPoint(k, *held.get(k, (None, None)), val.get(k)) for k in steps]
 
 
+def budget_series(all_cells: list[Cell]) -> dict[tuple[str, int, str], list[BudgetPoint]]:
+    """(config, demos, task) -> the mean over the cell's ``none`` runs of their budget points, by
+    step (held-out accuracy averaged over the runs that logged it; validation successes and
+    episodes summed), for the picture: one line per cell instead of one per training seed."""
+    out: dict[tuple[str, int, str], list[BudgetPoint]] = {}
+    for c in sorted(all_cells, key=lambda c: (_order((c.config, c.task, c.setting)), c.demos)):
+        if c.setting != HEADLINE_SETTING:
+            continue
+        by_step: dict[int, list[BudgetPoint]] = {}
+        for r in c.runs:
+            for p in budget_curve(r):
+                by_step.setdefault(p.step, []).append(p)
+        points = []
+        for step in sorted(by_step):
+            ps = by_step[step]
+
+            def mean(xs: list[float | None]) -> float | None:
+                xs = [x for x in xs if x is not None]
+                return sum(xs) / len(xs) if xs else None
+
+            vals = [p.validation for p in ps if p.validation]
+            points.append(
+                BudgetPoint(
+                    step,
+                    mean([p.acting_within3 for p in ps]),
+                    mean([p.stabilizing_within3 for p in ps]),
+                    (sum(v[0] for v in vals), sum(v[1] for v in vals)) if vals else None,
+                )
+            )
+        if points:
+            out[(c.config, c.demos, c.task)] = points
+    return out
+
+
+def budget_seeds(all_cells: list[Cell], key: tuple[str, int, str]) -> int:
+    """How many ``none`` runs the cell ``key`` (config, demos, task) has."""
+    return sum(
+        len(c.runs) for c in all_cells if (c.config, c.demos, c.task) == key and c.setting == HEADLINE_SETTING
+    )
+
+
+def _budget_y(p: BudgetPoint, field: str) -> float | None:
+    if field == "validation":
+        return p.validation[0] / p.validation[1] if p.validation and p.validation[1] else None
+    return getattr(p, field)
+
+
 def _pct(x: float | None) -> str:
     return "—" if x is None else f"{100 * x:.0f} %"
 
@@ -752,6 +799,7 @@ def curves_markdown(all_cells: list[Cell]) -> str:
 
 def plot_curves(all_cells: list[Cell], folder: str | Path) -> list[Path]:
     """Writes the two pictures under ``folder`` (the docs folder); returns their paths."""
+    from matplotlib import colormaps
     from matplotlib.figure import Figure  # the object API: no pyplot, no global backend
 
     folder = Path(folder)
@@ -784,41 +832,43 @@ def plot_curves(all_cells: list[Cell], folder: str | Path) -> list[Path]:
     fig.tight_layout()
     fig.savefig(paths[0])
 
-    runs = [
-        r
-        for c in sorted(all_cells, key=lambda c: (c.config, _order((c.config, c.task, c.setting)), c.demos))
-        if c.setting == HEADLINE_SETTING
-        for r in c.runs
-    ]
-    tasks = [t for t in TASK_ORDER if any(r.task == t for r in runs)]
-    fig = Figure(figsize=(4.0 * max(1, len(tasks)), 3.8), dpi=110)
+    budget = budget_series(all_cells)
+    tasks = [t for t in TASK_ORDER if any(k[2] == t for k in budget)]
+    fig = Figure(figsize=(4.0 * max(1, len(tasks)), 7.6), dpi=110)
+    rows = (
+        ("acting_within3", "held-out acting translation within 3 voxels"),
+        ("validation", "validation success"),
+    )
     for i, task in enumerate(tasks):
-        ax = fig.add_subplot(1, len(tasks), i + 1)
-        for r in (r for r in runs if r.task == task):
-            pts = budget_curve(r)
-            label = f"{r.config}/{r.demos} s{r.seed}"
-            held = [(p.step, p.acting_within3) for p in pts if p.acting_within3 is not None]
-            if held:
-                (line,) = ax.plot(
-                    *zip(*held, strict=True), marker=".", label=f"{label}: held-out acting within 3"
-                )
-                val = [(p.step, p.validation[0] / p.validation[1]) for p in pts if p.validation]
-                if val:
+        for j, (quantity, what) in enumerate(rows):
+            ax = fig.add_subplot(2, len(tasks), j * len(tasks) + i + 1)
+            for n, key in enumerate(k for k in budget if k[2] == task):
+                config, demos, _ = key
+                pts = [(p.step, y) for p in budget[key] if (y := _budget_y(p, quantity)) is not None]
+                if pts:
+                    seeds = budget_seeds(all_cells, key)
                     ax.plot(
-                        *zip(*val, strict=True),
-                        ls="--",
-                        marker="x",
-                        color=line.get_color(),
-                        label=f"{label}: validation success",
+                        *zip(*pts, strict=True),
+                        marker="o" if demos >= 100 else ".",
+                        ls="-" if demos >= 100 else "--",
+                        color=colormaps["tab20"](n % 20),
+                        label=f"{config}, {demos} demos ({seeds} seed{'s' if seeds > 1 else ''})",
                     )
-        ax.set_title(task, fontsize=9)
-        ax.set_xlabel("training step (batch 8 per role)")
-        ax.set_ylim(0, 1)
-        ax.grid(alpha=0.3)
-        if i == 0:
-            ax.set_ylabel("fraction")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=5)
+            ax.set_ylim(0, 1)
+            ax.grid(alpha=0.3)
+            if j == 0:
+                ax.set_title(task, fontsize=9)
+            else:
+                ax.set_xlabel("training step (batch 8 per role)")
+                if ax.get_legend_handles_labels()[0]:
+                    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=1)
+            if i == 0:
+                ax.set_ylabel(what, fontsize=8)
+    fig.suptitle(
+        "Against the training budget: the mean over each cell's training seeds at every checkpoint "
+        "(validation: that acting checkpoint with the last stabilizing one)",
+        fontsize=8,
+    )
     fig.tight_layout()
     fig.savefig(paths[1])
     return paths

@@ -273,6 +273,17 @@ def test_learning_curves(tree, tmp_path):
         C.BudgetPoint(250, 0.5, 0.75, None),
         C.BudgetPoint(500, 0.625, 0.875, (4, 10)),
     ]
+    # The picture's line per cell: seed1 logged 0.75 at step 500 and chose 500 with 2/10 there.
+    seed1 = tree / "cpu" / "10" / "open_drawer" / "none" / "seed1"
+    header = "step,val/acting/trans_within3,val/stabilizing/trans_within3"
+    (seed1 / "log.csv").write_text(f"{header}\n500,0.75,1.0\n")
+    _select(seed1, 2)
+    series = C.budget_series(R.cells(R.scan(tree)))
+    assert series[("cpu", 10, "open_drawer")] == [
+        C.BudgetPoint(250, 0.5, 0.75, None),
+        C.BudgetPoint(500, 0.6875, 0.9375, (6, 20)),  # held-out means, validation pooled
+    ]
+    assert C.budget_seeds(R.cells(R.scan(tree)), ("cpu", 10, "open_drawer")) == 2
     md = C.curves_markdown(R.cells(R.scan(tree)))
     assert "| cpu | open_drawer | none (no attention) | 100 | " + R.fmt_rate(20, 25) + " | 1 |" in md
     assert "| cpu/10/open_drawer seed0 | 500 | 62 % | 88 % | 4/10 |" in md
