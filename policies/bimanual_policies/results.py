@@ -688,6 +688,12 @@ def budget_curve(run: Run) -> list[BudgetPoint]:
     return [BudgetPoint(k, *held.get(k, (None, None)), val.get(k)) for k in steps]
 
 
+def _mean(xs: list[float | None]) -> float | None:
+    """The mean of the values that are there (None where none is)."""
+    present = [x for x in xs if x is not None]
+    return sum(present) / len(present) if present else None
+
+
 def budget_series(all_cells: list[Cell]) -> dict[tuple[str, int, str], list[BudgetPoint]]:
     """(config, demos, task) -> the mean over the cell's ``none`` runs of their budget points, by
     step (held-out accuracy averaged over the runs that logged it; validation successes and
@@ -703,17 +709,12 @@ def budget_series(all_cells: list[Cell]) -> dict[tuple[str, int, str], list[Budg
         points = []
         for step in sorted(by_step):
             ps = by_step[step]
-
-            def mean(xs: list[float | None]) -> float | None:
-                xs = [x for x in xs if x is not None]
-                return sum(xs) / len(xs) if xs else None
-
             vals = [p.validation for p in ps if p.validation]
             points.append(
                 BudgetPoint(
                     step,
-                    mean([p.acting_within3 for p in ps]),
-                    mean([p.stabilizing_within3 for p in ps]),
+                    _mean([p.acting_within3 for p in ps]),
+                    _mean([p.stabilizing_within3 for p in ps]),
                     (sum(v[0] for v in vals), sum(v[1] for v in vals)) if vals else None,
                 )
             )
