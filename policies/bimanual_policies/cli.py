@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import typing
 from collections.abc import Callable
 from dataclasses import asdict, fields
 from typing import NamedTuple
@@ -226,8 +227,10 @@ def eval_command(args: argparse.Namespace) -> int:
 def add_main_job_arguments(p: argparse.ArgumentParser) -> None:
     from bimanual_policies.pipeline import MainJobConfig
 
+    hints = typing.get_type_hints(MainJobConfig)
     for f, default in asdict(MainJobConfig()).items():
-        p.add_argument(f"--{f}", type=type(default), default=default)
+        kind = next(t for t in typing.get_args(hints[f]) or (hints[f],) if t is not type(None))
+        p.add_argument(f"--{f}", type=kind, default=default)
 
 
 def main_job_command(args: argparse.Namespace) -> int:

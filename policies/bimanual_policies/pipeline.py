@@ -2,7 +2,10 @@
 It lives in the learning package (which builds on the simulator, never the other way round);
 ``bimanual main-job`` reaches it through the ``bimanual.commands`` entry points.
 
-    bimanual main-job --out outputs/main        # ~10 min on 2 CPU cores
+    bimanual main-job --out outputs/main        # ~4 min on 2 CPU cores with native bfloat16
+
+The budget (``train_demos``, ``train_steps``, ``checkpoints``) follows the CPU, ``BUDGETS``: a CPU
+without native bfloat16 trains ~8x slower, and gets a smaller one.
 
 1. a scripted keyframe motion of both arms (pictures + JSON);
 2. expert demonstrations: ``train_demos`` of ``train_task`` (training data) and ``episodes`` of
@@ -24,8 +27,43 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much the main job trains: demos recorded, training steps, checkpoints swept."""
+
+    train_demos: int
+    train_steps: int
+    checkpoints: int
+
+
+#: The main job's budget by how the CPU trains (``MainJobConfig.budget``; open_jar, the `cpu` config):
+#:
+#: - ``bfloat16`` (AMX or AVX-512 BF16): 100 demos and 500 steps, 2 checkpoints swept; ~4 min of job
+#:   on a 2-core EPYC with AVX-512 BF16, and 21/25 on the test episodes (2026-12-24);
+#: - ``float32`` (no native bfloat16, e.g. AVX2 only): a training step there takes 2.1 s against
+#:   0.26 s (2026-12-25), so the job above would take ~27 min. 30 demos and 200 steps, and the one
+#:   checkpoint: on validation episodes (seed 43, 20 each), 30 demos at 200 steps reached 11/20,
+#:   100 demos 6/20, and the step-100 checkpoint 1/20, so the earlier checkpoint has nothing to
+#:   offer (`runs/exp/s13_mainjob_budget*.log`, docs/results.md).
+BUDGETS: dict[str, Budget] = {
+    "bfloat16": Budget(train_demos=100, train_steps=500, checkpoints=2),
+    "float32": Budget(train_demos=30, train_steps=200, checkpoints=1),
+}
+
+
+def auto_budget() -> str:
+    """The budget the `cpu` config's training precision calls for on this machine's CPU."""
+    import torch
+
+    from bimanual_policies.config import get_config
+    from bimanual_policies.train import training_dtype
+
+    dtype = training_dtype(get_config("cpu"), torch.device("cpu"))
+    return "bfloat16" if dtype == torch.bfloat16 else "float32"
 
 
 @dataclass
@@ -34,19 +72,39 @@ class MainJobConfig:
     episodes: int = 2
     seed: int = 0
     dinov2: str = "random-init"
-    #: open_jar: the task the committed runs solve most often (docs/results.md). 100 demos (~40 s
-    #: to record): the committed `cpu` run with 100 open_jar demos reached 7/10 validation
-    #: episodes (seed 43) at step 500 and 8/10 at 1,000, the 10-demo run at most 2/10; the main
-    #: job with 20 demos reached 6/10 (2026-12-21).
+    #: open_jar: the task the committed runs solve most often (docs/results.md).
     train_task: str = "open_jar"
-    train_demos: int = 100
-    #: 500 steps: ~3 min of training where bfloat16 is native, ~8 where it is not (float32).
-    train_steps: int = 500
+    #: ``auto``: by the CPU (``auto_budget``), else a key of ``BUDGETS``. ``train_demos``,
+    #: ``train_steps`` and ``checkpoints`` left at None take the budget's.
+    budget: str = "auto"
+    train_demos: int | None = None
+    train_steps: int | None = None
     #: Checkpoints saved (evenly over ``train_steps``) and swept on validation episodes.
-    checkpoints: int = 2
+    checkpoints: int | None = None
     val_episodes: int = 10
     eval_episodes: int = 25
     eval_workers: int = 2
+
+    def resolved(self) -> MainJobConfig:
+        """This config with the budget named and its None fields filled from it."""
+        name = auto_budget() if self.budget == "auto" else self.budget
+        if name not in BUDGETS:
+            raise ValueError(f"budget must be 'auto' or one of {sorted(BUDGETS)}, got {self.budget!r}")
+        b = BUDGETS[name]
+        out = replace(
+            self,
+            budget=name,
+            train_demos=b.train_demos if self.train_demos is None else self.train_demos,
+            train_steps=b.train_steps if self.train_steps is None else self.train_steps,
+            checkpoints=b.checkpoints if self.checkpoints is None else self.checkpoints,
+        )
+        assert out.train_steps is not None and out.checkpoints is not None
+        if out.train_steps > 0 and (out.checkpoints < 1 or out.train_steps % out.checkpoints):
+            raise ValueError(
+                f"checkpoints must be >= 1 and divide train_steps, "
+                f"got {out.checkpoints} and {out.train_steps}"
+            )
+        return out
 
 
 def main_job(cfg: MainJobConfig) -> Path:
@@ -56,9 +114,26 @@ def main_job(cfg: MainJobConfig) -> Path:
     from bimanual.scripted_motion import ScriptedMotionConfig, scripted_motion
     from bimanual.viz_observation import VizConfig, viz_command
 
+    asked = cfg.budget
+    cfg = cfg.resolved()
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
+    why = (
+        "chosen by this CPU: it trains in bfloat16 natively"
+        if cfg.budget == "bfloat16"
+        else "chosen by this CPU: it has no native bfloat16, so training runs in float32, ~8x slower, "
+        "and the job trains less to stay near 12 minutes"
+    )
     lines = ["# Main job report", "", f"config: `{json.dumps(asdict(cfg))}`", ""]
+    lines += [
+        f"Budget `{cfg.budget}` ({why if asked == 'auto' else 'as asked'}): {cfg.train_demos} demos, "
+        f"{cfg.train_steps} training steps, {cfg.checkpoints} checkpoint(s) swept.",
+        "",
+    ]
+    print(
+        f"budget {cfg.budget}: {cfg.train_demos} demos, {cfg.train_steps} steps, "
+        f"{cfg.checkpoints} checkpoint(s)"
+    )
 
     print("== 1/5 scripted motion")
     motion = scripted_motion(ScriptedMotionConfig(seed=cfg.seed, out=str(out / "scripted_motion")))
@@ -131,10 +206,6 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
         import shutil
 
         shutil.rmtree(run)
-    if cfg.checkpoints < 1 or cfg.train_steps % cfg.checkpoints:
-        raise ValueError(
-            f"checkpoints must be >= 1 and divide train_steps, got {cfg.checkpoints} and {cfg.train_steps}"
-        )
     tcfg = get_config("cpu").replace(
         steps=cfg.train_steps,
         log_every=max(1, min(20, cfg.train_steps // 10)),
@@ -149,13 +220,15 @@ def _train_section(cfg: MainJobConfig, out: Path) -> list[str]:
 
     rows = list(csv.DictReader((run / "log.csv").open()))
     first, last = rows[0], rows[-1]
+    precision = json.loads((run / "run.json").read_text())["precision"]["used"]
     lines += [
         f"`cpu` config (architecture `{tcfg.model.architecture}`), {cfg.train_steps} steps of batch "
         f"{tcfg.batch_size} per role on {cfg.train_demos} "
         f"{cfg.train_task} demos, no saliency channel, language `{tcfg.language}`, seed {cfg.seed}, "
         f"SE(3) augmentation {'on' if tcfg.augment else 'off'}, keyframe-balanced sampling "
         f"{'on' if tcfg.balance_keyframes else 'off'}, arm input {'on' if tcfg.model.arm_input else 'off'}; "
-        f"{wall:.0f} s on this machine ({float(last['samples_per_s']):.1f} samples/s at the end).",
+        f"in {precision}; {wall:.0f} s on this machine "
+        f"({float(last['samples_per_s']):.1f} samples/s at the end).",
         "",
         f"| role | loss at step {first['step']} | loss at step {last['step']} | "
         "translation within 3 voxels (train) |",
@@ -192,9 +265,14 @@ def _selection_section(cfg: MainJobConfig, run: Path) -> list[str]:
     return [
         "### Checkpoint selection",
         "",
-        f"As the results' runs (`bimanual ablate`): the acting checkpoints with the last stabilizing one, "
-        f"then the stabilizing ones with the best acting one, on {cfg.val_episodes} validation episodes "
-        f"(seed {VAL_SEED}; the test seed is never used to choose); {wall:.0f} s.",
+        (
+            f"As the results' runs (`bimanual ablate`): the acting checkpoints with the last stabilizing "
+            f"one, then the stabilizing ones with the best acting one, on {cfg.val_episodes} validation "
+            f"episodes (seed {VAL_SEED}; the test seed is never used to choose); {wall:.0f} s."
+            if len(pairs) > 1
+            else f"One checkpoint per role (the budget's), so nothing to choose: its success on "
+            f"{cfg.val_episodes} validation episodes (seed {VAL_SEED}); {wall:.0f} s."
+        ),
         "",
         "| acting step | stabilizing step | validation success |",
         "|---|---|---|",
