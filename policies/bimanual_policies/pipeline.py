@@ -46,9 +46,10 @@ class Budget:
 #:   on a 2-core EPYC with AVX-512 BF16, and 21/25 on the test episodes (2026-12-24);
 #: - ``float32`` (no native bfloat16, e.g. AVX2 only): a training step there takes 2.1 s against
 #:   0.26 s (2026-12-25), so the job above would take ~27 min. 30 demos and 200 steps, and the one
-#:   checkpoint: on validation episodes (seed 43, 20 each), 30 demos at 200 steps reached 11/20,
-#:   100 demos 6/20, and the step-100 checkpoint 1/20, so the earlier checkpoint has nothing to
-#:   offer (`runs/exp/s13_mainjob_budget*.log`, docs/results.md).
+#:   checkpoint: on validation episodes (seed 43, 20 a run), 30 demos at 200 steps reached 27/60
+#:   over three training seeds (6/20 trained in float32), 100 demos 6/20, and the step-100
+#:   checkpoint 1/20, so an earlier checkpoint has nothing to offer
+#:   (`runs/exp/s13_mainjob_budget*.log`, docs/results.md).
 BUDGETS: dict[str, Budget] = {
     "bfloat16": Budget(train_demos=100, train_steps=500, checkpoints=2),
     "float32": Budget(train_demos=30, train_steps=200, checkpoints=1),
