@@ -224,6 +224,11 @@ class TrainConfig:
     #: open_drawer). A policy that sends the achieved pose hovers on the top instead of holding it
     #: down; the ``expert-quantized`` ceiling already sends the commanded targets.
     label_pose: Literal["achieved", "commanded"] = "achieved"
+    #: The roles whose labels follow ``label_pose``; the others' stay ``achieved``. ``("stabilizing",)``
+    #: with ``commanded``: the stabilizing hand is sent where the expert pressed it (open_drawer: 7 mm
+    #: into the cabinet top), while the acting hand's pull stays where the drawer stopped it, not
+    #: past it.
+    label_pose_roles: tuple[str, ...] = ("acting", "stabilizing")
     #: Demo augmentation: every n-th frame is also a start observation.
     demo_augmentation_every: int = 10
     #: Draw samples so that every keyframe transition (a demo's label keyframe) has the same
@@ -319,10 +324,11 @@ class TrainConfig:
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
             raise ValueError("saliency 'dinov2' needs attention_heads (e.g. (0,))")
-        roles = tuple(str(r) for r in self.stay_roles)
-        object.__setattr__(self, "stay_roles", roles)
-        if not roles or set(roles) - {"acting", "stabilizing"} or len(set(roles)) != len(roles):
-            raise ValueError(f"stay_roles must be distinct roles among 'acting', 'stabilizing', got {roles}")
+        for key in ("stay_roles", "label_pose_roles"):
+            roles = tuple(str(r) for r in getattr(self, key))
+            object.__setattr__(self, key, roles)
+            if not roles or set(roles) - {"acting", "stabilizing"} or len(set(roles)) != len(roles):
+                raise ValueError(f"{key} must be distinct roles among 'acting', 'stabilizing', got {roles}")
         if self.model.stay_class and not self.hold_keyframes:
             raise ValueError("model.stay_class labels the hold keyframes: it needs hold_keyframes=True")
         if self.saliency == "none" and heads:
@@ -366,8 +372,9 @@ class TrainConfig:
         model = ModelConfig(**d.pop("model", {}))
         if "attention_heads" in d:
             d["attention_heads"] = tuple(d["attention_heads"])
-        if "stay_roles" in d:
-            d["stay_roles"] = tuple(d["stay_roles"])
+        for key in ("stay_roles", "label_pose_roles"):
+            if key in d:
+                d[key] = tuple(d[key])
         return cls(model=model, **d)
 
     def save(self, path: str | Path) -> None:
@@ -608,6 +615,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="a label aims at the hand's pose at the keyframe (achieved) or the expert's target (commanded)",
     )
     p.add_argument(
+        "--label-pose-roles",
+        nargs="+",
+        choices=("acting", "stabilizing"),
+        default=None,
+        help="the roles whose labels follow --label-pose (default: both; the others' are achieved)",
+    )
+    p.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -681,6 +695,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["stay_roles"] = tuple(args.stay_roles)
     if getattr(args, "label_pose", None) is not None:
         changes["label_pose"] = args.label_pose
+    if getattr(args, "label_pose_roles", None) is not None:
+        changes["label_pose_roles"] = tuple(args.label_pose_roles)
     if getattr(args, "mirror", None) is not None:
         changes["mirror"] = args.mirror
     if getattr(args, "precision", None) is not None:

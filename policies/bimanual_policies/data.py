@@ -462,9 +462,12 @@ class KeyframeDataset(torch.utils.data.Dataset):
         """(7,) the pose a label of arm ``a`` at ``keyframe`` aims at (``TrainConfig.label_pose``):
         where the hand is at the keyframe (``achieved``), or the target the expert's action of that
         step sent it to (``commanded``), which differs where the move was not reached: a hand
-        pressing down on the cabinet top, a pull the drawer resists."""
+        pressing down on the cabinet top, a pull the drawer resists. Roles outside
+        ``TrainConfig.label_pose_roles`` always get the achieved pose."""
         step = int(demo.frames["keyframe_index"][keyframe])
-        if self.cfg.label_pose == "commanded" and step >= 0:
+        role = "acting" if ARMS[a] == demo.acting_arm else "stabilizing"
+        commanded = self.cfg.label_pose == "commanded" and role in self.cfg.label_pose_roles
+        if commanded and step >= 0:
             return np.asarray(demo.actions[step, a * _ARM_ACTION : a * _ARM_ACTION + 7], np.float64)
         return np.asarray(demo.frames["tcp_pose"][keyframe, a], np.float64)
 

@@ -47,6 +47,32 @@ def test_commanded_labels_are_the_experts_targets(tmp_path):
         get_config("cpu").replace(label_pose="wished")
 
 
+def test_label_pose_roles_limit_commanded_labels_to_some_roles(tmp_path):
+    """``label_pose_roles=("stabilizing",)``: the stabilizing network's labels are the expert's
+    targets, the acting network's stay where the hand got to (the pull the drawer stopped)."""
+    path = tmp_path / "drawer.h5"
+    record_dataset(path, "open_drawer", 1, seed=21, progress=False)
+    with DemoDataset(path) as ds:
+        lang = LearnedWordEncoder.from_instructions([d.instruction for d in ds], 16)
+    base = get_config("cpu-small")
+    cfg = base.replace(label_pose="commanded", label_pose_roles=("stabilizing",))
+    for role, same_as in (("stabilizing", "commanded"), ("acting", "achieved")):
+        got = KeyframeDataset(path, role, cfg, lang, make_saliency("none"))
+        ref = KeyframeDataset(path, role, base.replace(label_pose=same_as), lang, make_saliency("none"))
+        assert got.samples == ref.samples
+        for s in got.samples:
+            np.testing.assert_array_equal(got.label(s)["position"], ref.label(s)["position"])
+    none = make_saliency("none")
+    acting = KeyframeDataset(path, "acting", base.replace(label_pose="commanded"), lang, none)
+    ours = KeyframeDataset(path, "acting", cfg, lang, none)
+    assert any(  # the acting hand's pull: commanded past where the drawer stopped it
+        not np.allclose(acting.label(s)["position"], ours.label(s)["position"]) for s in ours.samples
+    )
+    assert cfg.from_dict(cfg.to_dict()).label_pose_roles == ("stabilizing",)
+    with pytest.raises(ValueError, match="label_pose_roles"):
+        base.replace(label_pose_roles=("pulling",))
+
+
 def test_local_mean_decoding():
     """``decode="local-mean"``: a sharp Q-map decodes to the arg-max voxel's centre, a flat block
     to the block's centre (the same voxel's, inside the grid), a tie of two neighbours halfway."""
