@@ -130,6 +130,13 @@ class ModelConfig:
     #: AVX-512. Under bfloat16 autocast it was slower (148 against 131 ms a step). ``auto``:
     #: channels-last unless autocast is on. Only the order of float sums changes.
     unet_memory_format: Literal["contiguous", "channels_last", "auto"] = "contiguous"
+    #: ``unet``: dropout while training (none at inference): whole channels (``Dropout3d``) of
+    #: the encoder's three levels and the 13^3 decoder, and units of the heads' hidden layers,
+    #: each with this probability. Why: from 10 demos the network fits its samples within ~250
+    #: steps while the held-out loss rises, and the three training seeds of a cell averaged as
+    #: one policy (``bimanual ensemble``) beat their members by 7-14 points: much of the error is
+    #: variance, which dropout trades against fitting speed. 0 (off) in every named config.
+    unet_dropout: float = 0.0
 
     def __post_init__(self) -> None:
         if self.architecture not in ("patch", "peract", "unet"):
@@ -174,8 +181,9 @@ class ModelConfig:
         for name in ("voxel_size", "patch_size", "token_dim", "num_latents", "latent_dim", "depth"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
+        for name in ("dropout", "unet_dropout"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise ValueError(f"{name} must be in [0, 1), got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -615,6 +623,12 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="a label aims at the hand's pose at the keyframe (achieved) or the expert's target (commanded)",
     )
     p.add_argument(
+        "--unet-dropout",
+        type=float,
+        default=None,
+        help="unet: dropout of channels and head units while training (default: the config's, 0)",
+    )
+    p.add_argument(
         "--label-pose-roles",
         nargs="+",
         choices=("acting", "stabilizing"),
@@ -720,6 +734,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
             changes["hold_keyframes"] = True  # the stay class labels the holds
     if getattr(args, "stay_map", None) is not None:
         model["stay_map"] = args.stay_map
+    if getattr(args, "unet_dropout", None) is not None:
+        model["unet_dropout"] = args.unet_dropout
     if model:
         changes["model"] = model
     return changes

@@ -479,13 +479,18 @@ class VoxelUNet(nn.Module):
         # ``cfg.stay_map``: per fine cell, evidence for "stay", pooled by log-sum-exp.
         self.stay_map = Conv3d(c0, 1, 1) if cfg.stay_map else None
         n_out = 3 * cfg.rotation_bins + 2 + 2 + 2
+        p = cfg.unet_dropout
         self.heads = nn.Sequential(
             nn.Linear(c0 + c1 + 2 * c2, cfg.head_hidden),
             nn.LeakyReLU(0.02),
+            *([nn.Dropout(p)] if p > 0 else []),
             nn.Linear(cfg.head_hidden, cfg.head_hidden),
             nn.LeakyReLU(0.02),
+            *([nn.Dropout(p)] if p > 0 else []),
             nn.Linear(cfg.head_hidden, n_out),
         )
+        #: ``cfg.unet_dropout``: whole channels of the encoder levels and the 13^3 decoder.
+        self.channel_drop = nn.Dropout3d(p) if p > 0 else nn.Identity()
         #: The mean-xyz channels (the offset head's local geometry).
         self.xyz = int(_native.voxel_channels(in_channels - _native.VOXEL_BASE_CHANNELS)["xyz"])
         # The offset head (``cfg.translation_offset``): the fine and 13^3 features at the voxel and
@@ -555,12 +560,14 @@ class VoxelUNet(nn.Module):
         e0 = act(norm(e0))
         if self.enc0 is not None:
             e0 = self.enc0(e0)
-        e1 = self.enc1(self.down1(e0))
-        e2 = self.enc2(self.down2(e1))
+        drop = self.channel_drop
+        e0 = drop(e0)
+        e1 = drop(self.enc1(self.down1(e0)))
+        e2 = drop(self.enc2(self.down2(e1)))
         glob = torch.cat([e2.amax((2, 3, 4)), cond], dim=1)
         mid = self.mid(e2 + self.context(glob)[:, :, None, None, None])
         up1 = self._up(self.reduce1(mid), e1.shape[2:])
-        d1 = self.dec1(torch.cat([up1, e1], dim=1) if cfg.unet_skip == "concat" else up1 + e1)
+        d1 = drop(self.dec1(torch.cat([up1, e1], dim=1) if cfg.unet_skip == "concat" else up1 + e1))
         if cfg.unet_fine == "conv":
             d0 = self.dec0(torch.cat([self._up(self.reduce0(d1), e0.shape[2:]), e0], dim=1))
         else:
