@@ -463,6 +463,7 @@ _CPU_ARRIVALS = dataclasses.replace(_CPU, name="cpu-arrivals", arrivals="merge")
 _CPU_ARRIVALS_ARM = dataclasses.replace(
     _CPU_ARRIVALS, name="cpu-arrivals-arm", model=dataclasses.replace(_CPU.model, unet_arm_channel=True)
 )
+_CPU_ARRIVALS_ARM_EMA = dataclasses.replace(_CPU_ARRIVALS_ARM, name="cpu-arrivals-arm-ema", ema=0.99)
 
 CONFIGS: dict[str, TrainConfig] = {
     "cpu": _CPU,
@@ -483,7 +484,18 @@ CONFIGS: dict[str, TrainConfig] = {
     "cpu-arrivals-arm": _CPU_ARRIVALS_ARM,
     # cpu-arrivals-arm with a moving average of the weights (TrainConfig.ema). open_drawer, 10 demos,
     # three training seeds: 123/300 against cpu-arrivals-arm's 97/300 (docs/results.md).
-    "cpu-arrivals-arm-ema": dataclasses.replace(_CPU_ARRIVALS_ARM, name="cpu-arrivals-arm-ema", ema=0.99),
+    "cpu-arrivals-arm-ema": _CPU_ARRIVALS_ARM_EMA,
+    # cpu-arrivals-arm-ema with the stabilizing network's labels at the expert's targets
+    # (TrainConfig.label_pose_roles): open_drawer's hand is sent 7 mm into the cabinet top, where
+    # the expert pressed, not where the top stopped it; the acting hand's pull keeps its achieved
+    # label. open_drawer, 10 demos, three training seeds: validation 96/150 against 89/150, test
+    # 148/300 against 123/300 (docs/results.md, "The press for the stabilizing hand only").
+    "cpu-arrivals-arm-ema-cmdstab": dataclasses.replace(
+        _CPU_ARRIVALS_ARM_EMA,
+        name="cpu-arrivals-arm-ema-cmdstab",
+        label_pose="commanded",
+        label_pose_roles=("stabilizing",),
+    ),
     # cpu-encoded with one call to grasp. hand_over_item, 10 demos: 58/100 against cpu-encoded's
     # 48/100 (docs/results.md, "One call to grasp").
     "cpu-encoded-arrivals": dataclasses.replace(_CPU_ENCODED, name="cpu-encoded-arrivals", arrivals="merge"),
