@@ -48,7 +48,7 @@ def main() -> None:
     ax.invert_yaxis()
     ax.set_xlabel("test episodes (seeds 88-91, 3 training seeds)")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.set_title("open_drawer, 10 demos: where the episodes end", fontsize=9)
+    ax.set_title("open_drawer: where the episodes end", fontsize=9)
     fig.savefig(out, dpi=130, bbox_inches="tight")
 
 
