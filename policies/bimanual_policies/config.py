@@ -488,8 +488,9 @@ CONFIGS: dict[str, TrainConfig] = {
     # cpu-arrivals-arm-ema with the stabilizing network's labels at the expert's targets
     # (TrainConfig.label_pose_roles): open_drawer's hand is sent 7 mm into the cabinet top, where
     # the expert pressed, not where the top stopped it; the acting hand's pull keeps its achieved
-    # label. open_drawer, 10 demos, three training seeds: validation 96/150 against 89/150, test
-    # 148/300 against 123/300 (docs/results.md, "The press for the stabilizing hand only").
+    # label. open_drawer, chosen on validation (50 episodes per seed, 96/150 against 89/150); test:
+    # 10 demos, six seeds 334/600 against 253/600; 100 demos, three seeds 246/300 against 176/300
+    # (docs/results.md, "The press for the stabilizing hand only").
     "cpu-arrivals-arm-ema-cmdstab": dataclasses.replace(
         _CPU_ARRIVALS_ARM_EMA,
         name="cpu-arrivals-arm-ema-cmdstab",
