@@ -196,13 +196,17 @@ def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
     )
 
 
-def _trace_step(action: np.ndarray, info: dict[str, Any]) -> dict[str, Any]:
-    """One step of an episode's trace: what each arm was sent and what its move did."""
+def _trace_step(action: np.ndarray, info: dict[str, Any], objects: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One step of an episode's trace: what each arm was sent, what its move did and what it holds
+    after it, and where the scene's objects are after the step (``objects``: name -> world pose;
+    their positions, in m, go in the row's ``objects``), so a failed episode's stage can be read
+    from the trace: whether an item was grasped, lifted, carried, how far a drawer opened."""
     from bimanual import _native
 
     n = int(_native.ARM_ACTION_DIM)
     row: dict[str, Any] = {}
     outcomes = info.get("outcome") or {}
+    held = info.get("held_objects") or {}
     for a, arm in enumerate(_native.ARMS):
         part = np.asarray(action[a * n : (a + 1) * n], dtype=np.float64)
         row[arm] = {
@@ -210,7 +214,10 @@ def _trace_step(action: np.ndarray, info: dict[str, Any]) -> dict[str, Any]:
             "gripper_open": bool(part[7] > 0.5),
             "ignore_collisions": bool(part[8] > 0.5),
             "outcome": str(outcomes.get(arm, "")),
+            "held": held.get(arm),
         }
+    if objects is not None:
+        row["objects"] = {name: [round(float(v), 4) for v in pose[:3]] for name, pose in objects.items()}
     return row
 
 
@@ -232,7 +239,7 @@ def _run_episode(args: tuple[int, int, str, str | None]) -> tuple[EpisodeResult,
             action = policy.act(obs, info)
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
-        trace.append(_trace_step(action, info))
+        trace.append(_trace_step(action, info, env.unwrapped.sim.object_poses()))
         if video_dir:
             frames.append(env.render())
         if info["success"]:

@@ -68,6 +68,11 @@ def test_the_expert_through_the_evaluation_loop_scores_what_the_expert_scores(ta
             assert first[stab]["outcome"] == "reached"
             assert first[r["acting_arm"]]["outcome"] == "already_there"
         assert all(len(step[a]["target"]) == 7 for step in r["trace"] for a in ("left", "right"))
+        # what each hand holds after each step, and where the scene's objects are
+        assert all(len(xyz) == 3 for step in r["trace"] for xyz in step["objects"].values())
+        if task == "hand_over_item" and r["success"]:  # the stabilizing hand lifts the cube first
+            assert any(step[stab]["held"] is not None for step in r["trace"])
+            assert r["trace"][-1]["objects"]["cube"][2] > r["trace"][0]["objects"]["cube"][2] + 0.1
     assert s["successes"] == sum(ok for ok, _ in direct) and s["config"] == EXPERT
     assert s["successes"] >= n - 1  # the experts solve 98-100 % of seeds
     with pytest.raises(ValueError, match="output folder"):
