@@ -196,7 +196,9 @@ def _oracle_voxels(env, info: dict[str, Any], size: int) -> np.ndarray:
     )
 
 
-def _trace_step(action: np.ndarray, info: dict[str, Any], objects: dict[str, Any] | None = None) -> dict[str, Any]:
+def _trace_step(
+    action: np.ndarray, info: dict[str, Any], objects: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """One step of an episode's trace: what each arm was sent, what its move did and what it holds
     after it, and where the scene's objects are after the step (``objects``: name -> world pose;
     their positions, in m, go in the row's ``objects``), so a failed episode's stage can be read

@@ -41,13 +41,19 @@ def stage(ep: dict) -> str:
     acting = ep["acting_arm"]
     stab = "right" if acting == "left" else "left"
     trace = ep["trace"]
-    home = np.array(trace[0][acting]["target"][:3]) if trace[0][acting]["outcome"] == "already_there" else None
+    home = (
+        np.array(trace[0][acting]["target"][:3]) if trace[0][acting]["outcome"] == "already_there" else None
+    )
     opened_at = next((i for i, st in enumerate(trace) if opening(st, trace[0]) >= OPEN), None)
     for i, st in enumerate(trace):
         a = st[acting]
         if a["outcome"] == "already_there":
             continue
-        if home is not None and np.linalg.norm(np.array(a["target"][:3]) - home) < NOISE and a["gripper_open"]:
+        if (
+            home is not None
+            and np.linalg.norm(np.array(a["target"][:3]) - home) < NOISE
+            and a["gripper_open"]
+        ):
             continue  # the start-noise move
         if opened_at is None or i < opened_at:
             break  # the acting hand's first real move, before the drawer is open
