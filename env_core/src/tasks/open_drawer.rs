@@ -339,6 +339,33 @@ impl Cabinet {
         drawer: Drawer,
         pull: f64,
     ) -> Vec<Vec<Waypoint>> {
+        self.handle_plans_for(scene, side, drawer, pull, &[true, false])
+    }
+
+    /// `handle_plans` the right way up only (the hand's y axis up, as the
+    /// reference's grasp waypoint, fixed on the handle): the same grasp as
+    /// the one upside down, the fingers swapped, with the wrist turned half
+    /// a turn. An expert choosing between the two by joint motion gives a
+    /// label whose roll flips 180 degrees from one placement to the next.
+    pub fn handle_plans_one_way_up(
+        &self,
+        scene: &Scene,
+        side: Side,
+        drawer: Drawer,
+        pull: f64,
+        up: bool,
+    ) -> Vec<Vec<Waypoint>> {
+        self.handle_plans_for(scene, side, drawer, pull, &[up])
+    }
+
+    fn handle_plans_for(
+        &self,
+        scene: &Scene,
+        side: Side,
+        drawer: Drawer,
+        pull: f64,
+        ways_up: &[bool],
+    ) -> Vec<Vec<Waypoint>> {
         let handle = self.handle(scene, drawer);
         let out = handle.rotation * Vector3::x();
         let from_base = handle.translation.vector - base_pose(side).translation.vector;
@@ -348,7 +375,7 @@ impl Cabinet {
             let turn = towards_base * MAX_APPROACH_TURN * k as f64 / (APPROACH_TURNS - 1) as f64;
             let approach_yaw = (-out.y).atan2(-out.x) + turn;
             let back = -Vector3::new(approach_yaw.cos(), approach_yaw.sin(), 0.0) * APPROACH;
-            for up in [true, false] {
+            for &up in ways_up {
                 let grasp = at(handle.translation.vector, vertical_pinch(approach_yaw, up));
                 let touches = drawer.touches();
                 let rest = vec![

@@ -16,8 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::RigidBodyHandle;
 
 use super::common::{
-    approaches, at, noise_phase, pitched_down, sample_noise, sample_scale, shifted, top_down_at,
-    Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
+    approaches, at, noise_phase, pitched_down, plan_cost, sample_noise, sample_scale, shifted,
+    top_down_at, Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
 };
 use super::open_drawer::{Cabinet, Drawer};
 use super::{Task, TaskKind};
@@ -58,6 +58,17 @@ const RELEASE: f64 = 0.02;
 /// from the robots reaches farther at the cabinet top's height.
 const GRASP_PITCHES: [f64; 3] = [0.0, 0.45, 0.7];
 
+/// Which way up the stabilizing hand grasps the top handle where it can
+/// (`Cabinet::handle_plans_one_way_up`; true: the hand's y axis up), per arm
+/// (left, right): mirror images, the ways each arm's cheapest grasp took most
+/// often. The two ways up are one grasp with the fingers swapped, and the
+/// cheapest of both flipped the hand 180 degrees from one placement to the
+/// next (3 of 5 left-arm training demos upright, 2 upside down), a label
+/// that 10 demos cannot teach; the preference keeps the expert at 98 % of
+/// seeds 0-199, as the cheapest of all (`docs/results.md`, "Put item's
+/// handle grasp").
+const HANDLE_WAY_UP: [bool; 2] = [true, false];
+
 #[derive(Default)]
 pub struct PutItemInDrawer {
     cabinet: Option<Cabinet>,
@@ -80,7 +91,19 @@ impl PutItemInDrawer {
         let cabinet = self.cabinet.as_ref()?;
         let s = cabinet.scale;
         match k {
-            2 => Some(cabinet.handle_plans(scene, acting.other(), Drawer::Top, PULL * s)),
+            2 => {
+                // The arm's way up where any approach that way up is feasible (the cheapest
+                // of them), else the cheapest of all.
+                let side = acting.other();
+                let up = HANDLE_WAY_UP[side.index()];
+                let preferred =
+                    cabinet.handle_plans_one_way_up(scene, side, Drawer::Top, PULL * s, up);
+                if preferred.iter().any(|p| plan_cost(scene, p).is_some()) {
+                    Some(preferred)
+                } else {
+                    Some(cabinet.handle_plans(scene, side, Drawer::Top, PULL * s))
+                }
+            }
             3 => {
                 let item = scene.body_pose(self.item?);
                 let frame = cabinet.pose(scene);

@@ -618,3 +618,31 @@ fn the_expert_rests_on_its_sides_canonical_spot_whatever_the_seed() {
         }
     }
 }
+
+/// put_item_in_drawer's stabilizing hand grasps the top handle one way up per
+/// arm (left upright, right upside down: mirror images), not whichever way
+/// moves its joints least, so that the demos' grasp labels share one roll.
+#[test]
+fn put_item_grasps_the_handle_one_way_up_per_arm() {
+    let mut sim = Sim::new(TaskKind::PutItemInDrawer).unwrap();
+    for seed in 0..6 {
+        for acting in Side::BOTH {
+            sim.reset(seed, Some(acting)).unwrap();
+            let stab = acting.other();
+            let grasp = std::iter::from_fn(|| {
+                let a = sim.expert_action()?;
+                sim.step(&a);
+                Some(a.arms[stab.index()].clone())
+            })
+            .find(|arm| !arm.gripper_open)
+            .expect("the stabilizing hand closes on the handle");
+            let up = (grasp.pose().rotation * Vector3::y()).z;
+            let want = if stab == Side::Left { 1.0 } else { -1.0 };
+            assert!(
+                up * want > 0.99,
+                "seed {seed}, {} stabilizing: the hand's y axis has z {up:.3}",
+                stab.name()
+            );
+        }
+    }
+}
