@@ -177,6 +177,14 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
         help="after K steps in a row with both arms held, a predicted stay moves to the Q-map's arg-max "
         "voxel instead (a deadlock breaker); default: bimanual_policies.policy.IDLE_LIMIT_DEFAULT (never)",
     )
+    p.add_argument(
+        "--hold-tolerance",
+        type=int,
+        default=0,
+        metavar="VOXELS",
+        help="with hold keyframes, a prediction this many voxels (per axis) from the arm's own, with its "
+        "rotation bins and gripper, holds too; default: bimanual_policies.policy.HOLD_TOLERANCE_DEFAULT (0)",
+    )
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -202,6 +210,7 @@ def eval_command(args: argparse.Namespace) -> int:
             hold=args.hold,
             decode=args.decode,
             idle_limit=args.idle_limit,
+            hold_tolerance=args.hold_tolerance,
         )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)

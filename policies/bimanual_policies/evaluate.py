@@ -132,6 +132,7 @@ def _load(
     hold: str | None = None,
     decode: str | None = None,
     idle_limit: int | None = None,
+    hold_tolerance: int = 0,
 ):
     """The policy and the env kwargs it needs (a run folder, ``EXPERT`` or ``EXPERT_QUANTIZED``)."""
     if run == EXPERT:
@@ -150,6 +151,7 @@ def _load(
         hold=hold or HOLD_DEFAULT,
         decode=decode or DECODE_DEFAULT,
         idle_limit=idle_limit,
+        hold_tolerance=hold_tolerance,
     )
     return policy, _env_kwargs(policy.cfg)
 
@@ -163,6 +165,7 @@ def _init(
     hold: str | None = None,
     decode: str | None = None,
     idle_limit: int | None = None,
+    hold_tolerance: int = 0,
 ) -> None:
     import gymnasium as gym
     import torch
@@ -171,7 +174,7 @@ def _init(
     from bimanual.envs import TASKS
 
     torch.set_num_threads(1)
-    policy, kw = _load(run, steps, hold, decode, idle_limit)
+    policy, kw = _load(run, steps, hold, decode, idle_limit, hold_tolerance)
     env = gym.make(TASKS.get(task, task), render_mode="rgb_array" if video else None, **kw)
     _WORKER.update(policy=policy, env=env, video=video, expert_steps=expert_steps)
 
@@ -298,11 +301,14 @@ def evaluate(
     hold: str | None = None,
     decode: str | None = None,
     idle_limit: int | None = None,
+    hold_tolerance: int = 0,
 ) -> dict[str, Any]:
     """``hold``: what the arm that does not move is sent (``policy.HOLD_RULES``; default
     ``policy.HOLD_DEFAULT``); ``decode``: where in the arg-max voxel a move goes
     (``policy.DECODE_RULES``); ``idle_limit``: after how many steps with both arms held a
-    predicted stay moves instead (``policy.IDLE_LIMIT_DEFAULT``); all recorded in the summary."""
+    predicted stay moves instead (``policy.IDLE_LIMIT_DEFAULT``); ``hold_tolerance``: how many
+    voxels from its own a prediction may be and still hold (``policy.HOLD_TOLERANCE_DEFAULT``);
+    all recorded in the summary."""
     from bimanual_policies import checkpoint as ckpt
     from bimanual_policies.config import TrainConfig
     from bimanual_policies.ensemble import member_steps, members
@@ -311,6 +317,7 @@ def evaluate(
         DECODE_RULES,
         HOLD_DEFAULT,
         HOLD_RULES,
+        check_hold_tolerance,
         check_idle_limit,
     )
 
@@ -320,6 +327,7 @@ def evaluate(
     if decode not in DECODE_RULES:
         raise ValueError(f"decode must be one of {DECODE_RULES}, got {decode!r}")
     idle_limit = check_idle_limit(idle_limit)
+    hold_tolerance = check_hold_tolerance(hold_tolerance)
 
     if expert_steps < 0:
         raise ValueError(f"expert_steps must be >= 0, got {expert_steps}")
@@ -359,14 +367,14 @@ def evaluate(
 
     bar = tqdm(total=episodes, disable=not progress, unit="episode")
     if workers <= 1:
-        _init(str(run), steps, task, video, expert_steps, hold, decode, idle_limit)
+        _init(str(run), steps, task, video, expert_steps, hold, decode, idle_limit, hold_tolerance)
         done = map(_run_episode, jobs)
     else:
         pool = ProcessPoolExecutor(
             workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_init,
-            initargs=(str(run), steps, task, video, expert_steps, hold, decode, idle_limit),
+            initargs=(str(run), steps, task, video, expert_steps, hold, decode, idle_limit, hold_tolerance),
         )
         done = pool.map(_run_episode, jobs)
     for res, frames in done:
@@ -405,6 +413,7 @@ def evaluate(
         "hold": None if expert else hold,
         "decode": None if expert else decode,
         "idle_limit": None if expert else idle_limit,
+        "hold_tolerance": None if expert else hold_tolerance,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -47,6 +47,19 @@ DECODE_DEFAULT = "argmax"
 #: moves), so a deterministic policy that stayed tends to stay until the episode's keyframes run
 #: out; such a deadlock ended 16-28 of 100 test episodes of put item and hand-over, all timeouts.
 IDLE_LIMIT_DEFAULT: int | None = None
+#: ``hold_tolerance``: with hold keyframes (``TrainConfig.hold_keyframes``), a prediction within
+#: this many voxels of the arm's own voxel (per axis), with its rotation bins and gripper, is a hold
+#: too (0: only its own voxel). Why: after the pull, put item's stabilizing hand predicted a voxel
+#: next to its own at most of its calls, so each "hold" moved the hand holding the drawer 1-2 cm
+#: and back (docs/results.md, "Put item's handle grasp").
+HOLD_TOLERANCE_DEFAULT = 0
+
+
+def check_hold_tolerance(hold_tolerance: int) -> int:
+    """``hold_tolerance`` if it is an integer >= 0, else a ValueError that says so."""
+    if isinstance(hold_tolerance, bool) or not isinstance(hold_tolerance, int) or hold_tolerance < 0:
+        raise ValueError(f"hold_tolerance must be an integer >= 0 (voxels), got {hold_tolerance!r}")
+    return hold_tolerance
 
 
 def check_idle_limit(idle_limit: int | None) -> int | None:
@@ -91,8 +104,10 @@ class BimanualPolicy:
         hold: str = HOLD_DEFAULT,
         decode: str = DECODE_DEFAULT,
         idle_limit: int | None = IDLE_LIMIT_DEFAULT,
+        hold_tolerance: int = HOLD_TOLERANCE_DEFAULT,
     ):
         self.idle_limit = check_idle_limit(idle_limit)
+        self.hold_tolerance = check_hold_tolerance(hold_tolerance)
         #: Steps in a row this episode in which both arms held (``idle_limit``).
         self._idle = 0
         if hold not in HOLD_RULES:
@@ -121,6 +136,7 @@ class BimanualPolicy:
         hold: str = HOLD_DEFAULT,
         decode: str = DECODE_DEFAULT,
         idle_limit: int | None = IDLE_LIMIT_DEFAULT,
+        hold_tolerance: int = HOLD_TOLERANCE_DEFAULT,
     ) -> BimanualPolicy:
         """The run's networks at ``step`` (default: the run's ``selection.json``, else the last
         checkpoint; an ensemble folder, ``bimanual_policies.ensemble``, its members'); ``acting_step`` /
@@ -138,7 +154,7 @@ class BimanualPolicy:
                 )
             models = ensemble.load_models(run, cfg, language.dim)
             steps = ensemble.member_steps(group)
-            return cls(cfg, models, language, run, steps, device, hold, decode, idle_limit)
+            return cls(cfg, models, language, run, steps, device, hold, decode, idle_limit, hold_tolerance)
         available = ckpt.list_checkpoints(run)
         default = ckpt.default_steps(run, step)
         steps = {
@@ -150,7 +166,7 @@ class BimanualPolicy:
             if steps[role] not in available:
                 raise FileNotFoundError(f"{run}: no checkpoint at step {steps[role]} (have {available})")
             ckpt.load_weights(ckpt.step_dir(run, steps[role]) / f"{role}.safetensors", m)
-        return cls(cfg, models, language, run, steps, device, hold, decode, idle_limit)
+        return cls(cfg, models, language, run, steps, device, hold, decode, idle_limit, hold_tolerance)
 
     @property
     def saliency(self) -> str:
@@ -245,7 +261,7 @@ class BimanualPolicy:
         idx = labels.voxel_index(here[:3], bounds, self.cfg.model.voxel_size)
         return (
             idx is not None
-            and np.array_equal(idx, p.voxel)
+            and int(np.max(np.abs(np.asarray(idx) - np.asarray(p.voxel)))) <= self.hold_tolerance
             and np.array_equal(labels.quaternion_to_bins(here[3:7]), labels.quaternion_to_bins(p.quaternion))
             and bool(low[_LOW_DIM.index(f"{p.arm}_gripper_open")] > 0.5) == p.gripper_open
         )

@@ -579,7 +579,7 @@ def test_policy_acts_in_the_env(demos, tmp_path):
             break
     # A prediction of the arm's own voxel, rotation bins and gripper is a hold (with the option):
     # the arm keeps its pose exactly instead of moving to the voxel's centre.
-    from bimanual_policies.policy import Prediction
+    from bimanual_policies.policy import Prediction, check_hold_tolerance
 
     arm = role_arm("acting", info["acting_arm"])
     here = np.asarray(info["ee_pose"][arm], dtype=np.float64)
@@ -593,6 +593,15 @@ def test_policy_acts_in_the_env(demos, tmp_path):
     assert policy._is_hold(hold, info, low)
     assert not policy._is_hold(dataclasses.replace(hold, voxel=idx + 1), info, low)
     assert not policy._is_hold(dataclasses.replace(hold, gripper_open=not grip), info, low)
+    # ``hold_tolerance``: a voxel that many from the arm's own (per axis) holds too
+    policy.hold_tolerance = 1
+    assert policy._is_hold(dataclasses.replace(hold, voxel=idx + 1), info, low)
+    assert not policy._is_hold(dataclasses.replace(hold, voxel=idx + np.array([2, 0, 0])), info, low)
+    assert not policy._is_hold(dataclasses.replace(hold, voxel=idx + 1, gripper_open=not grip), info, low)
+    policy.hold_tolerance = 0
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="hold_tolerance"):
+            check_hold_tolerance(bad)  # type: ignore[arg-type]
     a_arm = ("left", "right").index(arm)
     policy.predict = lambda *args, **kw: hold  # type: ignore[method-assign]
     step = {**info, "episode_step": 1}  # the acting call
