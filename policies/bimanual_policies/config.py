@@ -263,6 +263,15 @@ class TrainConfig:
     #: labelled with the arm's next keyframe in the crop, and calls are counted without it. (Only
     #: open_jar has such keyframes: each arm's first move, to a rest pose above the crop.)
     outside_crop: Literal["skip", "drop"] = "skip"
+    #: An arm's first keyframe that only moves it a few cm from where it started with its gripper
+    #: unchanged: the experts' start-noise move (``START_NOISE_RADIUS``; VoxAct-B's random pre-waypoint),
+    #: whose label is a random offset around the hand's start pose. ``keep`` (as before): it is a call,
+    #: so at its start pose the network learns "go where you are", which a hold keyframe config turns
+    #: into a hold; put item's acting hand then held at home with the drawer open (docs/results.md,
+    #: thirteenth session). ``drop``: it is not a call; the frames before it are labelled with the
+    #: arm's next keyframe (a stay, or its first real move), and calls are counted without it. The
+    #: envs never add that noise at evaluation: the hand starts at home.
+    start_noise: Literal["keep", "drop"] = "keep"
     #: An arm's keyframe whose label repeats its previous keyframe's (the same voxel, rotation bins
     #: and gripper state) with no keyframe of the other arm between them: PerAct's heuristic makes
     #: one wherever a gripper change is followed by a stop in place (the fingers close, then the arm
@@ -320,6 +329,8 @@ class TrainConfig:
             raise ValueError(f"precision must be 'float32', 'bfloat16' or 'auto', got {self.precision!r}")
         if self.label_pose not in ("achieved", "commanded"):
             raise ValueError(f"label_pose must be 'achieved' or 'commanded', got {self.label_pose!r}")
+        if self.start_noise not in ("keep", "drop"):
+            raise ValueError(f"start_noise must be 'keep' or 'drop', got {self.start_noise!r}")
         if self.outside_crop not in ("skip", "drop"):
             raise ValueError(f"outside_crop must be 'skip' or 'drop', got {self.outside_crop!r}")
         if self.repeats not in ("keep", "drop"):
@@ -675,6 +686,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="a keyframe outside the crop: skip its samples but count the call (default), or drop the call",
     )
     p.add_argument(
+        "--start-noise",
+        choices=("keep", "drop"),
+        default=None,
+        help="an arm's first keyframe that only moves it a few cm with its gripper unchanged (the experts' "
+        "start noise): keep it as a call (default) or drop it",
+    )
+    p.add_argument(
         "--repeats",
         choices=("keep", "drop"),
         default=None,
@@ -699,9 +717,9 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
-    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--repeats``,
-    ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``, ``--[no-]unet-arm-channel``,
-    ``--[no-]translation-offset``, ``--[no-]stay-class`` and ``--[no-]stay-map``
+    ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--start-noise``,
+    ``--repeats``, ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``,
+    ``--[no-]unet-arm-channel``, ``--[no-]translation-offset``, ``--[no-]stay-class`` and ``--[no-]stay-map``
     (the last five as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
     if args.augment is not None:
@@ -712,6 +730,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["hold_keyframes"] = args.hold_keyframes
     if args.outside_crop is not None:
         changes["outside_crop"] = args.outside_crop
+    if getattr(args, "start_noise", None) is not None:
+        changes["start_noise"] = args.start_noise
     if getattr(args, "repeats", None) is not None:
         changes["repeats"] = args.repeats
     if getattr(args, "arrivals", None) is not None:

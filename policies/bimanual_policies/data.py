@@ -4,7 +4,8 @@ For each demo and role (``acting`` / ``stabilizing``), the role's physical arm i
 acting or stabilizing arm. Start observations are frame 0, every keyframe of that arm but its
 last, and every ``demo_augmentation_every``-th frame before its last keyframe (VoxAct-B's demo
 augmentation; with ``hold_keyframes`` the arm's keyframes include its holds, ``with_holds``;
-with ``outside_crop="drop"`` they leave out those outside the crop, with ``repeats="drop"`` those
+with ``outside_crop="drop"`` they leave out those outside the crop, with ``start_noise="drop"`` the
+start-noise move, with ``repeats="drop"`` those
 that repeat the previous one in place, ``without_repeats``, and with ``arrivals="merge"`` those
 where the arm only stops before its gripper changes in place, ``without_arrivals``);
 the label of a start frame is the arm's next keyframe: TCP position (as a voxel of
@@ -115,6 +116,23 @@ def mirror_low_dim(low: np.ndarray) -> np.ndarray:
             if name.startswith(a):
                 out[fields.index(b + name[len(a) :])] = low[i]
     return out
+
+
+#: How far (m) an arm's first keyframe may take its hand from the start pose, its gripper unchanged,
+#: and be a start-noise move (``TrainConfig.start_noise``): the experts' noise is at most ~3.4 cm
+#: (xy +-2 cm diagonal, z +-1.75 cm; docs/tasks.md), every real first move goes farther.
+START_NOISE_RADIUS: float = 0.05
+
+
+def start_noise_keyframe(kfs: list[int], frames: dict, arm: int) -> int | None:
+    """The first of ``kfs`` if it is arm ``arm``'s start-noise move: within ``START_NOISE_RADIUS``
+    of the hand's pose at frame 0, the gripper as it was; else None."""
+    if not kfs:
+        return None
+    k = kfs[0]
+    tcp, grip = frames["tcp_pose"][:, arm], frames["gripper_open"][:, arm]
+    near = float(np.linalg.norm(np.asarray(tcp[k, :3], np.float64) - tcp[0, :3])) <= START_NOISE_RADIUS
+    return k if near and bool(np.all(grip[: k + 1] == grip[0])) else None
 
 
 #: A hold keyframe needs the resting arm still (PerAct's stop speed) over this many frames before it.
@@ -377,6 +395,17 @@ class KeyframeDataset(torch.utils.data.Dataset):
             return data
         a = ARMS.index(arm)
         other_kfs = [int(k) for k in demo.keyframes[ARMS[1 - a]]]
+        if self.cfg.start_noise == "drop":
+            noise = start_noise_keyframe(kfs, demo.frames, a)
+            if noise is not None:
+                self.dropped.append(f"{where}: {arm} keyframe {noise} (start noise)")
+                kfs = kfs[1:]
+            other_noise = start_noise_keyframe(other_kfs, demo.frames, 1 - a)
+            if other_noise is not None:  # not a call of the other arm either, so not one to hold for
+                other_kfs = other_kfs[1:]
+            if not kfs:
+                self.skipped.append(f"{where}: the {arm} arm has no keyframes but its start noise")
+                return data
         if self.cfg.repeats == "drop":
             kept = without_repeats(kfs, other_kfs, lambda p, k: self._same_label(data, p, k, a))
             if len(kept) < len(kfs):
