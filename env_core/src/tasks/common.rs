@@ -512,12 +512,19 @@ pub fn cheapest(scene: &Scene, candidates: Vec<Vec<Waypoint>>) -> Vec<Waypoint> 
     if candidates.len() == 1 {
         return candidates.into_iter().next().unwrap_or_default();
     }
-    let costs: Vec<Option<f64>> = candidates.iter().map(|c| plan_cost(scene, c)).collect();
-    let best = (0..candidates.len())
-        .filter_map(|i| costs[i].map(|c| (c, i)))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map_or(0, |(_, i)| i);
+    let best = cheapest_feasible(scene, &candidates).unwrap_or(0);
     candidates.into_iter().nth(best).unwrap_or_default()
+}
+
+/// The index of the cheapest candidate its arm can execute (the first of
+/// equally cheap ones), or None when none is feasible.
+pub fn cheapest_feasible(scene: &Scene, candidates: &[Vec<Waypoint>]) -> Option<usize> {
+    candidates
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| plan_cost(scene, c).map(|cost| (cost, i)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, i)| i)
 }
 
 /// The first candidate plan its arm can execute, for candidates listed in

@@ -342,11 +342,11 @@ impl Cabinet {
         self.handle_plans_for(scene, side, drawer, pull, &[true, false])
     }
 
-    /// `handle_plans` the right way up only (the hand's y axis up, as the
-    /// reference's grasp waypoint, fixed on the handle): the same grasp as
-    /// the one upside down, the fingers swapped, with the wrist turned half
-    /// a turn. An expert choosing between the two by joint motion gives a
-    /// label whose roll flips 180 degrees from one placement to the next.
+    /// `handle_plans` one way up only (`up`: the hand's y axis up), as the
+    /// reference's grasp waypoint, fixed on the handle. The two ways up are
+    /// one grasp with the fingers swapped and the wrist turned half a turn;
+    /// an expert choosing between them by joint motion gives a label whose
+    /// roll flips 180 degrees from one placement to the next.
     pub fn handle_plans_one_way_up(
         &self,
         scene: &Scene,

@@ -16,8 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::RigidBodyHandle;
 
 use super::common::{
-    approaches, at, noise_phase, pitched_down, plan_cost, sample_noise, sample_scale, shifted,
-    top_down_at, Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
+    approaches, at, cheapest_feasible, noise_phase, pitched_down, sample_noise, sample_scale,
+    shifted, top_down_at, Material, Part, Script, Waypoint, DRAWER_NOISE_XY, DRAWER_NOISE_Z,
 };
 use super::open_drawer::{Cabinet, Drawer};
 use super::{Task, TaskKind};
@@ -96,12 +96,11 @@ impl PutItemInDrawer {
                 // of them), else the cheapest of all.
                 let side = acting.other();
                 let up = HANDLE_WAY_UP[side.index()];
-                let preferred =
+                let mut preferred =
                     cabinet.handle_plans_one_way_up(scene, side, Drawer::Top, PULL * s, up);
-                if preferred.iter().any(|p| plan_cost(scene, p).is_some()) {
-                    Some(preferred)
-                } else {
-                    Some(cabinet.handle_plans(scene, side, Drawer::Top, PULL * s))
+                match cheapest_feasible(scene, &preferred) {
+                    Some(i) => Some(vec![preferred.swap_remove(i)]),
+                    None => Some(cabinet.handle_plans(scene, side, Drawer::Top, PULL * s)),
                 }
             }
             3 => {
