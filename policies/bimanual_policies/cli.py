@@ -250,8 +250,16 @@ def main_job_command(args: argparse.Namespace) -> int:
 
 
 def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--runs", nargs="+", help="two or more training runs of one config (seeds differ)")
+    which.add_argument(
+        "--acting",
+        nargs="+",
+        help="a composed policy: the runs whose acting networks it takes (with --stabilizing; the "
+        "two roles' runs may differ in config, not in what the policy reads for both)",
+    )
     p.add_argument(
-        "--runs", nargs="+", required=True, help="two or more training runs of one config (seeds differ)"
+        "--stabilizing", nargs="+", help="with --acting: the runs whose stabilizing networks it takes"
     )
     p.add_argument(
         "--out", required=True, help="the ensemble's run folder (new); evaluate it with `bimanual eval`"
@@ -267,16 +275,26 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def ensemble_command(args: argparse.Namespace) -> int:
-    from bimanual_policies.ensemble import make_ensemble
+    from bimanual_policies.ensemble import compose, make_ensemble
 
     try:
-        info = make_ensemble(args.runs, args.out, args.checkpoints)
+        if args.acting is not None:
+            if not args.stabilizing:
+                raise ValueError("--acting needs --stabilizing: the runs of the other role")
+            if args.checkpoints is not None:
+                raise ValueError("--checkpoints makes a snapshot ensemble of one run; not with --acting")
+            info = compose(args.acting, args.stabilizing, args.out)
+        else:
+            if args.stabilizing is not None:
+                raise ValueError("--stabilizing goes with --acting (a composed policy), not --runs")
+            info = make_ensemble(args.runs, args.out, args.checkpoints)
     except (ValueError, FileNotFoundError, FileExistsError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     for m in info["members"]:
         print(f"  {m['run']} (seed {m['seed']}): checkpoints {m['steps']}")
-    print(f"ensemble of {len(info['members'])} runs written to {args.out}")
+    kind = "composed policy" if args.acting is not None else f"ensemble of {len(info['members'])} runs"
+    print(f"{kind} written to {args.out}")
     return 0
 
 
@@ -313,7 +331,7 @@ ENCODED_DEMOS = Command(
     encoded_demos_command,
 )
 ENSEMBLE = Command(
-    "several training runs of one config as one policy (their probabilities averaged)",
+    "several training runs as one policy: one config's seeds averaged, or each role from its own runs",
     add_ensemble_arguments,
     ensemble_command,
 )

@@ -225,6 +225,12 @@ class TrainConfig:
     #: train translation, gripper, collision and arm only. Not for open_jar: the lid unscrews
     #: anti-clockwise, and its mirror image turns the other way. A deviation from VoxAct-B.
     mirror: bool = False
+    #: The roles whose draws ``mirror`` reflects. A role's labels are valid mirrored only where the
+    #: expert's behaviour for that role is its own mirror image: open_drawer's stabilizing hand
+    #: rests at a spot per arm that is not the other arm's reflected (``REST_CANONICAL``, 11 cm
+    #: apart in the cabinet's frame; ``runs/exp/s16_mirror_symmetry.py``), its acting hand's grasp
+    #: and pull are; put item's two roles are.
+    mirror_roles: tuple[str, ...] = ("acting", "stabilizing")
     #: The pose a keyframe's label aims at: ``achieved`` (PerAct: the gripper's pose at the
     #: keyframe) or ``commanded`` (the target the expert's action of that step sent the arm to).
     #: The two differ where a move is not reached by design: the stabilizing hand presses down on
@@ -343,7 +349,7 @@ class TrainConfig:
         object.__setattr__(self, "attention_heads", heads)
         if self.saliency == "dinov2" and not heads:
             raise ValueError("saliency 'dinov2' needs attention_heads (e.g. (0,))")
-        for key in ("stay_roles", "label_pose_roles"):
+        for key in ("stay_roles", "label_pose_roles", "mirror_roles"):
             roles = tuple(str(r) for r in getattr(self, key))
             object.__setattr__(self, key, roles)
             if not roles or set(roles) - {"acting", "stabilizing"} or len(set(roles)) != len(roles):
@@ -391,7 +397,7 @@ class TrainConfig:
         model = ModelConfig(**d.pop("model", {}))
         if "attention_heads" in d:
             d["attention_heads"] = tuple(d["attention_heads"])
-        for key in ("stay_roles", "label_pose_roles"):
+        for key in ("stay_roles", "label_pose_roles", "mirror_roles"):
             if key in d:
                 d[key] = tuple(d[key])
         return cls(model=model, **d)
@@ -660,6 +666,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="the roles whose labels follow --label-pose (default: both; the others' are achieved)",
     )
     p.add_argument(
+        "--mirror-roles",
+        nargs="+",
+        choices=("acting", "stabilizing"),
+        default=None,
+        help="with --mirror: the roles whose draws are mirrored (default: both)",
+    )
+    p.add_argument(
         "--mirror",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -718,7 +731,7 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--start-noise``,
-    ``--repeats``, ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--[no-]arm-input``,
+    ``--repeats``, ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--mirror-roles``, ``--[no-]arm-input``,
     ``--[no-]unet-arm-channel``, ``--[no-]translation-offset``, ``--[no-]stay-class`` and ``--[no-]stay-map``
     (the last five as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
     changes = {}
@@ -744,6 +757,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["label_pose"] = args.label_pose
     if getattr(args, "label_pose_roles", None) is not None:
         changes["label_pose_roles"] = tuple(args.label_pose_roles)
+    if getattr(args, "mirror_roles", None) is not None:
+        changes["mirror_roles"] = tuple(args.mirror_roles)
     if getattr(args, "mirror", None) is not None:
         changes["mirror"] = args.mirror
     if getattr(args, "precision", None) is not None:

@@ -568,9 +568,12 @@ class KeyframeDataset(torch.utils.data.Dataset):
         return self._transform(self.demos[s.demo], position, np.random.default_rng(seed))
 
     def mirrored(self, seed: int | None) -> bool:
-        """Whether the draw with ``seed`` is mirrored (``TrainConfig.mirror``; None: never). Its
-        own stream, so turning mirroring on leaves the SE(3) draws as they were."""
+        """Whether the draw with ``seed`` is mirrored (``TrainConfig.mirror``, for the roles of
+        ``TrainConfig.mirror_roles``; None: never). Its own stream, so turning mirroring on leaves
+        the SE(3) draws as they were."""
         if not self.cfg.mirror or seed is None or not self.augment_mirror:
+            return False
+        if self.role not in self.cfg.mirror_roles:
             return False
         return bool(np.random.default_rng(np.random.SeedSequence([seed, 0x4D495252])).random() < 0.5)
 

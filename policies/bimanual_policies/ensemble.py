@@ -13,6 +13,13 @@ and ``bimanual eval`` read as any run: ``config.json`` and ``language.json`` are
 by their paths relative to the folder, and the checkpoints they contribute; the weights stay in
 the members' folders (``results/<config>/<demos>/<task>/<setting>/ensemble`` beside its
 ``seed<k>`` members holds no weights of its own).
+
+A member may supply one role only (its ``steps`` name the roles it supplies): ``compose`` writes a
+policy whose acting networks come from some runs and its stabilizing ones from others, each built
+from its own run's config. VoxAct-B trains the two roles as separate networks, so a change that
+helps one role (an input channel, a label rule) can be kept for that role alone. The two roles'
+runs must agree on what the policy itself reads (``POLICY_FIELDS``: the observation, the arm
+input, the offset head, the hold rule) and on the language encoder.
 """
 
 from __future__ import annotations
@@ -96,6 +103,21 @@ class EnsembleNet(nn.Module):
         )
 
 
+#: The config fields that the policy reads for both roles (``BimanualPolicy.predict`` and the
+#: evaluation's env), which the runs of a composed policy must share. Dotted: a model field.
+POLICY_FIELDS = (
+    "saliency",
+    "attention_heads",
+    "dinov2",
+    "attention_input_size",
+    "attention_precision",
+    "hold_keyframes",
+    "model.voxel_size",
+    "model.arm_input",
+    "model.translation_offset",
+)
+
+
 def members(run: str | Path) -> list[dict[str, Any]] | None:
     """The members of the ensemble at ``run`` (``ensemble.json``: each ``run``, relative to the
     folder, and its ``steps``), or None for a plain run."""
@@ -106,13 +128,16 @@ def members(run: str | Path) -> list[dict[str, Any]] | None:
 
 
 def member_steps(group: list[dict[str, Any]]) -> dict[str, list[int]]:
-    """Per role, the members' checkpoints in order (what an evaluation of the ensemble records)."""
-    return {role: [int(m["steps"][role]) for m in group] for role in ROLES}
+    """Per role, the checkpoints of the members that supply it, in order (what an evaluation of
+    the ensemble records)."""
+    return {role: [int(m["steps"][role]) for m in group if role in m["steps"]] for role in ROLES}
 
 
-def load_models(run: str | Path, cfg: TrainConfig, lang_dim: int) -> dict[str, EnsembleNet]:
-    """Each role's ``EnsembleNet`` of the ensemble at ``run``, its members' weights loaded from
-    their folders (each member's networks as ``train.build_models`` builds a run's)."""
+def load_models(run: str | Path, cfg: TrainConfig, lang_dim: int) -> dict[str, nn.Module]:
+    """Each role's network of the ensemble at ``run``: an ``EnsembleNet`` of the members that
+    supply the role, or that member's network where one does (a composed policy). Each member's
+    networks are built from its own folder's ``config.json`` (as ``train.build_models`` builds a
+    run's; ``cfg`` where a member folder has none) and its weights loaded from there."""
     from bimanual_policies.train import build_models
 
     run = Path(run)
@@ -123,13 +148,19 @@ def load_models(run: str | Path, cfg: TrainConfig, lang_dim: int) -> dict[str, E
     for m in group:
         src = run / m["run"]
         available = ckpt.list_checkpoints(src)
-        for role, net in build_models(cfg, lang_dim).items():
+        own = TrainConfig.load(src / "config.json") if (src / "config.json").is_file() else cfg
+        for role, net in build_models(own, lang_dim).items():
+            if role not in m["steps"]:
+                continue
             step = int(m["steps"][role])
             if step not in available:
                 raise FileNotFoundError(f"{run}: member {src} has no checkpoint at step {step}")
             ckpt.load_weights(ckpt.step_dir(src, step) / f"{role}.safetensors", net)
             nets[role].append(net)
-    return {role: EnsembleNet(n) for role, n in nets.items()}
+    missing = [role for role in ROLES if not nets[role]]
+    if missing:
+        raise ValueError(f"{run}: no member of {ENSEMBLE_FILE} supplies the {' and '.join(missing)} role")
+    return {role: n[0] if len(n) == 1 else EnsembleNet(n) for role, n in nets.items()}
 
 
 def _comparable(cfg: TrainConfig) -> dict[str, Any]:
@@ -192,6 +223,82 @@ def make_ensemble(
             "members": [
                 {"run": os.path.relpath(r.resolve(), out.resolve()), "seed": c.seed, "steps": st}
                 for r, c, st in zip(runs, cfgs, steps, strict=True)
+            ],
+        }
+        (out / ENSEMBLE_FILE).write_text(json.dumps(info, indent=2) + "\n")
+    except Exception:
+        shutil.rmtree(out)  # nothing half-written stays behind
+        raise
+    return info
+
+
+def _policy_fields(cfg: TrainConfig) -> dict[str, Any]:
+    d = cfg.to_dict()
+    return {f: d["model"][f[6:]] if f.startswith("model.") else d[f] for f in POLICY_FIELDS}
+
+
+def compose(acting: list[str | Path], stabilizing: list[str | Path], out: str | Path) -> dict[str, Any]:
+    """Writes the policy whose acting networks are ``acting``'s runs and whose stabilizing ones are
+    ``stabilizing``'s (each at its chosen checkpoints: ``selection.json``, else the last) to the new
+    run folder ``out``, and returns its ``ensemble.json``. Several runs for a role are that role's
+    ensemble and must share their config but for the seed; the two roles' runs may differ in
+    everything but ``POLICY_FIELDS`` and the language encoder. ``config.json`` is the first acting
+    run's (what the policy reads for both roles, the same in all of them)."""
+    roles = {"acting": [Path(r) for r in acting], "stabilizing": [Path(r) for r in stabilizing]}
+    out = Path(out)
+    for role, runs in roles.items():
+        if not runs:
+            raise ValueError(f"a composed policy needs at least one {role} run")
+        if len({r.resolve() for r in runs}) != len(runs):
+            raise ValueError(f"a {role} run is listed twice: {[str(r) for r in runs]}")
+    if out.exists():
+        raise FileExistsError(f"{out} exists: a composed policy is written to a new folder")
+    cfgs: dict[str, list[TrainConfig]] = {}
+    langs = []
+    for role, runs in roles.items():
+        cfgs[role] = []
+        for r in runs:
+            if not (r / "config.json").is_file():
+                raise FileNotFoundError(f"{r} is not a training run (no config.json)")
+            if members(r) is not None:
+                raise ValueError(f"{r} is an ensemble itself: list its members instead")
+            cfgs[role].append(TrainConfig.load(r / "config.json"))
+            langs.append((r, json.loads((r / "language.json").read_text())))
+        first = _comparable(cfgs[role][0])
+        for r, c in zip(runs[1:], cfgs[role][1:], strict=True):
+            if _comparable(c) != first:
+                diff = sorted(k for k, v in _comparable(c).items() if first.get(k) != v)
+                raise ValueError(
+                    f"{r} has another config than {runs[0]} (differs in {diff}): not one {role} ensemble"
+                )
+    ref = _policy_fields(cfgs["acting"][0])
+    for role in ROLES:
+        for r, c in zip(roles[role], cfgs[role], strict=True):
+            got = _policy_fields(c)
+            diff = sorted(k for k in POLICY_FIELDS if got[k] != ref[k])
+            if diff:
+                raise ValueError(
+                    f"{r} differs from {roles['acting'][0]} in {diff}, which the policy reads for both "
+                    "roles: they cannot act as one policy"
+                )
+    for r, lang in langs[1:]:
+        if lang != langs[0][1]:
+            raise ValueError(f"{r} has another language encoder than {langs[0][0]}")
+    out.mkdir(parents=True)
+    try:
+        shutil.copyfile(roles["acting"][0] / "config.json", out / "config.json")
+        shutil.copyfile(roles["acting"][0] / "language.json", out / "language.json")
+        info = {
+            "rule": "per role, its runs' networks (their probabilities averaged where there are several)",
+            "members": [
+                {
+                    "run": os.path.relpath(r.resolve(), out.resolve()),
+                    "seed": c.seed,
+                    "config": c.name,
+                    "steps": {role: ckpt.default_steps(r)[role]},
+                }
+                for role in ROLES
+                for r, c in zip(roles[role], cfgs[role], strict=True)
             ],
         }
         (out / ENSEMBLE_FILE).write_text(json.dumps(info, indent=2) + "\n")

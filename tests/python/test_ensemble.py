@@ -4,6 +4,7 @@ the tests train themselves."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
@@ -182,3 +183,72 @@ def test_the_ensemble_command(runs, tmp_path, capsys):
     assert "ensemble of 2 runs" in capsys.readouterr().out
     assert main(["ensemble", "--runs", str(runs[0]), "--out", str(tmp_path / "one")]) == 2
     assert "at least 2 runs" in capsys.readouterr().err
+
+
+def test_a_composed_policy_takes_each_role_from_its_own_runs_and_configs(runs, tmp_path):
+    from bimanual_policies.ensemble import compose
+
+    demos = next(runs[0].parent.glob("*.h5"))
+    arm = tmp_path / "arm"  # another model config: the arm as a U-Net channel
+    train(_cfg(2, model={"unet_arm_channel": True}), demos, arm, progress=False)
+    info = compose(runs, [arm], tmp_path / "composed")
+    assert [(m["seed"], list(m["steps"])) for m in info["members"]] == [
+        (0, ["acting"]),
+        (1, ["acting"]),
+        (2, ["stabilizing"]),
+    ]
+    policy = BimanualPolicy.load(tmp_path / "composed")
+    acting, stab = policy.models["acting"], policy.models["stabilizing"]
+    assert isinstance(acting, EnsembleNet) and [m.arm_channel for m in acting.members] == [False, False]
+    assert isinstance(stab, VoxelUNet) and stab.arm_channel  # one run: its own network
+    for net, run, role in ((acting.members[1], runs[1], "acting"), (stab, arm, "stabilizing")):
+        want = BimanualPolicy.load(run).models[role].state_dict()
+        for k, v in net.state_dict().items():
+            assert torch.equal(v, want[k]), (run, k)
+    s = evaluate(
+        tmp_path / "composed", "open_drawer", episodes=1, seed=7, out=tmp_path / "eval", progress=False
+    )
+    assert s["checkpoints"] == {
+        "acting": [ckpt.default_steps(r)["acting"] for r in runs],
+        "stabilizing": [ckpt.default_steps(arm)["stabilizing"]],
+    }
+    with pytest.raises(ValueError, match=r"another config .*'model'.*stabilizing ensemble"):
+        compose([runs[0]], [arm, runs[1]], tmp_path / "mixed")  # one role's runs: one config
+
+
+def test_compose_refuses_runs_that_cannot_act_as_one_policy(runs, tmp_path):
+    from bimanual_policies.cli import main
+    from bimanual_policies.ensemble import compose
+
+    with pytest.raises(ValueError, match="at least one stabilizing run"):
+        compose([runs[0]], [], tmp_path / "a")
+    other = tmp_path / "other"
+    shutil.copytree(runs[1], other)
+    cfg = json.loads((runs[1] / "config.json").read_text())
+    cfg["model"]["arm_input"] = False  # the policy feeds the arm to both roles or to neither
+    (other / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ValueError, match=r"model.arm_input.*both roles"):
+        compose([runs[0]], [other], tmp_path / "b")
+    assert not (tmp_path / "b").exists()
+    cfg = json.loads((runs[1] / "config.json").read_text())
+    cfg["lr"] = cfg["lr"] * 2  # one role's runs are one ensemble: one config
+    (other / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ValueError, match=r"another config .*'lr'.*stabilizing ensemble"):
+        compose([runs[0]], [runs[1], other], tmp_path / "c")
+    assert compose([runs[0]], [other], tmp_path / "d")  # across roles the training may differ
+    assert main(["ensemble", "--acting", str(runs[0]), "--out", str(tmp_path / "e")]) == 2
+    assert (
+        main(
+            [
+                "ensemble",
+                "--acting",
+                str(runs[0]),
+                "--stabilizing",
+                str(runs[1]),
+                "--out",
+                str(tmp_path / "f"),
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "f" / "ensemble.json").is_file()

@@ -107,6 +107,24 @@ def test_a_mirrored_draw(drawer):
     assert not val[(i, on[0])]["mirrored"]
 
 
+def test_mirror_roles_mirror_only_their_roles(drawer):
+    cfg = get_config("cpu-small").replace(augment=False, mirror=True, mirror_roles=("acting",))
+    lang = _encoder(drawer, cfg.model.lang_tokens)
+    acting = KeyframeDataset(drawer, "acting", cfg, lang, make_saliency("none"))
+    stab = KeyframeDataset(drawer, "stabilizing", cfg, lang, make_saliency("none"))
+    seeds = range(100)
+    assert 20 < sum(acting.mirrored(s) for s in seeds) < 80
+    assert not any(stab.mirrored(s) for s in seeds)
+    i = next(j for j, s in enumerate(stab.samples) if not s.stay)
+    assert not any(bool(stab[(i, s)]["mirrored"]) for s in range(8))  # the flag still batches
+    assert cfg.replace().mirror_roles == ("acting",)  # a tuple through the config's round trip
+    from bimanual_policies.config import TrainConfig
+
+    assert TrainConfig.from_dict(cfg.to_dict()).mirror_roles == ("acting",)
+    with pytest.raises(ValueError, match="mirror_roles"):
+        cfg.replace(mirror_roles=("both",))
+
+
 def test_open_jar_refuses_mirroring(tmp_path):
     path = tmp_path / "jar.h5"
     record_dataset(path, "open_jar", 1, seed=20, progress=False)
