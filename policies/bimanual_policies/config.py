@@ -231,6 +231,13 @@ class TrainConfig:
     #: apart in the cabinet's frame; ``runs/exp/s16_mirror_symmetry.py``), its acting hand's grasp
     #: and pull are; put item's two roles are.
     mirror_roles: tuple[str, ...] = ("acting", "stabilizing")
+    #: The rotation label of a mirrored draw: ``drop`` (left out of the loss) or ``either``: the
+    #: reflected gripper frame ``M R M`` or that frame turned 180 degrees about the approach axis,
+    #: whichever the network is nearer (the smaller of the two cross-entropies). The symmetric hand
+    #: makes the two the same grasp, and the experts take one of them by their own rule; ``either``
+    #: lets mirrored draws teach the turn of a grasp too, in the convention the real draws of the
+    #: arm set.
+    mirror_rotation: str = "drop"
     #: The pose a keyframe's label aims at: ``achieved`` (PerAct: the gripper's pose at the
     #: keyframe) or ``commanded`` (the target the expert's action of that step sent the arm to).
     #: The two differ where a move is not reached by design: the stabilizing hand presses down on
@@ -343,6 +350,8 @@ class TrainConfig:
             raise ValueError(f"repeats must be 'keep' or 'drop', got {self.repeats!r}")
         if not 0.0 <= self.ema < 1.0:
             raise ValueError(f"ema must be in [0, 1) (a decay per step; 0: none), got {self.ema}")
+        if self.mirror_rotation not in ("drop", "either"):
+            raise ValueError(f"mirror_rotation must be 'drop' or 'either', got {self.mirror_rotation!r}")
         if self.arrivals not in ("keep", "merge"):
             raise ValueError(f"arrivals must be 'keep' or 'merge', got {self.arrivals!r}")
         heads = tuple(int(h) for h in self.attention_heads)
@@ -514,6 +523,12 @@ CONFIGS: dict[str, TrainConfig] = {
         label_pose="commanded",
         label_pose_roles=("stabilizing",),
     ),
+    # cpu-encoded with the mirror augmentation for both roles (TrainConfig.mirror): put item's
+    # expert is its own mirror image in both roles (runs/exp/s16_mirror_symmetry.py), so 10 demos
+    # give 10 per side. put_item_in_drawer, 10 demos, three training seeds, validation (50 episodes
+    # per seed) 37/150 against 27/150 on the same demos (docs/results.md, "Mirrored draws where
+    # the expert is symmetric").
+    "cpu-encoded-mirror": dataclasses.replace(_CPU_ENCODED, name="cpu-encoded-mirror", mirror=True),
     # cpu-encoded with one call to grasp. hand_over_item, 10 demos: 58/100 against cpu-encoded's
     # 48/100 (docs/results.md, "One call to grasp").
     "cpu-encoded-arrivals": dataclasses.replace(_CPU_ENCODED, name="cpu-encoded-arrivals", arrivals="merge"),
@@ -666,6 +681,13 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
         help="the roles whose labels follow --label-pose (default: both; the others' are achieved)",
     )
     p.add_argument(
+        "--mirror-rotation",
+        choices=("drop", "either"),
+        default=None,
+        help="with --mirror: a mirrored draw's rotation label left out of the loss (drop, default) or "
+        "the reflected grasp or it turned 180 degrees about the approach axis, the nearer (either)",
+    )
+    p.add_argument(
         "--mirror-roles",
         nargs="+",
         choices=("acting", "stabilizing"),
@@ -731,9 +753,10 @@ def add_training_switches(p: argparse.ArgumentParser) -> None:
 def training_switch_changes(args: argparse.Namespace) -> dict:
     """The config changes of ``--[no-]augment``, ``--augment-translation``, ``--augment-yaw``,
     ``--[no-]balance-keyframes``, ``--[no-]hold-keyframes``, ``--outside-crop``, ``--start-noise``,
-    ``--repeats``, ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--mirror-roles``, ``--[no-]arm-input``,
-    ``--[no-]unet-arm-channel``, ``--[no-]translation-offset``, ``--[no-]stay-class`` and ``--[no-]stay-map``
-    (the last five as ``model={...}``, which :meth:`TrainConfig.replace` applies to the model config)."""
+    ``--repeats``, ``--arrivals``, ``--ema``, ``--[no-]mirror``, ``--mirror-roles``, ``--mirror-rotation``,
+    ``--[no-]arm-input``, ``--[no-]unet-arm-channel``, ``--[no-]translation-offset``, ``--[no-]stay-class``
+    and ``--[no-]stay-map`` (the last five as ``model={...}``, which :meth:`TrainConfig.replace` applies
+    to the model config)."""
     changes = {}
     if args.augment is not None:
         changes["augment"] = args.augment
@@ -757,6 +780,8 @@ def training_switch_changes(args: argparse.Namespace) -> dict:
         changes["label_pose"] = args.label_pose
     if getattr(args, "label_pose_roles", None) is not None:
         changes["label_pose_roles"] = tuple(args.label_pose_roles)
+    if getattr(args, "mirror_rotation", None) is not None:
+        changes["mirror_rotation"] = args.mirror_rotation
     if getattr(args, "mirror_roles", None) is not None:
         changes["mirror_roles"] = tuple(args.mirror_roles)
     if getattr(args, "mirror", None) is not None:

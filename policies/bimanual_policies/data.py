@@ -107,6 +107,24 @@ def mirror_bounds(bounds: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The reflection through the world's y = 0 plane.
+_MIRROR = np.diag([1.0, -1.0, 1.0])
+#: A half turn about the gripper's approach axis (its z) in the gripper's frame.
+_HALF_TURN_Z = np.diag([-1.0, -1.0, 1.0])
+
+
+def mirror_rotation_bins(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two rotation labels (bins) of a gripper pose ``quat`` reflected through the world's
+    y = 0 plane (``TrainConfig.mirror_rotation`` "either"): ``M R M`` (the reflected approach and
+    x axes, the finger axis reflected and negated, so a right-handed frame) and that frame turned
+    180 degrees about its approach axis, which for the symmetric hand is the same grasp."""
+    r = _MIRROR @ labels.quaternion_to_matrix(quat) @ _MIRROR
+    return (
+        labels.quaternion_to_bins(labels.matrix_to_quaternion(r)),
+        labels.quaternion_to_bins(labels.matrix_to_quaternion(r @ _HALF_TURN_Z)),
+    )
+
+
 def mirror_low_dim(low: np.ndarray) -> np.ndarray:
     """The proprio vector (``_native.LOW_DIM_FIELDS``) with the two arms' entries swapped."""
     fields = list(_native.LOW_DIM_FIELDS)
@@ -603,6 +621,10 @@ class KeyframeDataset(torch.utils.data.Dataset):
             a_frames["gripper_open"][s.frame], a_frames["finger_positions"][s.frame], s.keyframe_number
         )
         instruction, arm = demo.instruction, lab["arm"]
+        rotation = labels.quaternion_to_bins(quat)
+        rotation_alt = rotation
+        if mirror and self.cfg.mirror_rotation == "either" and not s.stay:
+            rotation, rotation_alt = mirror_rotation_bins(quat)
         if mirror:
             voxels = mirror_grid(voxels, self.cfg.saliency_channels)
             low = mirror_low_dim(low)
@@ -617,6 +639,8 @@ class KeyframeDataset(torch.utils.data.Dataset):
         extra = {"stay": torch.tensor(s.stay)} if self.cfg.stays(self.role) else {}
         if self.cfg.mirror:
             extra["mirrored"] = torch.tensor(mirror)
+            if self.cfg.mirror_rotation == "either":
+                extra["rotation_alt"] = torch.from_numpy(rotation_alt)
         if self.cfg.model.translation_offset:  # with the crop the offset head places the points in
             extra["offset"] = torch.from_numpy(offset)
             extra["bounds"] = torch.from_numpy(
@@ -630,7 +654,7 @@ class KeyframeDataset(torch.utils.data.Dataset):
             "lang_mask": torch.from_numpy(mask),
             "translation": torch.from_numpy(vox_idx),
             "translation_flat": torch.tensor(flat),
-            "rotation": torch.from_numpy(labels.quaternion_to_bins(quat)),
+            "rotation": torch.from_numpy(rotation),
             "gripper": torch.tensor(lab["gripper"]),
             "collision": torch.tensor(lab["collision"]),
             "arm": torch.tensor(arm),

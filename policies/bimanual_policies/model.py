@@ -696,14 +696,17 @@ def policy_loss(
     With the offset head (``out.offset``), an ``offset`` term: the smooth L1 (``OFFSET_BETA``) of
     the predicted against the label's offset within the voxel, summed over x, y, z, in voxel
     units, a mean over the moves. Mirrored draws (``batch["mirrored"]``, ``TrainConfig.mirror``)
-    leave the rotation term out: a reflected gripper pose has two equivalent labels."""
+    leave the rotation term out: a reflected gripper pose has two equivalent labels; with both
+    labels in the batch (``batch["rotation_alt"]``, ``TrainConfig.mirror_rotation`` "either") each
+    draw's rotation term is the smaller of its two cross-entropies."""
     b = out.translation.shape[0]
     stay = batch.get("stay")
     if stay is not None and out.stay is None:
         raise ValueError("the batch has stay labels, the network no stay class (ModelConfig.stay_class)")
     moves = None if stay is None else (~stay.bool()).to(out.rotation.dtype)
     rotates = moves
-    if "mirrored" in batch:
+    either = "rotation_alt" in batch  # TrainConfig.mirror_rotation "either": mirrored draws rotate too
+    if "mirrored" in batch and not either:
         real = (~batch["mirrored"].bool()).to(out.rotation.dtype)
         rotates = real if rotates is None else rotates * real
 
@@ -712,7 +715,14 @@ def policy_loss(
             return ce.mean()
         return (ce * weight).sum() / weight.sum().clamp(min=1.0)
 
-    if rotates is None:  # the plain sum of PerAct's losses, as before the masks
+    if either:  # per draw the nearer of its two labels (the same for a draw that is not mirrored)
+        logits = out.rotation.reshape(b * 3, -1)
+        ce = [
+            F.cross_entropy(logits, batch[k].reshape(-1), reduction="none").reshape(b, 3).sum(1)
+            for k in ("rotation", "rotation_alt")
+        ]
+        rotation = mean(torch.minimum(*ce), rotates)
+    elif rotates is None:  # the plain sum of PerAct's losses, as before the masks
         rotation = F.cross_entropy(out.rotation.reshape(b * 3, -1), batch["rotation"].reshape(-1)) * 3
     else:
         rot = F.cross_entropy(

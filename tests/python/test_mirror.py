@@ -164,3 +164,68 @@ def test_collate_keeps_the_flag(drawer):
     )
     b = collate([ds[(0, s)] for s in range(4)])
     assert b["mirrored"].dtype == torch.bool and b["mirrored"].shape == (4,)
+
+
+def test_a_mirrored_rotation_label_is_the_reflected_grasp_either_way_round():
+    from scipy.spatial.transform import Rotation
+
+    from bimanual_policies.data import mirror_rotation_bins
+
+    rng = np.random.default_rng(5)
+    m = np.diag([1.0, -1.0, 1.0])
+    for _ in range(20):
+        q = Rotation.random(random_state=rng).as_quat()  # (x, y, z, w)
+        a, b = (labels.quaternion_to_matrix(labels.bins_to_quaternion(x)) for x in mirror_rotation_bins(q))
+        r = labels.quaternion_to_matrix(q)
+        for got in (a, b):
+            assert np.linalg.det(got) == pytest.approx(1.0, abs=1e-6)  # a rotation, not a reflection
+            # the approach axis is the reflected one (to the 5-degree bins), the finger axis the
+            # reflected one's line
+            assert got[:, 2] @ (m @ r[:, 2]) > np.cos(np.radians(9))
+            assert abs(got[:, 1] @ (m @ r[:, 1])) > np.cos(np.radians(9))
+        assert a[:, 0] @ b[:, 0] < -np.cos(np.radians(9))  # the two: half a turn apart about z
+    # a reflection twice is none: the reflected label of the reflected label is the label's bin
+    q = Rotation.from_euler("xyz", [180, 0, 30], degrees=True).as_quat()
+    back = labels.bins_to_quaternion(
+        mirror_rotation_bins(labels.bins_to_quaternion(mirror_rotation_bins(q)[0]))[0]
+    )
+    np.testing.assert_array_equal(labels.quaternion_to_bins(back), labels.quaternion_to_bins(q))
+
+
+def test_either_way_round_the_loss_takes_the_nearer_label(drawer):
+    from bimanual_policies.model import build_model
+    from bimanual_policies.train import forward
+
+    cfg = get_config("cpu-small").replace(augment=False, mirror=True, mirror_rotation="either")
+    lang = _encoder(drawer, cfg.model.lang_tokens)
+    ds = KeyframeDataset(drawer, "acting", cfg, lang, make_saliency("none"))
+    i = next(j for j, s in enumerate(ds.samples) if not s.stay)
+    on = next(s for s in range(100) if ds.mirrored(s))
+    off = next(s for s in range(100) if not ds.mirrored(s))
+    plain, mirrored = ds[(i, off)], ds[(i, on)]
+    assert torch.equal(plain["rotation_alt"], plain["rotation"])  # not mirrored: one label
+    from bimanual_policies.data import mirror_rotation_bins
+
+    quat = labels.bins_to_quaternion(plain["rotation"].numpy())
+    want = mirror_rotation_bins(ds.label(ds.samples[i])["quaternion"])
+    np.testing.assert_array_equal(mirrored["rotation"].numpy(), want[0])
+    np.testing.assert_array_equal(mirrored["rotation_alt"].numpy(), want[1])
+    assert quat.shape == (4,)
+    batch = collate([plain, mirrored])
+    torch.manual_seed(0)
+    model = build_model(cfg.model, int(plain["voxels"].shape[0]), lang.dim)
+    with torch.no_grad():
+        out = forward(model, batch)
+        _, terms = policy_loss(out, batch)
+        ce = [
+            torch.nn.functional.cross_entropy(
+                out.rotation.reshape(6, -1), batch[k].reshape(-1), reduction="none"
+            )
+            .reshape(2, 3)
+            .sum(1)
+            for k in ("rotation", "rotation_alt")
+        ]
+        assert float(terms["rotation"]) == pytest.approx(float(torch.minimum(*ce).mean()), rel=1e-5)
+        assert float(ce[0][1]) != pytest.approx(float(ce[1][1]))  # the mirrored draw: two labels
+    with pytest.raises(ValueError, match="mirror_rotation"):
+        cfg.replace(mirror_rotation="flip")
