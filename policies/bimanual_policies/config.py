@@ -236,7 +236,8 @@ class TrainConfig:
     #: whichever the network is nearer (the smaller of the two cross-entropies). The symmetric hand
     #: makes the two the same grasp, and the experts take one of them by their own rule; ``either``
     #: lets mirrored draws teach the turn of a grasp too, in the convention the real draws of the
-    #: arm set.
+    #: arm set. Measured worse on put item (validation 12/150 against 37/150): the stabilizing hand
+    #: then takes the other arm's way up on the handle, which its arm does not reach.
     mirror_rotation: str = "drop"
     #: The pose a keyframe's label aims at: ``achieved`` (PerAct: the gripper's pose at the
     #: keyframe) or ``commanded`` (the target the expert's action of that step sent the arm to).
