@@ -149,9 +149,7 @@ def load_models(run: str | Path, cfg: TrainConfig, lang_dim: int) -> dict[str, n
         src = run / m["run"]
         available = ckpt.list_checkpoints(src)
         own = TrainConfig.load(src / "config.json") if (src / "config.json").is_file() else cfg
-        for role, net in build_models(own, lang_dim).items():
-            if role not in m["steps"]:
-                continue
+        for role, net in build_models(own, lang_dim, [r for r in ROLES if r in m["steps"]]).items():
             step = int(m["steps"][role])
             if step not in available:
                 raise FileNotFoundError(f"{run}: member {src} has no checkpoint at step {step}")

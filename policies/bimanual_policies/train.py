@@ -50,9 +50,12 @@ def _float32(out):
     )
 
 
-def build_models(cfg: TrainConfig, lang_dim: int) -> dict[str, torch.nn.Module]:
+def build_models(
+    cfg: TrainConfig, lang_dim: int, roles: tuple[str, ...] | list[str] = ROLES
+) -> dict[str, torch.nn.Module]:
+    """The networks of ``roles`` (default both) as ``cfg`` builds them."""
     in_ch = int(_native.voxel_channels(cfg.saliency_channels)["total"])
-    return {role: build_model(cfg.role_model(role), in_ch, lang_dim) for role in ROLES}
+    return {role: build_model(cfg.role_model(role), in_ch, lang_dim) for role in roles}
 
 
 def make_ema(models: dict[str, torch.nn.Module]) -> dict[str, torch.nn.Module]:
